@@ -1,0 +1,1 @@
+//! Criterion benchmarks of bbsim live in the `[[bench]]` targets of this crate.

@@ -1,0 +1,34 @@
+//! `bb check SCENARIO`: validate and print the resolved scenario.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `bb check`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+}
+
+/// Print what the scenario resolves to.
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let sc = super::load_scenario(&a.scenario)?;
+    println!("scenario: {}", sc.name);
+    println!("plant: {:?}", sc.rig.plant);
+    println!("effects: {:?}", sc.rig.effects);
+    if let Some(c) = &sc.controller_info {
+        println!(
+            "controller: {} K = {:?}, Ts = {} s",
+            c.kind, c.k, c.sample_time
+        );
+        let poles: Vec<String> = c
+            .closed_loop_poles_s
+            .iter()
+            .map(|p| format!("{:.4}{:+.4}j", p.re, p.im))
+            .collect();
+        println!("closed-loop poles (s-plane): {}", poles.join(", "));
+    }
+    println!("sim: {:?}", sc.sim);
+    println!("sensors: {:?}", sc.sensors);
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,43 @@
+//! `bb run SCENARIO [--out traj.csv] [--summary summary.json] [--plot traj.svg]`.
+
+use crate::output::{trajectory_csv, write_all_or_nothing};
+use crate::plot::trajectory_svg;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `bb run`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Trajectory CSV (t, x_ref, u, u_applied, states..., theta, mode).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run summary JSON (FORMATS.md section 8).
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// Plot of the run (SVG).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// Run the scenario; outputs are written only once everything has been computed.
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let sc = super::load_scenario(&a.scenario)?;
+    let res = bb_core::sim::simulate(&sc)?;
+    let summary = bb_core::analysis::summarize(&sc, &res);
+    let summary_json = serde_json::to_string_pretty(&summary)?;
+    let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+    if let Some(p) = &a.out {
+        files.push((p.clone(), trajectory_csv(&res).into_bytes()));
+    }
+    if let Some(p) = &a.summary {
+        files.push((p.clone(), summary_json.clone().into_bytes()));
+    }
+    if let Some(p) = &a.plot {
+        files.push((p.clone(), trajectory_svg(&sc, &res, &summary)?.into_bytes()));
+    }
+    write_all_or_nothing(&files)?;
+    println!("{summary_json}");
+    Ok(ExitCode::SUCCESS)
+}

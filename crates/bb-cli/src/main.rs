@@ -1,0 +1,44 @@
+//! `bb`: the command-line tool of bbsim. Each subcommand is parse -> scenario -> one bb-core
+//! call -> writers; no numerics live here.
+
+mod commands;
+mod output;
+mod plot;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Ball-and-beam simulation engine.
+#[derive(Parser)]
+#[command(
+    name = "bb",
+    version,
+    about = "bbsim: simulate the ball-and-beam rig as it really behaves"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a scenario; write the trajectory, the summary and a plot.
+    Run(commands::run::Args),
+    /// Validate a scenario and print what it resolves to (controller gains, poles, options).
+    Check(commands::check::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(a) => commands::run::run(a),
+        Command::Check(a) => commands::check::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(commands::exit_code(&e))
+        }
+    }
+}

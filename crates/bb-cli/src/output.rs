@@ -1,0 +1,60 @@
+//! Writers: CSV of a run, and all-or-nothing file output.
+
+use anyhow::Context;
+use bb_core::sim::SimResponse;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::PathBuf;
+
+/// The trajectory as CSV: t, x_ref, u, u_applied, states..., theta, mode.
+pub fn trajectory_csv(r: &SimResponse) -> String {
+    let mut s = String::from("t,x_ref,u,u_applied");
+    for n in &r.state_names {
+        s.push(',');
+        s.push_str(n);
+    }
+    s.push_str(",theta,mode\n");
+    for i in 0..r.time.len() {
+        let _ = write!(
+            s,
+            "{},{},{},{}",
+            r.time[i], r.reference[i], r.inputs[i], r.applied[i]
+        );
+        for st in &r.states {
+            let _ = write!(s, ",{}", st[i]);
+        }
+        let _ = writeln!(s, ",{},{}", r.theta[i], r.modes[i]);
+    }
+    s
+}
+
+/// Write every file, or none: each goes to a temporary file next to its destination, and
+/// the temporaries are renamed only once all of them are written.
+pub fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> anyhow::Result<()> {
+    let mut temps = Vec::new();
+    for (path, bytes) in files {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let mut tmp = tempfile::NamedTempFile::new_in(&dir)
+            .with_context(|| format!("cannot write into {}", dir.display()))?;
+        tmp.write_all(bytes)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        temps.push((tmp, path));
+    }
+    for (tmp, path) in temps {
+        let file = tmp
+            .persist(path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        // Temporary files are created private; the result is an ordinary file.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = file.set_permissions(std::fs::Permissions::from_mode(0o644));
+        }
+        #[cfg(not(unix))]
+        let _ = file;
+    }
+    Ok(())
+}

@@ -1,0 +1,221 @@
+//! SVG plots of a run: ball position with its reference, beam angle with the angle the ball
+//! sees, the input, and (when a limit cycle is measured) its phase portrait.
+
+use bb_core::analysis::Summary;
+use bb_core::scenario::Scenario;
+use bb_core::sim::SimResponse;
+use plotters::prelude::*;
+
+fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+        (l.min(v), h.max(v))
+    });
+    if !lo.is_finite() || !hi.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else {
+        1e-3_f64.max(1e-3 * hi.abs())
+    };
+    (lo - pad, hi + pad)
+}
+
+/// Keep at most about `2 * buckets` points of a curve: the minimum and the maximum of
+/// each bucket, in time order, so peaks of a limit cycle survive the thinning.
+fn decimate(t: &[f64], y: &[f64], xr: (f64, f64), buckets: usize) -> Vec<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = t
+        .iter()
+        .zip(y)
+        .filter(|(&ti, _)| ti >= xr.0 && ti <= xr.1)
+        .map(|(&a, &b)| (a, b))
+        .collect();
+    if pts.len() <= 2 * buckets {
+        return pts;
+    }
+    let per = pts.len().div_ceil(buckets);
+    let mut out = Vec::with_capacity(2 * buckets + 2);
+    for chunk in pts.chunks(per) {
+        let (mut imin, mut imax) = (0, 0);
+        for (i, p) in chunk.iter().enumerate() {
+            if p.1 < chunk[imin].1 {
+                imin = i;
+            }
+            if p.1 > chunk[imax].1 {
+                imax = i;
+            }
+        }
+        let (a, b) = if imin <= imax {
+            (imin, imax)
+        } else {
+            (imax, imin)
+        };
+        out.push(chunk[a]);
+        if b != a {
+            out.push(chunk[b]);
+        }
+    }
+    out
+}
+
+type Series<'a> = (&'a str, &'a [f64], RGBColor);
+
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    ylabel: &str,
+    t: &[f64],
+    series: &[Series],
+    xr: (f64, f64),
+) -> Result<(), String> {
+    let yr = range(series.iter().flat_map(|(_, y, _)| {
+        y.iter()
+            .zip(t)
+            .filter(|(_, &ti)| ti >= xr.0 && ti <= xr.1)
+            .map(|(v, _)| *v)
+    }));
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(30)
+        .y_label_area_size(70)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc(ylabel)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (name, y, color) in series {
+        let c = *color;
+        chart
+            .draw_series(LineSeries::new(decimate(t, y, xr, 1500), c.stroke_width(1)))
+            .map_err(|e| e.to_string())?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// Plot a run as SVG text.
+pub fn trajectory_svg(sc: &Scenario, r: &SimResponse, s: &Summary) -> anyhow::Result<String> {
+    let mut buf = String::new();
+    let has_lc = s.limit_cycle.is_some();
+    let height = if has_lc { 1200 } else { 900 };
+    {
+        let root = SVGBackend::with_string(&mut buf, (1000, height)).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+        let n_panels = if has_lc { 4 } else { 3 };
+        let areas = root.split_evenly((n_panels, 1));
+        let xr = (0.0, sc.sim.t_end);
+        let x = r.state("x").unwrap_or(&[]);
+        panel(
+            &areas[0],
+            &format!("{}: ball position", sc.name),
+            "x [m]",
+            &r.time,
+            &[("x", x, BLUE), ("x_ref", &r.reference, RED)],
+            xr,
+        )
+        .map_err(anyhow::Error::msg)?;
+        match r.state("alpha") {
+            Some(alpha) => panel(
+                &areas[1],
+                "beam angle and the angle the ball sees",
+                "[rad]",
+                &r.time,
+                &[("alpha", alpha, BLUE), ("theta", &r.theta, GREEN)],
+                xr,
+            ),
+            None => panel(
+                &areas[1],
+                "angle the ball sees",
+                "theta [rad]",
+                &r.time,
+                &[("theta", &r.theta, GREEN)],
+                xr,
+            ),
+        }
+        .map_err(anyhow::Error::msg)?;
+        panel(
+            &areas[2],
+            "controller output (held)",
+            "u",
+            &r.time,
+            &[("u", &r.inputs, BLACK)],
+            xr,
+        )
+        .map_err(anyhow::Error::msg)?;
+        if let (Some(lc), Some(opts)) = (&s.limit_cycle, &sc.limit_cycle) {
+            let sig = &r.states[opts.index];
+            let rate_name = match opts.signal.as_str() {
+                "x" => "xd",
+                "alpha" => "ad",
+                _ => "",
+            };
+            let sub = areas[3].split_evenly((1, 2));
+            let title = match (lc.frequency_rad_s, lc.detected) {
+                (Some(w), true) => format!(
+                    "limit cycle of {}: {:.4} rad/s, p-p {:.5}",
+                    lc.signal, w, lc.peak_to_peak
+                ),
+                _ => format!(
+                    "{}: no sustained oscillation (p-p {:.5})",
+                    lc.signal, lc.peak_to_peak
+                ),
+            };
+            panel(
+                &sub[0],
+                &title,
+                &lc.signal,
+                &r.time,
+                &[(lc.signal.as_str(), sig, BLUE)],
+                (lc.window[0], lc.window[1]),
+            )
+            .map_err(anyhow::Error::msg)?;
+            if let Some(rate) = r.state(rate_name) {
+                let pts: Vec<(f64, f64)> = r
+                    .time
+                    .iter()
+                    .zip(sig.iter().zip(rate))
+                    .filter(|(&t, _)| t >= lc.window[0] && t <= lc.window[1])
+                    .map(|(_, (&a, &b))| (a, b))
+                    .collect();
+                let stride = pts.len().div_ceil(4000).max(1);
+                let pts: Vec<(f64, f64)> = pts.into_iter().step_by(stride).collect();
+                let xr2 = range(pts.iter().map(|p| p.0));
+                let yr2 = range(pts.iter().map(|p| p.1));
+                let mut chart = ChartBuilder::on(&sub[1])
+                    .caption(
+                        format!("phase portrait ({}, {})", lc.signal, rate_name),
+                        ("sans-serif", 16),
+                    )
+                    .margin(8)
+                    .x_label_area_size(30)
+                    .y_label_area_size(70)
+                    .build_cartesian_2d(xr2.0..xr2.1, yr2.0..yr2.1)
+                    .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+                chart
+                    .configure_mesh()
+                    .x_desc(lc.signal.as_str())
+                    .y_desc(rate_name)
+                    .draw()
+                    .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+                chart
+                    .draw_series(LineSeries::new(pts, BLUE.stroke_width(1)))
+                    .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+            }
+        }
+        root.present().map_err(|e| anyhow::anyhow!(e.to_string()))?;
+    }
+    Ok(buf)
+}

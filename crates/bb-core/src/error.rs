@@ -1,0 +1,161 @@
+//! Typed errors of the engine: one sub-enum per area, wrapped by [`Error`].
+//!
+//! Library code never panics on user input: every check of a scenario, a manifest or a log
+//! returns one of these, with the field path (`plant.m`) or the time at which it happened.
+
+/// Every error the engine can return.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The numerical solution could not be continued (simulation failure, exit code 1).
+    #[error(transparent)]
+    Integration(#[from] IntegrationError),
+    /// The scenario (or a manifest) is malformed or out of range (input failure, exit code 2).
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// A controller design or an analysis could not be carried out.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file concerned.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+/// Failures of the numerical solution.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum IntegrationError {
+    /// The adaptive step size fell below its minimum.
+    #[error("step size {h:e} s below the minimum at t = {t} s")]
+    StepSizeTooSmall {
+        /// Time (s).
+        t: f64,
+        /// Rejected step (s).
+        h: f64,
+    },
+    /// Too many mode switches inside one controller sample: the hybrid model chatters.
+    #[error(
+        "more than {max} events within the sample ending at t = {t_sample_end} s \
+         (event chattering; last guard `{guard}` at t = {t} s)"
+    )]
+    EventChattering {
+        /// Time of the last event (s).
+        t: f64,
+        /// End of the sample interval (s).
+        t_sample_end: f64,
+        /// Name of the last guard that fired.
+        guard: String,
+        /// The limit (`sim.max_events_per_sample`).
+        max: usize,
+    },
+    /// A state became NaN or infinite.
+    #[error("non-finite state at t = {t} s (state {state:?})")]
+    NonFinite {
+        /// Time (s).
+        t: f64,
+        /// The offending state.
+        state: Vec<f64>,
+    },
+    /// The ball reached the end of the beam.
+    #[error("the ball left the beam at t = {t:.6} s (x = {x:.6} m, beam ends at +-{limit} m)")]
+    BallLeftBeam {
+        /// Time of the crossing (s).
+        t: f64,
+        /// Ball position (m).
+        x: f64,
+        /// `plant.x_limit` (m).
+        limit: f64,
+    },
+}
+
+/// A scenario, manifest or log that cannot be used as given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// A field has a value out of its range, or fields contradict each other.
+    #[error("{path}: {message}")]
+    Invalid {
+        /// Dotted path of the field (`plant.m`, `effect.0.a1`).
+        path: String,
+        /// What is wrong, including the offending value.
+        message: String,
+    },
+    /// The text is not valid TOML or does not follow the schema (unknown key, wrong type).
+    #[error("{source_name}: {message}")]
+    Parse {
+        /// File name or `<string>`.
+        source_name: String,
+        /// The parser's message (it names the line, column and key).
+        message: String,
+    },
+}
+
+/// Failures of a design or an analysis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum AnalysisError {
+    /// A matrix that must be invertible is singular (e.g. an uncontrollable pair in Ackermann).
+    #[error("{what}: {message}")]
+    Singular {
+        /// What was being computed.
+        what: String,
+        /// Details.
+        message: String,
+    },
+}
+
+/// Result type of the engine.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Build a [`ScenarioError::Invalid`].
+pub fn invalid(path: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+    ScenarioError::Invalid {
+        path: path.into(),
+        message: message.into(),
+    }
+}
+
+/// Return a [`ScenarioError::Invalid`] unless `cond` holds.
+#[macro_export]
+macro_rules! ensure {
+    ($cond:expr, $path:expr, $($fmt:tt)+) => {
+        if !($cond) {
+            return Err($crate::error::invalid($path, format!($($fmt)+)).into());
+        }
+    };
+}
+
+/// Check that a parameter is finite and strictly positive.
+pub fn check_positive(path: &str, v: f64) -> Result<f64, ScenarioError> {
+    if !v.is_finite() {
+        return Err(invalid(path, format!("must be a finite number, got {v}")));
+    }
+    if v <= 0.0 {
+        return Err(invalid(path, format!("must be > 0, got {v}")));
+    }
+    Ok(v)
+}
+
+/// Check that a parameter is finite and not negative.
+pub fn check_nonnegative(path: &str, v: f64) -> Result<f64, ScenarioError> {
+    if !v.is_finite() {
+        return Err(invalid(path, format!("must be a finite number, got {v}")));
+    }
+    if v < 0.0 {
+        return Err(invalid(path, format!("must be >= 0, got {v}")));
+    }
+    Ok(v)
+}
+
+/// Check that a parameter is finite.
+pub fn check_finite(path: &str, v: f64) -> Result<f64, ScenarioError> {
+    if !v.is_finite() {
+        return Err(invalid(path, format!("must be a finite number, got {v}")));
+    }
+    Ok(v)
+}

@@ -1,0 +1,216 @@
+//! One-step integrators with located, direction-aware events.
+//!
+//! The integrators only step and report *why* they stopped (the time bound or the first
+//! located guard crossing); what an event means is decided by the caller, as in diffsol's
+//! bouncing-ball example. One-step methods are used on purpose: every mode switch of the
+//! hybrid plant is a jump of the right-hand side, and a one-step method has no history to
+//! discard there.
+//!
+//! Event location: after every accepted step the guards are evaluated at the step end and at
+//! [`GUARD_SUBSAMPLES`]` - 1` interior points of the step's dense output, so a guard that goes
+//! out and back within one step (a grazing contact of the backlash band) is still seen. The
+//! first bracket with a sign change in the guard's direction is refined by the Illinois
+//! method on the dense output to [`EVENT_TOL`] seconds; when several guards change sign in one
+//! step, the earliest crossing wins and the rest of the step is discarded, so crossings are
+//! handled in time order.
+
+mod dopri5;
+mod events;
+mod rk4;
+
+pub use dopri5::Dopri5;
+pub use events::{crossed, illinois};
+pub use rk4::Rk4;
+
+use crate::error::IntegrationError;
+use nalgebra::SVector;
+
+/// Largest number of continuous states of any plant with its effects.
+pub const NX_MAX: usize = 6;
+/// Largest number of guards a hybrid mode may expose at once.
+pub const NG_MAX: usize = 10;
+/// Number of guard evaluations per accepted step (the last one at the step end).
+pub const GUARD_SUBSAMPLES: usize = 4;
+/// Absolute tolerance of event times (s).
+pub const EVENT_TOL: f64 = 1e-12;
+
+/// Continuous state: stack-allocated and `Copy`. Entries past [`OdeSystem::dim`] stay zero.
+pub type State = SVector<f64, NX_MAX>;
+/// Guard values of one mode.
+pub type Guards = [f64; NG_MAX];
+
+/// A continuous system with zero-crossing functions (guards), valid inside one hybrid mode.
+pub trait OdeSystem {
+    /// Number of states in use.
+    fn dim(&self) -> usize;
+    /// Time derivative of the state.
+    fn rhs(&self, t: f64, x: &State) -> State;
+    /// Number of guards in use.
+    fn nguards(&self) -> usize {
+        0
+    }
+    /// Guard values; guard `i` fires when it crosses zero in [`OdeSystem::direction`]`(i)`.
+    fn guards(&self, _t: f64, _x: &State, _out: &mut Guards) {}
+    /// +1: fires on a rise through zero, -1: on a fall, 0: on either.
+    fn direction(&self, _i: usize) -> i8 {
+        0
+    }
+}
+
+/// Dense output of one accepted step.
+#[derive(Debug, Clone, Copy)]
+pub enum Dense {
+    /// Cubic Hermite interpolant from the end values and slopes (used with RK4).
+    Hermite {
+        /// Step start (s).
+        t0: f64,
+        /// Step length (s).
+        h: f64,
+        /// State at the start.
+        y0: State,
+        /// State at the end.
+        y1: State,
+        /// Derivative at the start.
+        f0: State,
+        /// Derivative at the end.
+        f1: State,
+    },
+    /// Dormand-Prince continuous extension of order 4.
+    Dopri {
+        /// Step start (s).
+        t0: f64,
+        /// Step length (s).
+        h: f64,
+        /// The five coefficient vectors of Hairer's `contd5`.
+        r: [State; 5],
+    },
+}
+
+impl Dense {
+    /// State at time `t` inside the step.
+    pub fn eval(&self, t: f64) -> State {
+        match *self {
+            Dense::Hermite {
+                t0,
+                h,
+                y0,
+                y1,
+                f0,
+                f1,
+            } => {
+                let s = (t - t0) / h;
+                let s2 = s * s;
+                let s3 = s2 * s;
+                let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+                let h10 = s3 - 2.0 * s2 + s;
+                let h01 = -2.0 * s3 + 3.0 * s2;
+                let h11 = s3 - s2;
+                y0 * h00 + f0 * (h10 * h) + y1 * h01 + f1 * (h11 * h)
+            }
+            Dense::Dopri { t0, h, ref r } => {
+                let s = (t - t0) / h;
+                let s1 = 1.0 - s;
+                r[0] + (r[1] + (r[2] + (r[3] + r[4] * s1) * s) * s1) * s
+            }
+        }
+    }
+}
+
+/// Counters of one solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct StepStats {
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected steps (adaptive methods).
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_evals: u64,
+    /// Located events (mode switches and resets).
+    pub events: u64,
+}
+
+/// Why [`Integrator::advance`] returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StopReason {
+    /// The requested end time was reached.
+    Reached,
+    /// Guard `index` crossed zero at the returned time.
+    Guard {
+        /// Index of the guard.
+        index: usize,
+    },
+}
+
+/// Result of one call to [`Integrator::advance`].
+#[derive(Debug, Clone, Copy)]
+pub struct Segment {
+    /// Time reached (s).
+    pub t: f64,
+    /// State at `t`.
+    pub x: State,
+    /// Why the integration stopped.
+    pub reason: StopReason,
+}
+
+/// Memory an integrator carries from one call to the next (the adaptive step size).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Workspace {
+    /// Step size proposed for the next step (s), if any.
+    pub h: Option<f64>,
+}
+
+/// A one-step integrator with event location.
+pub trait Integrator {
+    /// Integrate `sys` from `(t0, x0)` towards `t1`, stopping early at the first located guard
+    /// crossing. `observe(ta, tb, dense)` is called for every accepted step with the part
+    /// `[ta, tb)` of the step that belongs to the solution (truncated at an event).
+    fn advance<S: OdeSystem, O: FnMut(f64, f64, &Dense)>(
+        &self,
+        sys: &S,
+        t0: f64,
+        x0: State,
+        t1: f64,
+        ws: &mut Workspace,
+        stats: &mut StepStats,
+        observe: &mut O,
+    ) -> Result<Segment, IntegrationError>;
+}
+
+/// The integrators a scenario can choose (`[sim] integrator`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IntegratorModel {
+    /// Fixed-step classical Runge-Kutta.
+    Rk4(Rk4),
+    /// Adaptive Dormand-Prince 5(4).
+    Dopri5(Dopri5),
+}
+
+impl Integrator for IntegratorModel {
+    fn advance<S: OdeSystem, O: FnMut(f64, f64, &Dense)>(
+        &self,
+        sys: &S,
+        t0: f64,
+        x0: State,
+        t1: f64,
+        ws: &mut Workspace,
+        stats: &mut StepStats,
+        observe: &mut O,
+    ) -> Result<Segment, IntegrationError> {
+        match self {
+            IntegratorModel::Rk4(i) => i.advance(sys, t0, x0, t1, ws, stats, observe),
+            IntegratorModel::Dopri5(i) => i.advance(sys, t0, x0, t1, ws, stats, observe),
+        }
+    }
+}
+
+/// Check that the first `n` entries of a state are finite.
+pub(crate) fn check_finite(t: f64, x: &State, n: usize) -> Result<(), IntegrationError> {
+    if x.iter().take(n).all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(IntegrationError::NonFinite {
+            t,
+            state: x.iter().take(n).copied().collect(),
+        })
+    }
+}

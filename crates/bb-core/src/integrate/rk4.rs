@@ -1,0 +1,96 @@
+//! Fixed-step classical Runge-Kutta with events located on a cubic Hermite interpolant.
+
+use super::events::find_event;
+use super::{
+    check_finite, Dense, Guards, Integrator, OdeSystem, Segment, State, StepStats, StopReason,
+    Workspace, NG_MAX,
+};
+use crate::error::IntegrationError;
+
+/// Classical fourth-order Runge-Kutta with a fixed step.
+///
+/// A guard crossing inside a step is located on the cubic Hermite interpolant of the step;
+/// the state at the event is then recomputed by one RK4 step of the exact length from the
+/// step start, so that the solution stays fourth-order accurate across mode switches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rk4 {
+    /// Step length in s (`[sim] dt`, no default).
+    pub dt: f64,
+}
+
+#[inline]
+fn rk4_step<S: OdeSystem>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> State {
+    let k2 = sys.rhs(t + 0.5 * h, &(x + k1 * (0.5 * h)));
+    let k3 = sys.rhs(t + 0.5 * h, &(x + k2 * (0.5 * h)));
+    let k4 = sys.rhs(t + h, &(x + k3 * h));
+    x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
+}
+
+impl Integrator for Rk4 {
+    fn advance<S: OdeSystem, O: FnMut(f64, f64, &Dense)>(
+        &self,
+        sys: &S,
+        t0: f64,
+        x0: State,
+        t1: f64,
+        _ws: &mut Workspace,
+        stats: &mut StepStats,
+        observe: &mut O,
+    ) -> Result<Segment, IntegrationError> {
+        let n = sys.dim();
+        let mut t = t0;
+        let mut x = x0;
+        let mut f0 = sys.rhs(t, &x);
+        stats.rhs_evals += 1;
+        let mut ga: Guards = [0.0; NG_MAX];
+        sys.guards(t, &x, &mut ga);
+        let mut gb: Guards = [0.0; NG_MAX];
+        while t < t1 {
+            let mut h = self.dt;
+            let last = t + h >= t1 - 1e-9 * self.dt;
+            if last {
+                h = t1 - t;
+            }
+            let y1 = rk4_step(sys, t, &x, &f0, h);
+            let tn = if last { t1 } else { t + h };
+            check_finite(tn, &y1, n)?;
+            let f1 = sys.rhs(tn, &y1);
+            stats.rhs_evals += 4;
+            stats.steps += 1;
+            let dense = Dense::Hermite {
+                t0: t,
+                h,
+                y0: x,
+                y1,
+                f0,
+                f1,
+            };
+            if let Some(ev) = find_event(sys, &dense, t, tn, &y1, &ga, &mut gb) {
+                // Recompute the state at the event with an RK4 step of the exact length.
+                let he = ev.t - t;
+                let xe = if he > 0.0 {
+                    rk4_step(sys, t, &x, &f0, he)
+                } else {
+                    x
+                };
+                stats.rhs_evals += 3;
+                observe(t, ev.t, &dense);
+                return Ok(Segment {
+                    t: ev.t,
+                    x: xe,
+                    reason: StopReason::Guard { index: ev.index },
+                });
+            }
+            observe(t, tn, &dense);
+            t = tn;
+            x = y1;
+            f0 = f1;
+            ga = gb;
+        }
+        Ok(Segment {
+            t: t1,
+            x,
+            reason: StopReason::Reached,
+        })
+    }
+}

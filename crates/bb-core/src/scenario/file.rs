@@ -1,0 +1,338 @@
+//! Raw serde types of the scenario file (FORMATS.md section 3). Keys are spelled exactly as
+//! in FORMATS.md; every struct rejects unknown keys. Units and defaults are in the docs;
+//! the defaults are filled and ranges checked by [`super::resolve`].
+
+use serde::{Deserialize, Serialize};
+
+/// A whole scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// `[plant]`.
+    pub plant: PlantSpec,
+    /// `[[effect]]`, zero or more.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub effect: Vec<EffectSpec>,
+    /// `[controller]` (omit for an open-loop run with `[input]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerSpec>,
+    /// `[input]`: open-loop input signal with its `sample_time` (ZOH).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input: Option<SignalSpec>,
+    /// `[reference]`: the set-point of x (default: constant 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<SignalSpec>,
+    /// `[initial]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial: Option<InitialSpec>,
+    /// `[sim]`.
+    pub sim: SimSpec,
+    /// `[sensors]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorsSpec>,
+    /// `[analysis]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub analysis: Option<AnalysisSpec>,
+}
+
+/// `[plant]`: the family in `model` and its parameters (SI units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "snake_case")]
+pub enum PlantSpec {
+    /// He Zhen et al. 2007 torque-driven beam.
+    He2007(He2007Spec),
+    /// Beam angle as the input.
+    BeamAngle(BeamAngleSpec),
+}
+
+/// `model = "he2007"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct He2007Spec {
+    /// `"nonlinear"` (default) or `"linear"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub equations: Option<String>,
+    /// Ball mass (kg).
+    pub m: f64,
+    /// Ball radius (m).
+    pub r: f64,
+    /// Ball moment of inertia (kg m^2).
+    #[serde(rename = "Ib")]
+    pub ib: f64,
+    /// Beam moment of inertia (kg m^2).
+    #[serde(rename = "Iw")]
+    pub iw: f64,
+    /// Gravity (m/s^2), default 9.81.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g: Option<f64>,
+    /// Input gain b (torque per controller unit), default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_gain: Option<f64>,
+    /// Beam-side inertia (kg m^2), default Iw + Ib.
+    #[serde(rename = "J", default, skip_serializing_if = "Option::is_none")]
+    pub j: Option<f64>,
+    /// Half-length of the beam (m), default 0.4.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_limit: Option<f64>,
+}
+
+/// `model = "beam_angle"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamAngleSpec {
+    /// Gravity (m/s^2), default 9.81.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g: Option<f64>,
+    /// Ib / (m r^2), default 0.4.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia_ratio: Option<f64>,
+    /// Ball mass (kg): needed only by force effects.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub m: Option<f64>,
+    /// Half-length of the track (m), default unbounded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_limit: Option<f64>,
+}
+
+/// `[[effect]]`: one entry of the catalogue.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EffectSpec {
+    /// Rolling resistance on the ball, F_ball += c xd.
+    ViscousBall {
+        /// N s/m.
+        c: f64,
+    },
+    /// Dry friction on the ball with sticking.
+    CoulombBall {
+        /// N.
+        f: f64,
+    },
+    /// Viscous friction of the beam drive, T_beam += b ad.
+    ViscousBeam {
+        /// N m s.
+        b: f64,
+    },
+    /// Dry friction in the beam drive, stick-slip.
+    CoulombBeam {
+        /// N m.
+        tc: f64,
+    },
+    /// The ball sees theta + alpha0.
+    AngleOffset {
+        /// rad.
+        alpha0: f64,
+    },
+    /// Multiplies the ball's rotational inertia.
+    RollingInertia {
+        /// Dimensionless.
+        ratio: f64,
+    },
+    /// Play of half-width a1 between alpha and theta.
+    Backlash {
+        /// rad.
+        a1: f64,
+    },
+    /// He Zhen eqs. 6-9.
+    BacklashDeadzone {
+        /// rad.
+        a1: f64,
+        /// rad.
+        a2: f64,
+        /// rad.
+        dalpha: f64,
+        /// rad/s.
+        dalphadot: f64,
+    },
+    /// The plant receives the input delayed by `delay`.
+    InputDelay {
+        /// s.
+        delay: f64,
+    },
+    /// First-order lag between the commanded and the applied input.
+    ActuatorLag {
+        /// s.
+        tau: f64,
+    },
+    /// The applied input is clipped to [-limit, limit].
+    Saturation {
+        /// Input units.
+        limit: f64,
+    },
+    /// Measured x = scale x + offset.
+    BallSensor {
+        /// m (default 0).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        offset: Option<f64>,
+        /// Dimensionless (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        scale: Option<f64>,
+    },
+    /// Measured alpha = scale alpha.
+    AngleSensor {
+        /// Dimensionless.
+        scale: f64,
+    },
+}
+
+/// A pole: a real number or a `[re, im]` pair (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum PoleSpec {
+    /// Real pole.
+    Real(f64),
+    /// Complex pole `[re, im]`.
+    Complex([f64; 2]),
+}
+
+/// `[controller]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControllerSpec {
+    /// Discrete state feedback u = -K (s - s_ref).
+    StateFeedback {
+        /// Gain row, one entry per plant state.
+        #[serde(rename = "K", default, skip_serializing_if = "Option::is_none")]
+        k: Option<Vec<f64>>,
+        /// Continuous poles (rad/s), mapped by z = exp(s Ts).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        poles: Option<Vec<PoleSpec>>,
+        /// Sample time (s).
+        sample_time: f64,
+        /// `"none"` (default) or `"gravity"`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        feedforward: Option<String>,
+        /// `"state"` (default), `"tachometer"` or `"first_difference"`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        velocity_source: Option<String>,
+    },
+}
+
+/// A signal (`[reference]` or `[input]`), tagged by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SignalSpec {
+    /// Constant.
+    Constant {
+        /// Value.
+        value: f64,
+        /// Sample time of an open-loop `[input]` (s).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sample_time: Option<f64>,
+    },
+    /// Square wave starting with +amplitude.
+    Square {
+        /// Amplitude.
+        amplitude: f64,
+        /// Period (s).
+        period: f64,
+        /// Sample time of an open-loop `[input]` (s).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sample_time: Option<f64>,
+    },
+    /// Steps: `values[i]` from `times[i]` on, 0 before.
+    Steps {
+        /// Switch times (s).
+        times: Vec<f64>,
+        /// Values.
+        values: Vec<f64>,
+        /// Sample time of an open-loop `[input]` (s).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sample_time: Option<f64>,
+    },
+    /// Sine wave.
+    Sine {
+        /// Amplitude.
+        amplitude: f64,
+        /// rad/s.
+        frequency_rad_s: f64,
+        /// Sample time of an open-loop `[input]` (s).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sample_time: Option<f64>,
+    },
+    /// CSV file with columns t and value, held between rows.
+    File {
+        /// Path, relative to the scenario file.
+        path: String,
+        /// Sample time of an open-loop `[input]` (s).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sample_time: Option<f64>,
+    },
+}
+
+/// `[initial]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSpec {
+    /// Initial state in the family's state order (default zeros).
+    pub state: Vec<f64>,
+}
+
+/// `[sim]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSpec {
+    /// End time (s).
+    pub t_end: f64,
+    /// `"dopri5"` (default) or `"rk4"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<String>,
+    /// RK4 step (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// dopri5 relative tolerance (default 1e-8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    /// dopri5 absolute tolerance (default 1e-10).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+    /// dopri5 largest step (s), default unlimited.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub h_max: Option<f64>,
+    /// Logging interval (s), default the controller's sample time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log_dt: Option<f64>,
+    /// Events allowed within one sample before the run fails as chattering (default 1000).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_events_per_sample: Option<usize>,
+}
+
+/// `[sensors]`: quantisation and noise of the measured outputs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorsSpec {
+    /// Quantum of x (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_quantum: Option<f64>,
+    /// Quantum of alpha (rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_quantum: Option<f64>,
+    /// Standard deviation of x noise (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_noise_std: Option<f64>,
+    /// Standard deviation of alpha noise (rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_noise_std: Option<f64>,
+    /// Seed of the noise (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+}
+
+/// `[analysis]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnalysisSpec {
+    /// `limit_cycle = { signal = "alpha", window = [t0, t1] }`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit_cycle: Option<LimitCycleSpec>,
+}
+
+/// What to measure as a limit cycle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitCycleSpec {
+    /// State name (`alpha`, `x`, ...).
+    pub signal: String,
+    /// Time window `[t0, t1]` (s).
+    pub window: [f64; 2],
+}

@@ -1,0 +1,739 @@
+//! Raw scenario file -> validated [`Scenario`]: defaults filled, ranges checked, controllers
+//! designed. Every error names the field path and the offending value.
+
+use super::file::*;
+use crate::controller::{
+    ackermann, c2d, closed_loop_poles_s, ControllerModel, Feedforward, StateFeedback,
+    VelocitySource,
+};
+use crate::error::{check_finite, check_nonnegative, check_positive, invalid, Error, Result};
+use crate::integrate::{Dopri5, IntegratorModel, Rk4, State, NX_MAX};
+use crate::plant::{BeamAngle, Equations, He2007, PlantModel};
+use crate::rig::{Band, Effects, Rig};
+use crate::signal::Signal;
+use num_complex::Complex64;
+use std::path::{Path, PathBuf};
+
+/// Integration and logging options (`[sim]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimOptions {
+    /// End time (s).
+    pub t_end: f64,
+    /// The integrator with its settings.
+    pub integrator: IntegratorModel,
+    /// Logging interval (s).
+    pub log_dt: f64,
+    /// Chattering limit: events allowed within one sample.
+    pub max_events_per_sample: usize,
+}
+
+/// Quantisation and noise of the measured positions (`[sensors]`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sensors {
+    /// Quantum of x (m), 0 for none.
+    pub x_quantum: f64,
+    /// Quantum of alpha (rad), 0 for none.
+    pub alpha_quantum: f64,
+    /// Noise standard deviation of x (m).
+    pub x_noise_std: f64,
+    /// Noise standard deviation of alpha (rad).
+    pub alpha_noise_std: f64,
+    /// Seed of the noise stream.
+    pub seed: u64,
+}
+
+/// What the controller design resolved to, for the run summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerInfo {
+    /// `kind` of the controller.
+    pub kind: String,
+    /// Gain row.
+    pub k: Vec<f64>,
+    /// Closed-loop poles of the nominal linear sampled-data loop (s-plane, rad/s).
+    pub closed_loop_poles_s: Vec<Complex64>,
+    /// The design poles, when the gain was designed (rad/s).
+    pub design_poles_s: Option<Vec<Complex64>>,
+    /// Sample time (s).
+    pub sample_time: f64,
+}
+
+/// `[analysis] limit_cycle`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitCycleOptions {
+    /// Signal name.
+    pub signal: String,
+    /// Index of the signal in the state.
+    pub index: usize,
+    /// Window (s).
+    pub window: [f64; 2],
+}
+
+/// A validated scenario, ready to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// The file as parsed (for round trips and overrides).
+    pub file: ScenarioFile,
+    /// Name of the source (file name or `<string>`).
+    pub name: String,
+    /// The plant with its effects.
+    pub rig: Rig,
+    /// Closed-loop controller, if any.
+    pub controller: Option<ControllerModel>,
+    /// Resolved controller information.
+    pub controller_info: Option<ControllerInfo>,
+    /// Open-loop input signal, if any.
+    pub input: Option<Signal>,
+    /// Sample time of the loop (controller or open-loop input), s.
+    pub sample_time: f64,
+    /// Reference of x.
+    pub reference: Signal,
+    /// Initial state.
+    pub initial: State,
+    /// Integration options.
+    pub sim: SimOptions,
+    /// Sensor model.
+    pub sensors: Sensors,
+    /// Limit-cycle analysis, if requested.
+    pub limit_cycle: Option<LimitCycleOptions>,
+}
+
+fn opt_pos(path: &str, v: Option<f64>, default: f64) -> Result<f64> {
+    match v {
+        Some(v) => Ok(check_positive(path, v)?),
+        None => Ok(default),
+    }
+}
+
+fn resolve_plant(p: &PlantSpec) -> Result<PlantModel> {
+    Ok(match p {
+        PlantSpec::He2007(s) => {
+            let m = check_positive("plant.m", s.m)?;
+            let r = check_positive("plant.r", s.r)?;
+            let ib = check_positive("plant.Ib", s.ib)?;
+            let iw = check_positive("plant.Iw", s.iw)?;
+            let g = opt_pos("plant.g", s.g, 9.81)?;
+            let b = match s.input_gain {
+                Some(b) => {
+                    check_finite("plant.input_gain", b)?;
+                    if b == 0.0 {
+                        return Err(invalid("plant.input_gain", "must be non-zero, got 0").into());
+                    }
+                    b
+                }
+                None => 1.0,
+            };
+            let j = opt_pos("plant.J", s.j, iw + ib)?;
+            let x_limit = opt_pos("plant.x_limit", s.x_limit, 0.4)?;
+            let equations = match s.equations.as_deref() {
+                None | Some("nonlinear") => Equations::Nonlinear,
+                Some("linear") => Equations::Linear,
+                Some(o) => {
+                    return Err(invalid(
+                        "plant.equations",
+                        format!("must be \"nonlinear\" or \"linear\", got \"{o}\""),
+                    )
+                    .into())
+                }
+            };
+            PlantModel::He2007(He2007 {
+                m,
+                r,
+                ib,
+                iw,
+                g,
+                b,
+                j,
+                equations,
+                x_limit,
+            })
+        }
+        PlantSpec::BeamAngle(s) => {
+            let g = opt_pos("plant.g", s.g, 9.81)?;
+            let inertia_ratio = match s.inertia_ratio {
+                Some(v) => check_nonnegative("plant.inertia_ratio", v)?,
+                None => 0.4,
+            };
+            let m = match s.m {
+                Some(v) => Some(check_positive("plant.m", v)?),
+                None => None,
+            };
+            let x_limit = opt_pos("plant.x_limit", s.x_limit, f64::INFINITY)?;
+            PlantModel::BeamAngle(BeamAngle {
+                g,
+                inertia_ratio,
+                m,
+                x_limit,
+            })
+        }
+    })
+}
+
+fn effect_kind(e: &EffectSpec) -> &'static str {
+    match e {
+        EffectSpec::ViscousBall { .. } => "viscous_ball",
+        EffectSpec::CoulombBall { .. } => "coulomb_ball",
+        EffectSpec::ViscousBeam { .. } => "viscous_beam",
+        EffectSpec::CoulombBeam { .. } => "coulomb_beam",
+        EffectSpec::AngleOffset { .. } => "angle_offset",
+        EffectSpec::RollingInertia { .. } => "rolling_inertia",
+        EffectSpec::Backlash { .. } => "backlash",
+        EffectSpec::BacklashDeadzone { .. } => "backlash_deadzone",
+        EffectSpec::InputDelay { .. } => "input_delay",
+        EffectSpec::ActuatorLag { .. } => "actuator_lag",
+        EffectSpec::Saturation { .. } => "saturation",
+        EffectSpec::BallSensor { .. } => "ball_sensor",
+        EffectSpec::AngleSensor { .. } => "angle_sensor",
+    }
+}
+
+/// Resolve the `[[effect]]` list for a plant.
+pub fn resolve_effects(plant: &PlantModel, list: &[EffectSpec]) -> Result<Effects> {
+    let mut e = Effects::default();
+    let mut seen: Vec<&'static str> = Vec::new();
+    let is_beam_angle = matches!(plant, PlantModel::BeamAngle(_));
+    for (i, spec) in list.iter().enumerate() {
+        let kind = effect_kind(spec);
+        let p = |key: &str| format!("effect.{i}.{key}");
+        let band_kind = matches!(kind, "backlash" | "backlash_deadzone");
+        if seen.contains(&kind) || (band_kind && e.band.is_some()) {
+            return Err(invalid(
+                format!("effect.{i}.kind"),
+                format!("\"{kind}\" conflicts with an earlier effect of the same kind (one band and one of each other kind)"),
+            )
+            .into());
+        }
+        seen.push(kind);
+        match *spec {
+            EffectSpec::ViscousBall { c } => e.viscous_ball = check_nonnegative(&p("c"), c)?,
+            EffectSpec::CoulombBall { f } => e.coulomb_ball = Some(check_nonnegative(&p("f"), f)?),
+            EffectSpec::ViscousBeam { b } => e.viscous_beam = check_nonnegative(&p("b"), b)?,
+            EffectSpec::CoulombBeam { tc } => {
+                e.coulomb_beam = Some(check_nonnegative(&p("tc"), tc)?)
+            }
+            EffectSpec::AngleOffset { alpha0 } => {
+                e.angle_offset = check_finite(&p("alpha0"), alpha0)?
+            }
+            EffectSpec::RollingInertia { ratio } => {
+                e.rolling_inertia = check_positive(&p("ratio"), ratio)?
+            }
+            EffectSpec::Backlash { a1 } => {
+                e.band = Some(Band::Backlash {
+                    a1: check_positive(&p("a1"), a1)?,
+                })
+            }
+            EffectSpec::BacklashDeadzone {
+                a1,
+                a2,
+                dalpha,
+                dalphadot,
+            } => {
+                e.band = Some(Band::BacklashDeadzone {
+                    a1: check_positive(&p("a1"), a1)?,
+                    a2: check_nonnegative(&p("a2"), a2)?,
+                    dalpha: check_nonnegative(&p("dalpha"), dalpha)?,
+                    dalphadot: check_positive(&p("dalphadot"), dalphadot)?,
+                })
+            }
+            EffectSpec::InputDelay { delay } => {
+                e.input_delay = check_nonnegative(&p("delay"), delay)?
+            }
+            EffectSpec::ActuatorLag { tau } => {
+                e.actuator_lag = Some(check_positive(&p("tau"), tau)?)
+            }
+            EffectSpec::Saturation { limit } => {
+                e.saturation = Some(check_positive(&p("limit"), limit)?)
+            }
+            EffectSpec::BallSensor { offset, scale } => {
+                e.ball_sensor_offset = check_finite(&p("offset"), offset.unwrap_or(0.0))?;
+                let s = check_finite(&p("scale"), scale.unwrap_or(1.0))?;
+                if s == 0.0 {
+                    return Err(invalid(p("scale"), "must be non-zero, got 0").into());
+                }
+                e.ball_sensor_scale = s;
+            }
+            EffectSpec::AngleSensor { scale } => {
+                let s = check_finite(&p("scale"), scale)?;
+                if s == 0.0 {
+                    return Err(invalid(p("scale"), "must be non-zero, got 0").into());
+                }
+                e.angle_sensor_scale = s;
+            }
+        }
+        if is_beam_angle {
+            if matches!(kind, "viscous_beam" | "coulomb_beam" | "angle_sensor") {
+                return Err(invalid(
+                    format!("effect.{i}.kind"),
+                    format!("\"{kind}\" does not apply to plant model \"beam_angle\" (the beam angle is the input)"),
+                )
+                .into());
+            }
+            if matches!(kind, "viscous_ball" | "coulomb_ball") {
+                if let PlantModel::BeamAngle(BeamAngle { m: None, .. }) = plant {
+                    return Err(invalid(
+                        format!("effect.{i}.kind"),
+                        format!("\"{kind}\" is a force and needs the ball mass: set plant.m for model \"beam_angle\""),
+                    )
+                    .into());
+                }
+            }
+        }
+    }
+    Ok(e)
+}
+
+fn signal_from_spec(
+    spec: &SignalSpec,
+    path: &str,
+    base: Option<&Path>,
+) -> Result<(Signal, Option<f64>)> {
+    Ok(match spec {
+        SignalSpec::Constant { value, sample_time } => (
+            Signal::Constant(check_finite(&format!("{path}.value"), *value)?),
+            *sample_time,
+        ),
+        SignalSpec::Square {
+            amplitude,
+            period,
+            sample_time,
+        } => (
+            Signal::Square {
+                amplitude: check_finite(&format!("{path}.amplitude"), *amplitude)?,
+                period: check_positive(&format!("{path}.period"), *period)?,
+            },
+            *sample_time,
+        ),
+        SignalSpec::Steps {
+            times,
+            values,
+            sample_time,
+        } => {
+            if times.len() != values.len() {
+                return Err(invalid(
+                    format!("{path}.values"),
+                    format!("has {} entries but times has {}", values.len(), times.len()),
+                )
+                .into());
+            }
+            for (i, t) in times.iter().enumerate() {
+                check_finite(&format!("{path}.times.{i}"), *t)?;
+                if i > 0 && *t <= times[i - 1] {
+                    return Err(invalid(
+                        format!("{path}.times.{i}"),
+                        format!("must be increasing, got {t} after {}", times[i - 1]),
+                    )
+                    .into());
+                }
+            }
+            for (i, v) in values.iter().enumerate() {
+                check_finite(&format!("{path}.values.{i}"), *v)?;
+            }
+            (
+                Signal::Steps {
+                    times: times.clone(),
+                    values: values.clone(),
+                },
+                *sample_time,
+            )
+        }
+        SignalSpec::Sine {
+            amplitude,
+            frequency_rad_s,
+            sample_time,
+        } => (
+            Signal::Sine {
+                amplitude: check_finite(&format!("{path}.amplitude"), *amplitude)?,
+                frequency_rad_s: check_finite(
+                    &format!("{path}.frequency_rad_s"),
+                    *frequency_rad_s,
+                )?,
+            },
+            *sample_time,
+        ),
+        SignalSpec::File {
+            path: fpath,
+            sample_time,
+        } => {
+            let full = match base {
+                Some(b) => b.join(fpath),
+                None => PathBuf::from(fpath),
+            };
+            let (t, v) = crate::data::read_two_columns(&full)?;
+            (Signal::Table { t, v }, *sample_time)
+        }
+    })
+}
+
+impl Scenario {
+    /// Parse and validate a scenario from TOML text. `name` is used in messages; relative
+    /// paths inside the scenario are resolved against `base_dir`.
+    pub fn from_toml_str(text: &str, name: &str, base_dir: Option<&Path>) -> Result<Scenario> {
+        let file: ScenarioFile =
+            toml::from_str(text).map_err(|e| crate::error::ScenarioError::Parse {
+                source_name: name.to_string(),
+                message: e.to_string().trim_end().to_string(),
+            })?;
+        Scenario::from_file(file, name, base_dir)
+    }
+
+    /// Load and validate a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        Scenario::from_toml_str(&text, &name, path.parent())
+    }
+
+    /// The scenario file as TOML text (round trip of [`Scenario::from_toml_str`]).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.file).unwrap_or_default()
+    }
+
+    /// Validate a parsed file.
+    pub fn from_file(file: ScenarioFile, name: &str, base_dir: Option<&Path>) -> Result<Scenario> {
+        let plant = resolve_plant(&file.plant)?;
+        let effects = resolve_effects(&plant, &file.effect)?;
+        let rig = Rig { plant, effects };
+        let nx_plant = plant.nx();
+
+        // Controller or open-loop input.
+        let (controller, controller_info, input, sample_time) =
+            match (&file.controller, &file.input) {
+                (Some(_), Some(_)) => {
+                    return Err(invalid(
+                        "input",
+                        "a scenario has either [controller] or [input], not both",
+                    )
+                    .into())
+                }
+                (None, None) => {
+                    return Err(invalid(
+                        "controller",
+                        "missing: give [controller] or an open-loop [input]",
+                    )
+                    .into())
+                }
+                (Some(c), None) => {
+                    let (ctrl, info) = resolve_controller(c, &rig)?;
+                    let ts = info.sample_time;
+                    (Some(ctrl), Some(info), None, ts)
+                }
+                (None, Some(spec)) => {
+                    let (sig, ts) = signal_from_spec(spec, "input", base_dir)?;
+                    let ts = match ts {
+                        Some(ts) => check_positive("input.sample_time", ts)?,
+                        None => {
+                            return Err(invalid(
+                                "input.sample_time",
+                                "missing: the open-loop input is held over sample_time",
+                            )
+                            .into())
+                        }
+                    };
+                    (None, None, Some(sig), ts)
+                }
+            };
+
+        let reference = match &file.reference {
+            None => Signal::Constant(0.0),
+            Some(spec) => {
+                let (sig, ts) = signal_from_spec(spec, "reference", base_dir)?;
+                if ts.is_some() {
+                    return Err(invalid(
+                        "reference.sample_time",
+                        "not allowed: the reference is read at the controller's sample instants",
+                    )
+                    .into());
+                }
+                sig
+            }
+        };
+
+        let mut initial = State::zeros();
+        if let Some(init) = &file.initial {
+            let n = init.state.len();
+            if n != nx_plant && n != rig.nx() {
+                return Err(invalid(
+                    "initial.state",
+                    format!(
+                        "has {n} entries, the plant has {nx_plant} states ({})",
+                        plant.state_names().join(", ")
+                    ),
+                )
+                .into());
+            }
+            for (i, v) in init.state.iter().enumerate() {
+                initial[i] = check_finite(&format!("initial.state.{i}"), *v)?;
+            }
+            if initial[0].abs() >= plant.x_limit() {
+                return Err(invalid(
+                    "initial.state.0",
+                    format!(
+                        "x = {} is beyond the end of the beam (plant.x_limit = {})",
+                        initial[0],
+                        plant.x_limit()
+                    ),
+                )
+                .into());
+            }
+        }
+        debug_assert!(rig.nx() <= NX_MAX);
+
+        let s = &file.sim;
+        let t_end = check_positive("sim.t_end", s.t_end)?;
+        let integrator = match s.integrator.as_deref() {
+            None | Some("dopri5") => {
+                if s.dt.is_some() {
+                    return Err(invalid("sim.dt", "only used with integrator = \"rk4\"").into());
+                }
+                IntegratorModel::Dopri5(Dopri5 {
+                    rtol: opt_pos("sim.rtol", s.rtol, 1e-8)?,
+                    atol: opt_pos("sim.atol", s.atol, 1e-10)?,
+                    h_max: opt_pos("sim.h_max", s.h_max, f64::INFINITY)?,
+                    ..Dopri5::default()
+                })
+            }
+            Some("rk4") => {
+                let dt = match s.dt {
+                    Some(dt) => check_positive("sim.dt", dt)?,
+                    None => {
+                        return Err(invalid(
+                            "sim.dt",
+                            "missing: integrator = \"rk4\" needs a step dt",
+                        )
+                        .into())
+                    }
+                };
+                if s.rtol.is_some() || s.atol.is_some() || s.h_max.is_some() {
+                    return Err(invalid(
+                        "sim",
+                        "rtol, atol and h_max are only used with integrator = \"dopri5\"",
+                    )
+                    .into());
+                }
+                IntegratorModel::Rk4(Rk4 { dt })
+            }
+            Some(o) => {
+                return Err(invalid(
+                    "sim.integrator",
+                    format!("must be \"dopri5\" or \"rk4\", got \"{o}\""),
+                )
+                .into())
+            }
+        };
+        let log_dt = opt_pos("sim.log_dt", s.log_dt, sample_time)?;
+        let max_events_per_sample = match s.max_events_per_sample {
+            Some(0) => {
+                return Err(invalid("sim.max_events_per_sample", "must be >= 1, got 0").into())
+            }
+            Some(n) => n,
+            None => 1000,
+        };
+        let sim = SimOptions {
+            t_end,
+            integrator,
+            log_dt,
+            max_events_per_sample,
+        };
+
+        let sensors = match &file.sensors {
+            None => Sensors::default(),
+            Some(ss) => Sensors {
+                x_quantum: check_nonnegative("sensors.x_quantum", ss.x_quantum.unwrap_or(0.0))?,
+                alpha_quantum: check_nonnegative(
+                    "sensors.alpha_quantum",
+                    ss.alpha_quantum.unwrap_or(0.0),
+                )?,
+                x_noise_std: check_nonnegative(
+                    "sensors.x_noise_std",
+                    ss.x_noise_std.unwrap_or(0.0),
+                )?,
+                alpha_noise_std: check_nonnegative(
+                    "sensors.alpha_noise_std",
+                    ss.alpha_noise_std.unwrap_or(0.0),
+                )?,
+                seed: ss.seed.unwrap_or(0),
+            },
+        };
+
+        let limit_cycle = match file.analysis.as_ref().and_then(|a| a.limit_cycle.as_ref()) {
+            None => None,
+            Some(lc) => {
+                let names = rig.state_names();
+                let index = names.iter().position(|n| *n == lc.signal).ok_or_else(|| {
+                    invalid(
+                        "analysis.limit_cycle.signal",
+                        format!(
+                            "\"{}\" is not a state of this plant (states: {})",
+                            lc.signal,
+                            names.join(", ")
+                        ),
+                    )
+                })?;
+                let [t0, t1] = lc.window;
+                check_finite("analysis.limit_cycle.window.0", t0)?;
+                check_finite("analysis.limit_cycle.window.1", t1)?;
+                if !(t0 >= 0.0 && t0 < t1 && t1 <= t_end + 1e-9) {
+                    return Err(invalid(
+                        "analysis.limit_cycle.window",
+                        format!(
+                            "must satisfy 0 <= t0 < t1 <= sim.t_end = {t_end}, got [{t0}, {t1}]"
+                        ),
+                    )
+                    .into());
+                }
+                Some(LimitCycleOptions {
+                    signal: lc.signal.clone(),
+                    index,
+                    window: lc.window,
+                })
+            }
+        };
+
+        Ok(Scenario {
+            file,
+            name: name.to_string(),
+            rig,
+            controller,
+            controller_info,
+            input,
+            sample_time,
+            reference,
+            initial,
+            sim,
+            sensors,
+            limit_cycle,
+        })
+    }
+}
+
+fn resolve_controller(c: &ControllerSpec, rig: &Rig) -> Result<(ControllerModel, ControllerInfo)> {
+    match c {
+        ControllerSpec::StateFeedback {
+            k,
+            poles,
+            sample_time,
+            feedforward,
+            velocity_source,
+        } => {
+            let ts = check_positive("controller.sample_time", *sample_time)?;
+            let n = rig.plant.nx();
+            let (a, b) = rig.plant.linear_model(rig.effects.rolling_inertia);
+            let (ad, bd) = c2d(&a, &b, ts);
+            let (gain, design_poles) = match (k, poles) {
+                (Some(_), Some(_)) => {
+                    return Err(
+                        invalid("controller.poles", "give either K or poles, not both").into(),
+                    )
+                }
+                (None, None) => {
+                    return Err(invalid("controller.K", "missing: give K or poles").into())
+                }
+                (Some(k), None) => {
+                    if k.len() != n {
+                        return Err(invalid(
+                            "controller.K",
+                            format!(
+                                "has {} entries, the plant has {n} states ({})",
+                                k.len(),
+                                rig.plant.state_names().join(", ")
+                            ),
+                        )
+                        .into());
+                    }
+                    for (i, v) in k.iter().enumerate() {
+                        check_finite(&format!("controller.K.{i}"), *v)?;
+                    }
+                    (k.clone(), None)
+                }
+                (None, Some(p)) => {
+                    if p.len() != n {
+                        return Err(invalid(
+                            "controller.poles",
+                            format!("has {} poles, the plant has {n} states", p.len()),
+                        )
+                        .into());
+                    }
+                    let mut s = Vec::with_capacity(n);
+                    for (i, pole) in p.iter().enumerate() {
+                        let c = match *pole {
+                            PoleSpec::Real(re) => Complex64::new(re, 0.0),
+                            PoleSpec::Complex([re, im]) => Complex64::new(re, im),
+                        };
+                        if !(c.re.is_finite() && c.im.is_finite()) {
+                            return Err(invalid(
+                                format!("controller.poles.{i}"),
+                                format!("must be finite, got {c}"),
+                            )
+                            .into());
+                        }
+                        s.push(c);
+                    }
+                    let z: Vec<Complex64> = s.iter().map(|si| (si * ts).exp()).collect();
+                    let k = ackermann(&ad, &bd, &z).map_err(|e| match e {
+                        Error::Analysis(a) => {
+                            Error::Scenario(invalid("controller.poles", a.to_string()))
+                        }
+                        other => other,
+                    })?;
+                    (k, Some(s))
+                }
+            };
+            let ff = match feedforward.as_deref() {
+                None | Some("none") => Feedforward::None,
+                Some("gravity") => Feedforward::Gravity,
+                Some(o) => {
+                    return Err(invalid(
+                        "controller.feedforward",
+                        format!("must be \"none\" or \"gravity\", got \"{o}\""),
+                    )
+                    .into())
+                }
+            };
+            let ff_per_m = match (ff, rig.plant.gravity_feedforward(1.0)) {
+                (Feedforward::Gravity, None) => {
+                    return Err(invalid(
+                        "controller.feedforward",
+                        format!("\"gravity\" has no meaning for plant model \"{}\" (no torque holds the ball)", rig.plant.family()),
+                    )
+                    .into())
+                }
+                (Feedforward::Gravity, Some(v)) => v,
+                (Feedforward::None, _) => 0.0,
+            };
+            let vs = match velocity_source.as_deref() {
+                None | Some("state") => VelocitySource::State,
+                Some("tachometer") => VelocitySource::Tachometer,
+                Some("first_difference") => VelocitySource::FirstDifference,
+                Some(o) => return Err(invalid(
+                    "controller.velocity_source",
+                    format!(
+                        "must be \"state\", \"tachometer\" or \"first_difference\", got \"{o}\""
+                    ),
+                )
+                .into()),
+            };
+            let poles_cl = closed_loop_poles_s(&ad, &bd, &gain, ts);
+            let info = ControllerInfo {
+                kind: "state_feedback".into(),
+                k: gain.clone(),
+                closed_loop_poles_s: poles_cl,
+                design_poles_s: design_poles,
+                sample_time: ts,
+            };
+            let sf = StateFeedback::new(
+                gain,
+                ts,
+                ff,
+                vs,
+                ff_per_m,
+                rig.plant.position_velocity_pairs().to_vec(),
+            );
+            Ok((ControllerModel::StateFeedback(sf), info))
+        }
+    }
+}

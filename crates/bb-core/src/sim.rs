@@ -1,0 +1,316 @@
+//! The sampled-data loop: continuous hybrid plant, discrete controller, zero-order hold.
+//!
+//! At each sample instant `t_k = k Ts` the outputs are measured (sensor effects, noise and
+//! quantisation), the controller (or the open-loop input) computes `u_k`, and `u_k` is held.
+//! The plant receives it after `input_delay`, i.e. the held value switches at `t_k + delay`:
+//! those instants are segment boundaries, so the delay is exact for any value. Between
+//! boundaries the integrator advances the rig frozen in its current mode; at a located guard
+//! crossing the loop applies the transition and the state reset, records the event, and
+//! continues from the event time. The loop only records; the meaning of every event lives in
+//! [`crate::rig::Rig`].
+
+use crate::controller::{Controller, Measurement};
+use crate::error::{IntegrationError, Result};
+use crate::integrate::{Dense, Integrator, State, StepStats, StopReason, Workspace};
+use crate::rig::{ModeSystem, Modes};
+use crate::scenario::Scenario;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use std::collections::VecDeque;
+
+/// One located event (mode switch).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EventRecord {
+    /// Time (s).
+    pub t: f64,
+    /// Name of the guard or transition.
+    pub guard: &'static str,
+    /// Mode code before ([`Modes::code`]).
+    pub from: u8,
+    /// Mode code after.
+    pub to: u8,
+}
+
+/// Result of a simulation. Signals are indexed (signal, time), as in python-control.
+#[derive(Debug, Clone, Default)]
+pub struct SimResponse {
+    /// Names of the states.
+    pub state_names: Vec<&'static str>,
+    /// Log times (s), every `log_dt`.
+    pub time: Vec<f64>,
+    /// States at the log times, one vector per state.
+    pub states: Vec<Vec<f64>>,
+    /// Controller output held at the log times.
+    pub inputs: Vec<f64>,
+    /// Input reaching the plant (after delay; before saturation and lag).
+    pub applied: Vec<f64>,
+    /// Reference of x at the log times.
+    pub reference: Vec<f64>,
+    /// Angle seen by the ball (rad).
+    pub theta: Vec<f64>,
+    /// Mode codes ([`Modes::code`]).
+    pub modes: Vec<u8>,
+    /// Every event in time order.
+    pub events: Vec<EventRecord>,
+    /// Integrator counters.
+    pub stats: StepStats,
+    /// State at `t_end`.
+    pub final_state: Vec<f64>,
+    /// Sample instants (s).
+    pub sample_time: Vec<f64>,
+    /// Measured positions at the sample instants (one vector per measured position, in the
+    /// plant's position order: x, then alpha for he2007).
+    pub measured: Vec<Vec<f64>>,
+    /// Controller output computed at each sample instant.
+    pub commanded: Vec<f64>,
+}
+
+impl SimResponse {
+    /// A state's log by name.
+    pub fn state(&self, name: &str) -> Option<&[f64]> {
+        self.state_names
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| self.states[i].as_slice())
+    }
+}
+
+struct Logger {
+    log_dt: f64,
+    next: u64,
+    nx: usize,
+    out: SimResponse,
+}
+
+struct RowCtx<'a> {
+    sc: &'a Scenario,
+    modes: Modes,
+    u_cmd: f64,
+    u_in: f64,
+    r: f64,
+}
+
+impl Logger {
+    const TOL: f64 = 1e-9;
+
+    fn next_t(&self) -> f64 {
+        self.next as f64 * self.log_dt
+    }
+
+    fn push(&mut self, t: f64, x: &State, c: &RowCtx) {
+        self.out.time.push(t);
+        for i in 0..self.nx {
+            self.out.states[i].push(x[i]);
+        }
+        self.out.inputs.push(c.u_cmd);
+        self.out.applied.push(c.u_in);
+        self.out.reference.push(c.r);
+        self.out.theta.push(c.sc.rig.theta(&c.modes, x, c.u_in));
+        self.out.modes.push(c.modes.code());
+        self.next += 1;
+    }
+
+    /// Emit the log points of `[ta, tb)` from a step's dense output.
+    fn span(&mut self, ta: f64, tb: f64, dense: &Dense, c: &RowCtx) {
+        loop {
+            let t = self.next_t();
+            if t >= tb - Self::TOL {
+                break;
+            }
+            let x = dense.eval(t.clamp(ta, tb));
+            self.push(t, &x, c);
+        }
+    }
+}
+
+/// Measure the outputs: sensor effects, then noise, then quantisation, on the positions;
+/// tachometer rates through the sensor scale.
+fn measure(sc: &Scenario, x: &State, rng: &mut Option<ChaCha8Rng>) -> State {
+    let e = &sc.rig.effects;
+    let s = &sc.sensors;
+    let mut y = *x;
+    let pairs = sc.rig.plant.position_velocity_pairs();
+    for (j, &(p, v)) in pairs.iter().enumerate() {
+        let (scale, offset, std, q) = if j == 0 {
+            (
+                e.ball_sensor_scale,
+                e.ball_sensor_offset,
+                s.x_noise_std,
+                s.x_quantum,
+            )
+        } else {
+            (
+                e.angle_sensor_scale,
+                0.0,
+                s.alpha_noise_std,
+                s.alpha_quantum,
+            )
+        };
+        let mut val = scale * x[p] + offset;
+        if std > 0.0 {
+            if let Some(r) = rng.as_mut() {
+                // std > 0 was validated, so the distribution exists.
+                if let Ok(n) = Normal::new(0.0, std) {
+                    val += n.sample(r);
+                }
+            }
+        }
+        if q > 0.0 {
+            val = q * (val / q).round();
+        }
+        y[p] = val;
+        y[v] = scale * x[v];
+    }
+    y
+}
+
+/// Simulate a scenario from `t = 0` to `sim.t_end`.
+pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
+    let rig = &sc.rig;
+    let nx = rig.nx();
+    let ts = sc.sample_time;
+    let opts = &sc.sim;
+    let t_end = opts.t_end;
+    let delay = rig.effects.input_delay;
+    let mut controller = sc.controller.clone();
+    if let Some(c) = controller.as_mut() {
+        c.reset();
+    }
+    let mut rng = if sc.sensors.x_noise_std > 0.0 || sc.sensors.alpha_noise_std > 0.0 {
+        Some(ChaCha8Rng::seed_from_u64(sc.sensors.seed))
+    } else {
+        None
+    };
+
+    let mut x = sc.initial;
+    let mut u_in = 0.0; // input at the plant before the first delayed command arrives
+    let mut modes = rig.initial_modes(&x, u_in);
+    let npairs = rig.plant.position_velocity_pairs().len();
+    let mut log = Logger {
+        log_dt: opts.log_dt,
+        next: 0,
+        nx,
+        out: SimResponse {
+            state_names: rig.state_names(),
+            states: vec![Vec::new(); nx],
+            measured: vec![Vec::new(); npairs],
+            ..SimResponse::default()
+        },
+    };
+    let mut stats = StepStats::default();
+    let mut ws = Workspace::default();
+    let mut queue: VecDeque<(f64, f64)> = VecDeque::new();
+    let mut events: Vec<EventRecord> = Vec::new();
+    let n_samples = ((t_end / ts) - 1e-9).ceil().max(1.0) as u64;
+
+    for k in 0..n_samples {
+        let tk = k as f64 * ts;
+        let tk1 = ((k + 1) as f64 * ts).min(t_end);
+        let r = sc.reference.value(tk);
+        let y = measure(sc, &x, &mut rng);
+        let u_cmd = match (controller.as_mut(), &sc.input) {
+            (Some(c), _) => c.update(tk, &Measurement { y, truth: x }, r),
+            (None, Some(sig)) => sig.value(tk),
+            (None, None) => 0.0,
+        };
+        log.out.sample_time.push(tk);
+        for (j, &(p, _)) in rig.plant.position_velocity_pairs().iter().enumerate() {
+            log.out.measured[j].push(y[p]);
+        }
+        log.out.commanded.push(u_cmd);
+        queue.push_back((tk + delay, u_cmd));
+
+        let mut t = tk;
+        let mut n_events = 0usize;
+        loop {
+            while let Some(&(ts_switch, u)) = queue.front() {
+                if ts_switch <= t + 1e-12 {
+                    u_in = u;
+                    queue.pop_front();
+                } else {
+                    break;
+                }
+            }
+            rig.refresh(&mut modes, &mut x, u_in, &mut |name, from, to| {
+                events.push(EventRecord {
+                    t,
+                    guard: name,
+                    from: from.code(),
+                    to: to.code(),
+                });
+                n_events += 1;
+                stats.events += 1;
+            });
+            let t_stop = match queue.front() {
+                Some(&(tsw, _)) if tsw < tk1 => tsw,
+                _ => tk1,
+            };
+            let sys = ModeSystem::new(rig, modes, u_in);
+            let ctx = RowCtx {
+                sc,
+                modes,
+                u_cmd,
+                u_in,
+                r,
+            };
+            let seg = opts.integrator.advance(
+                &sys,
+                t,
+                x,
+                t_stop,
+                &mut ws,
+                &mut stats,
+                &mut |ta, tb, d| log.span(ta, tb, d, &ctx),
+            )?;
+            t = seg.t;
+            x = seg.x;
+            match seg.reason {
+                StopReason::Reached => {
+                    if t_stop >= tk1 {
+                        break;
+                    }
+                }
+                StopReason::Guard { index } => {
+                    let kind = sys.kind(index);
+                    let from = modes;
+                    rig.on_guard(kind, t, &mut modes, &mut x, u_in)?;
+                    events.push(EventRecord {
+                        t,
+                        guard: kind.name(),
+                        from: from.code(),
+                        to: modes.code(),
+                    });
+                    stats.events += 1;
+                    n_events += 1;
+                    if n_events > opts.max_events_per_sample {
+                        return Err(IntegrationError::EventChattering {
+                            t,
+                            t_sample_end: tk1,
+                            guard: kind.name().to_string(),
+                            max: opts.max_events_per_sample,
+                        }
+                        .into());
+                    }
+                }
+            }
+        }
+    }
+    // The log point at t_end, if it lies on the log grid.
+    let ctx = RowCtx {
+        sc,
+        modes,
+        u_cmd: log.out.commanded.last().copied().unwrap_or(0.0),
+        u_in,
+        r: sc.reference.value(t_end),
+    };
+    while log.next_t() <= t_end + Logger::TOL {
+        let t = log.next_t();
+        log.push(t, &x, &ctx);
+    }
+    let mut out = log.out;
+    out.events = events;
+    out.stats = stats;
+    out.final_state = x.iter().take(nx).copied().collect();
+    Ok(out)
+}
