@@ -19,11 +19,14 @@ pub struct Args {
     /// Plot of the run (SVG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Override a parameter by dotted path, e.g. `--set effect.0.a2=0.0063` (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
 }
 
 /// Run the scenario; outputs are written only once everything has been computed.
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    let sc = super::load_scenario(&a.scenario)?;
+    let sc = super::apply_overrides(super::load_scenario(&a.scenario)?, &a.set)?;
     let res = bb_core::sim::simulate(&sc)?;
     let summary = bb_core::analysis::summarize(&sc, &res);
     let summary_json = serde_json::to_string_pretty(&summary)?;

@@ -65,6 +65,11 @@ pub fn illinois<F: FnMut(f64) -> f64>(
     (a, b)
 }
 
+/// Guard values this close to zero at a step start count as "on the boundary".
+const ZERO_START: f64 = 1e-13;
+/// Where in the step the starting sign of such a guard is probed (fraction of the step).
+const PROBE: f64 = 1e-6;
+
 /// Result of an event search in one accepted step.
 pub(crate) struct Found {
     pub index: usize,
@@ -90,6 +95,20 @@ pub(crate) fn find_event<S: OdeSystem>(
     }
     let mut t_prev = ta;
     let mut g_prev = *ga;
+    // A guard that starts on zero (the mode was entered on its own boundary, or a state was
+    // reset onto it, as a bouncing ball on the ground) takes its starting sign from a probe
+    // just after the start, so a crossing later in the same step is not mistaken for "no
+    // change" (zero -> negative) and a departure is not mistaken for a crossing.
+    if (0..ng).any(|i| g_prev[i].abs() <= ZERO_START) {
+        let tp = ta + PROBE * (tb - ta);
+        let mut gp = [0.0; NG_MAX];
+        sys.guards(tp, &dense.eval(tp), &mut gp);
+        for i in 0..ng {
+            if g_prev[i].abs() <= ZERO_START {
+                g_prev[i] = gp[i];
+            }
+        }
+    }
     for j in 1..=GUARD_SUBSAMPLES {
         let (tj, xj) = if j == GUARD_SUBSAMPLES {
             (tb, *xb)

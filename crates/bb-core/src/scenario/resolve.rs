@@ -388,6 +388,32 @@ impl Scenario {
         Scenario::from_toml_str(&text, &name, path.parent())
     }
 
+    /// A copy with parameters replaced by dotted path (`effect.0.a2`, `plant.m`,
+    /// `controller.K.0`), validated again exactly like a file, so an override can never
+    /// bypass a range check. A missing key of a table is added; array indices must exist.
+    pub fn with_overrides(&self, overrides: &[(&str, toml::Value)]) -> Result<Scenario> {
+        let mut root =
+            toml::Value::try_from(&self.file).map_err(|e| crate::error::ScenarioError::Parse {
+                source_name: self.name.clone(),
+                message: e.to_string(),
+            })?;
+        for (path, value) in overrides {
+            set_path(&mut root, path, value.clone())?;
+        }
+        let file: ScenarioFile =
+            root.try_into()
+                .map_err(|e: toml::de::Error| crate::error::ScenarioError::Parse {
+                    source_name: format!("{} (after overrides)", self.name),
+                    message: e.to_string().trim_end().to_string(),
+                })?;
+        let mut sc = Scenario::from_file(file, &self.name, None)?;
+        // Tables read from files stay as they were resolved (relative paths are not re-read).
+        if sc.input.is_none() {
+            sc.input = self.input.clone();
+        }
+        Ok(sc)
+    }
+
     /// The scenario file as TOML text (round trip of [`Scenario::from_toml_str`]).
     pub fn to_toml(&self) -> String {
         toml::to_string(&self.file).unwrap_or_default()
@@ -709,13 +735,15 @@ fn resolve_controller(c: &ControllerSpec, rig: &Rig) -> Result<(ControllerModel,
                 None | Some("state") => VelocitySource::State,
                 Some("tachometer") => VelocitySource::Tachometer,
                 Some("first_difference") => VelocitySource::FirstDifference,
-                Some(o) => return Err(invalid(
-                    "controller.velocity_source",
-                    format!(
+                Some(o) => {
+                    return Err(invalid(
+                        "controller.velocity_source",
+                        format!(
                         "must be \"state\", \"tachometer\" or \"first_difference\", got \"{o}\""
                     ),
-                )
-                .into()),
+                    )
+                    .into())
+                }
             };
             let poles_cl = closed_loop_poles_s(&ad, &bd, &gain, ts);
             let info = ControllerInfo {
@@ -736,4 +764,57 @@ fn resolve_controller(c: &ControllerSpec, rig: &Rig) -> Result<(ControllerModel,
             Ok((ControllerModel::StateFeedback(sf), info))
         }
     }
+}
+
+/// Set `value` at dotted `path` inside a TOML value.
+fn set_path(root: &mut toml::Value, path: &str, value: toml::Value) -> Result<()> {
+    let parts: Vec<&str> = path.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(invalid(
+            path,
+            "not a dotted parameter path (e.g. effect.0.a2, plant.m)",
+        )
+        .into());
+    }
+    let mut cur = root;
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        let here = parts[..=i].join(".");
+        cur = match cur {
+            toml::Value::Table(t) => {
+                if last {
+                    t.insert((*part).to_string(), value);
+                    return Ok(());
+                }
+                match t.get_mut(*part) {
+                    Some(v) => v,
+                    None => {
+                        return Err(invalid(here, "no such table or key in the scenario").into())
+                    }
+                }
+            }
+            toml::Value::Array(a) => {
+                let idx: usize = part.parse().map_err(|_| {
+                    invalid(
+                        here.clone(),
+                        format!("\"{part}\" is not an index into a list"),
+                    )
+                })?;
+                let len = a.len();
+                let slot = a.get_mut(idx).ok_or_else(|| {
+                    invalid(
+                        here.clone(),
+                        format!("index {idx} out of range (the list has {len} entries)"),
+                    )
+                })?;
+                if last {
+                    *slot = value;
+                    return Ok(());
+                }
+                slot
+            }
+            _ => return Err(invalid(here, "is a value, not a table or list").into()),
+        };
+    }
+    Ok(())
 }

@@ -1,0 +1,195 @@
+//! Event location against closed-form event times.
+
+use bb_core::integrate::{
+    Dense, Dopri5, Integrator, IntegratorModel, Rk4, State, StepStats, StopReason, Workspace,
+};
+use bb_core::test_models::{BouncingBall, Relay};
+
+fn noop(_: f64, _: f64, _: &Dense) {}
+
+fn bounce_times(integ: IntegratorModel, n: usize) -> Vec<f64> {
+    let sys = BouncingBall { g: 9.81 };
+    let e = 0.8;
+    let mut x = State::zeros();
+    x[0] = 1.0;
+    let mut t = 0.0;
+    let mut ws = Workspace::default();
+    let mut stats = StepStats::default();
+    let mut out = Vec::new();
+    while out.len() < n {
+        let seg = integ
+            .advance(&sys, t, x, 100.0, &mut ws, &mut stats, &mut noop)
+            .unwrap();
+        assert!(matches!(seg.reason, StopReason::Guard { index: 0 }));
+        t = seg.t;
+        x = seg.x;
+        out.push(t);
+        // Reset: bounce with restitution e from exactly the ground.
+        x[0] = 0.0;
+        x[1] = -e * x[1];
+    }
+    out
+}
+
+#[test]
+fn test_dopri5_bouncing_ball_impact_times() {
+    let exact = BouncingBall { g: 9.81 }.impact_times(1.0, 0.8, 8);
+    let got = bounce_times(
+        IntegratorModel::Dopri5(Dopri5 {
+            rtol: 1e-10,
+            atol: 1e-12,
+            ..Dopri5::default()
+        }),
+        8,
+    );
+    for (g, e) in got.iter().zip(&exact) {
+        assert!((g - e).abs() < 1e-9, "impact at {g} vs exact {e}");
+    }
+}
+
+#[test]
+fn test_rk4_bouncing_ball_impact_times() {
+    // A quadratic trajectory is integrated exactly by RK4 and by its Hermite interpolant.
+    let exact = BouncingBall { g: 9.81 }.impact_times(1.0, 0.8, 8);
+    let got = bounce_times(IntegratorModel::Rk4(Rk4 { dt: 0.01 }), 8);
+    for (g, e) in got.iter().zip(&exact) {
+        assert!((g - e).abs() < 1e-9, "impact at {g} vs exact {e}");
+    }
+}
+
+#[test]
+fn test_dopri5_relay_oscillator_period() {
+    let mut relay = Relay {
+        b: 1.0,
+        h: 0.3,
+        s: 1.0,
+    };
+    let half = relay.half_period();
+    let d = Dopri5 {
+        rtol: 1e-12,
+        atol: 1e-14,
+        ..Dopri5::default()
+    };
+    let mut x = State::zeros();
+    x[0] = -0.3;
+    let mut t = 0.0;
+    let mut ws = Workspace::default();
+    let mut stats = StepStats::default();
+    let mut switches = Vec::new();
+    for _ in 0..10 {
+        let seg = d
+            .advance(&relay, t, x, 1e3, &mut ws, &mut stats, &mut noop)
+            .unwrap();
+        assert!(matches!(seg.reason, StopReason::Guard { .. }));
+        t = seg.t;
+        x = seg.x;
+        switches.push(t);
+        relay.s = -relay.s;
+    }
+    for (k, tk) in switches.iter().enumerate() {
+        let exact = (k + 1) as f64 * half;
+        assert!((tk - exact).abs() < 1e-9, "switch {k}: {tk} vs {exact}");
+    }
+}
+
+/// Two guards crossing within one step are reported in time order.
+struct TwoThresholds;
+impl bb_core::integrate::OdeSystem for TwoThresholds {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&self, _t: f64, _x: &State) -> State {
+        let mut d = State::zeros();
+        d[0] = 1.0;
+        d
+    }
+    fn nguards(&self) -> usize {
+        2
+    }
+    fn guards(&self, _t: f64, x: &State, out: &mut bb_core::integrate::Guards) {
+        out[0] = x[0] - 0.7; // later
+        out[1] = x[0] - 0.3; // earlier
+    }
+    fn direction(&self, _i: usize) -> i8 {
+        1
+    }
+}
+
+#[test]
+fn test_several_crossings_in_one_step_in_time_order() {
+    for integ in [
+        IntegratorModel::Rk4(Rk4 { dt: 10.0 }),
+        IntegratorModel::Dopri5(Dopri5::default()),
+    ] {
+        let mut ws = Workspace::default();
+        let mut stats = StepStats::default();
+        let seg = integ
+            .advance(
+                &TwoThresholds,
+                0.0,
+                State::zeros(),
+                1.0,
+                &mut ws,
+                &mut stats,
+                &mut noop,
+            )
+            .unwrap();
+        assert_eq!(seg.reason, StopReason::Guard { index: 1 });
+        assert!((seg.t - 0.3).abs() < 1e-12, "{}", seg.t);
+        let seg2 = integ
+            .advance(
+                &TwoThresholds,
+                seg.t,
+                seg.x,
+                1.0,
+                &mut ws,
+                &mut stats,
+                &mut noop,
+            )
+            .unwrap();
+        assert_eq!(seg2.reason, StopReason::Guard { index: 0 });
+        assert!((seg2.t - 0.7).abs() < 1e-12, "{}", seg2.t);
+    }
+}
+
+/// A guard that goes out and back inside one large step (grazing) is still found.
+struct Grazing;
+impl bb_core::integrate::OdeSystem for Grazing {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&self, t: f64, _x: &State) -> State {
+        let mut d = State::zeros();
+        d[0] = (t * std::f64::consts::PI).cos() * std::f64::consts::PI;
+        d
+    }
+    fn nguards(&self) -> usize {
+        1
+    }
+    fn guards(&self, _t: f64, x: &State, out: &mut bb_core::integrate::Guards) {
+        out[0] = x[0] - 0.7; // x = sin(pi t) exceeds 0.7 for t in (0.247, 0.753)
+    }
+    fn direction(&self, _i: usize) -> i8 {
+        1
+    }
+}
+
+#[test]
+fn test_grazing_crossing_inside_one_step_is_located() {
+    let mut ws = Workspace::default();
+    let seg = Rk4 { dt: 1.0 }
+        .advance(
+            &Grazing,
+            0.0,
+            State::zeros(),
+            1.0,
+            &mut ws,
+            &mut StepStats::default(),
+            &mut noop,
+        )
+        .unwrap();
+    assert!(matches!(seg.reason, StopReason::Guard { index: 0 }));
+    let exact = 0.7f64.asin() / std::f64::consts::PI;
+    // Located on the step's cubic interpolant: close to, not exactly, the true time.
+    assert!((seg.t - exact).abs() < 0.1, "{} vs {exact}", seg.t);
+}
