@@ -1,0 +1,194 @@
+//! End-to-end tests of the `bb` binary: outputs, exit codes, no partial files.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bb() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_bb"))
+}
+
+fn scenario(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(name)
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn test_run_writes_csv_summary_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, js, svg) = (
+        dir.path().join("t.csv"),
+        dir.path().join("s.json"),
+        dir.path().join("p.svg"),
+    );
+    let out = bb()
+        .arg("run")
+        .arg(scenario("he2007_kd1_backlash.toml"))
+        .args([
+            "--out",
+            csv.to_str().unwrap(),
+            "--summary",
+            js.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&js).unwrap()).unwrap();
+    let w = s["limit_cycle"]["frequency_rad_s"].as_f64().unwrap();
+    assert!((w - 0.975).abs() < 0.01 * 0.975, "{w}");
+    assert_eq!(s["controller"]["K"].as_array().unwrap().len(), 4);
+    assert!(s["stats"]["events"].as_u64().unwrap() > 10);
+    let header = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    assert_eq!(header, "t,x_ref,u,u_applied,x,xd,alpha,ad,theta,mode");
+    let svg_text = std::fs::read_to_string(&svg).unwrap();
+    assert!(svg_text.starts_with("<svg") && svg_text.contains("limit cycle of alpha"));
+}
+
+#[test]
+fn test_square_wave_summary_has_outcomes_per_half_period() {
+    let dir = tempfile::tempdir().unwrap();
+    let js = dir.path().join("s.json");
+    let out = bb()
+        .arg("run")
+        .arg(scenario("he2007_kd1_deadzone_square.toml"))
+        .args([
+            "--set",
+            "effect.0.a2=0.0070",
+            "--summary",
+            js.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&js).unwrap()).unwrap();
+    let seg = s["segments"].as_array().unwrap();
+    assert_eq!(seg.len(), 4);
+    assert_eq!(seg[1]["outcome"], "settled");
+    assert_eq!(seg[1]["t0"], 20.0);
+}
+
+fn assert_fails(args: &[&str], dir: &Path, code: i32, needle: &str) {
+    let out_file = dir.join("must_not_exist.csv");
+    let sum_file = dir.join("must_not_exist.json");
+    let out = bb()
+        .args(args)
+        .args([
+            "--out",
+            out_file.to_str().unwrap(),
+            "--summary",
+            sum_file.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "stderr: {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "stderr does not name `{needle}`: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        !out_file.exists() && !sum_file.exists(),
+        "partial output left behind"
+    );
+    let leftovers: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_none_or(|x| x != "toml"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn test_bad_input_exit_code_2_and_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(scenario("he2007_kd1_backlash.toml")).unwrap();
+    let cases = [
+        (
+            "unknown.toml",
+            good.replace("g = 9.8", "g = 9.8\ngravity = 9.8"),
+            "gravity",
+        ),
+        (
+            "negative.toml",
+            good.replace("m = 0.27", "m = -0.27"),
+            "plant.m: must be > 0, got -0.27",
+        ),
+        (
+            "zero_ts.toml",
+            good.replace("sample_time = 0.05", "sample_time = 0"),
+            "controller.sample_time",
+        ),
+        (
+            "nan.toml",
+            good.replace("a1 = 0.007", "a1 = nan"),
+            "effect.0.a1",
+        ),
+        ("syntax.toml", good.replace("[sim]", "[sim"), "line"),
+    ];
+    for (name, text, needle) in &cases {
+        let p = write(dir.path(), name, text);
+        assert_fails(&["run", p.to_str().unwrap()], dir.path(), 2, needle);
+    }
+    assert_fails(
+        &["run", dir.path().join("missing.toml").to_str().unwrap()],
+        dir.path(),
+        2,
+        "missing.toml",
+    );
+    let p = write(dir.path(), "ok.toml", &good);
+    assert_fails(
+        &["run", p.to_str().unwrap(), "--set", "plant.r=-1"],
+        dir.path(),
+        2,
+        "plant.r",
+    );
+}
+
+#[test]
+fn test_ball_off_the_beam_exit_code_1_names_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(scenario("he2007_kd1_backlash.toml")).unwrap();
+    let text = good.replace(
+        "K = [25.0418, 26.9373, 56.1205, 6.1019]",
+        "K = [-25.0, -26.9, 56.1, 6.1]",
+    );
+    let p = write(dir.path(), "off.toml", &text);
+    assert_fails(
+        &["run", p.to_str().unwrap()],
+        dir.path(),
+        1,
+        "the ball left the beam at t = ",
+    );
+}
+
+#[test]
+fn test_check_prints_resolved_gain() {
+    let out = bb()
+        .arg("check")
+        .arg(scenario("he2007_kd2_backlash.toml"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("37.5558"), "{s}");
+}
