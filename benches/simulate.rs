@@ -20,7 +20,14 @@ fn bench_kd1_backlash(c: &mut Criterion) {
     let base = kd1();
     // Log only at the controller samples, as a sweep or a fit would.
     let log = ("sim.log_dt", toml::Value::Float(0.05));
-    let dopri_8 = with(&base, &[log.clone(), ("sim.rtol", toml::Value::Float(1e-8)), ("sim.atol", toml::Value::Float(1e-10))]);
+    let dopri_8 = with(
+        &base,
+        &[
+            log.clone(),
+            ("sim.rtol", toml::Value::Float(1e-8)),
+            ("sim.atol", toml::Value::Float(1e-10)),
+        ],
+    );
     let dopri_10 = with(&base, &[log.clone()]);
     let mut rk4_file = base.file.clone();
     rk4_file.sim.integrator = Some("rk4".into());
@@ -32,9 +39,15 @@ fn bench_kd1_backlash(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("kd1_backlash_120s");
     g.sample_size(20);
-    g.bench_function("dopri5_rtol1e-8", |b| b.iter(|| simulate(black_box(&dopri_8)).unwrap()));
-    g.bench_function("dopri5_rtol1e-10", |b| b.iter(|| simulate(black_box(&dopri_10)).unwrap()));
-    g.bench_function("rk4_dt0.5ms", |b| b.iter(|| simulate(black_box(&rk4)).unwrap()));
+    g.bench_function("dopri5_rtol1e-8", |b| {
+        b.iter(|| simulate(black_box(&dopri_8)).unwrap())
+    });
+    g.bench_function("dopri5_rtol1e-10", |b| {
+        b.iter(|| simulate(black_box(&dopri_10)).unwrap())
+    });
+    g.bench_function("rk4_dt0.5ms", |b| {
+        b.iter(|| simulate(black_box(&rk4)).unwrap())
+    });
     g.finish();
 }
 

@@ -24,6 +24,8 @@ struct Cli {
 enum Command {
     /// Simulate a scenario; write the trajectory, the summary and a plot.
     Run(commands::run::Args),
+    /// Fit a measured log: residual of the declared model, the effects it lacks, before/after.
+    Fit(commands::fit::Args),
     /// Validate a scenario and print what it resolves to (controller gains, poles, options).
     Check(commands::check::Args),
 }
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => commands::run::run(a),
         Command::Check(a) => commands::check::run(a),
+        Command::Fit(a) => commands::fit::run(a),
     };
     match result {
         Ok(code) => code,

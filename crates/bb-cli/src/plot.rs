@@ -219,3 +219,13 @@ pub fn trajectory_svg(sc: &Scenario, r: &SimResponse, s: &Summary) -> anyhow::Re
     }
     Ok(buf)
 }
+
+/// Plot a fit report: residual of each output before and after, and the autocorrelation of
+/// the residual with its 99 % bounds.
+pub fn fit_svg(
+    data: &bb_core::measured::MeasuredData,
+    report: &serde_json::Value,
+) -> anyhow::Result<String> {
+    let _ = (data, report);
+    anyhow::bail!("fit plots are not available yet")
+}

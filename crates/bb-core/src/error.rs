@@ -16,6 +16,9 @@ pub enum Error {
     /// A controller design or an analysis could not be carried out.
     #[error(transparent)]
     Analysis(#[from] AnalysisError),
+    /// A measured log or its manifest is unusable (bad cell, gap, missing column...).
+    #[error(transparent)]
+    Data(#[from] DataError),
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {
@@ -91,6 +94,24 @@ pub enum ScenarioError {
         /// File name or `<string>`.
         source_name: String,
         /// The parser's message (it names the line, column and key).
+        message: String,
+    },
+}
+
+/// A measured-data log or manifest that cannot be used as given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DataError {
+    /// The problem is located in a file: `file:line, column name: message`.
+    #[error("{file}{}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default(), column.as_ref().map(|c| format!(", column \"{c}\"")).unwrap_or_default())]
+    Invalid {
+        /// The file (manifest or CSV log).
+        file: String,
+        /// 1-based line in the file, where it applies.
+        line: Option<usize>,
+        /// Column name, where it applies.
+        column: Option<String>,
+        /// What is wrong, with the offending value.
         message: String,
     },
 }

@@ -11,8 +11,10 @@
 
 use crate::controller::{Controller, Measurement};
 use crate::error::{IntegrationError, Result};
-use crate::integrate::{Dense, Integrator, State, StepStats, StopReason, Workspace};
-use crate::rig::{ModeSystem, Modes};
+use crate::integrate::{
+    Dense, Integrator, IntegratorModel, State, StepStats, StopReason, Workspace,
+};
+use crate::rig::{ModeSystem, Modes, Rig};
 use crate::scenario::Scenario;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -165,6 +167,108 @@ fn measure(sc: &Scenario, x: &State, rng: &mut Option<ChaCha8Rng>) -> State {
     y
 }
 
+/// Mutable state of the loop carried across sample intervals.
+pub(crate) struct IntervalState<'a> {
+    pub x: &'a mut State,
+    pub modes: &'a mut Modes,
+    /// Input currently reaching the plant (after the delay).
+    pub u_in: &'a mut f64,
+    /// Pending delayed inputs `(switch time, value)`, in time order.
+    pub queue: &'a mut VecDeque<(f64, f64)>,
+    pub ws: &'a mut Workspace,
+    pub stats: &'a mut StepStats,
+}
+
+/// Advance the rig over one sample interval `[tk, tk1)`: apply the delayed input switches
+/// that fall due, refresh the modes, integrate between boundaries, and handle every located
+/// event. `observe(ta, tb, dense, modes, u_in)` sees every accepted piece of solution.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_interval<O, E>(
+    rig: &Rig,
+    integrator: &IntegratorModel,
+    st: IntervalState,
+    tk: f64,
+    tk1: f64,
+    max_events: usize,
+    observe: &mut O,
+    on_event: &mut E,
+) -> Result<()>
+where
+    O: FnMut(f64, f64, &Dense, Modes, f64),
+    E: FnMut(EventRecord),
+{
+    let IntervalState {
+        x,
+        modes,
+        u_in,
+        queue,
+        ws,
+        stats,
+    } = st;
+    let mut t = tk;
+    let mut n_events = 0usize;
+    loop {
+        while let Some(&(ts_switch, u)) = queue.front() {
+            if ts_switch <= t + 1e-12 {
+                *u_in = u;
+                queue.pop_front();
+            } else {
+                break;
+            }
+        }
+        rig.refresh(modes, x, *u_in, &mut |name, from, to| {
+            on_event(EventRecord {
+                t,
+                guard: name,
+                from: from.code(),
+                to: to.code(),
+            });
+            n_events += 1;
+            stats.events += 1;
+        });
+        let t_stop = match queue.front() {
+            Some(&(tsw, _)) if tsw < tk1 => tsw,
+            _ => tk1,
+        };
+        let sys = ModeSystem::new(rig, *modes, *u_in);
+        let (m_now, u_now) = (*modes, *u_in);
+        let seg = integrator.advance(&sys, t, *x, t_stop, ws, stats, &mut |ta, tb, d| {
+            observe(ta, tb, d, m_now, u_now)
+        })?;
+        t = seg.t;
+        *x = seg.x;
+        match seg.reason {
+            StopReason::Reached => {
+                if t_stop >= tk1 {
+                    return Ok(());
+                }
+            }
+            StopReason::Guard { index } => {
+                let kind = sys.kind(index);
+                let from = *modes;
+                rig.on_guard(kind, t, modes, x, *u_in)?;
+                on_event(EventRecord {
+                    t,
+                    guard: kind.name(),
+                    from: from.code(),
+                    to: modes.code(),
+                });
+                stats.events += 1;
+                n_events += 1;
+                if n_events > max_events {
+                    return Err(IntegrationError::EventChattering {
+                        t,
+                        t_sample_end: tk1,
+                        guard: kind.name().to_string(),
+                        max: max_events,
+                    }
+                    .into());
+                }
+            }
+        }
+    }
+}
+
 /// Simulate a scenario from `t = 0` to `sim.t_end`.
 pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
     let rig = &sc.rig;
@@ -221,80 +325,36 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
         log.out.commanded.push(u_cmd);
         queue.push_back((tk + delay, u_cmd));
 
-        let mut t = tk;
-        let mut n_events = 0usize;
-        loop {
-            while let Some(&(ts_switch, u)) = queue.front() {
-                if ts_switch <= t + 1e-12 {
-                    u_in = u;
-                    queue.pop_front();
-                } else {
-                    break;
-                }
-            }
-            rig.refresh(&mut modes, &mut x, u_in, &mut |name, from, to| {
-                events.push(EventRecord {
-                    t,
-                    guard: name,
-                    from: from.code(),
-                    to: to.code(),
-                });
-                n_events += 1;
-                stats.events += 1;
-            });
-            let t_stop = match queue.front() {
-                Some(&(tsw, _)) if tsw < tk1 => tsw,
-                _ => tk1,
-            };
-            let sys = ModeSystem::new(rig, modes, u_in);
-            let ctx = RowCtx {
-                sc,
-                modes,
-                u_cmd,
-                u_in,
-                r,
-            };
-            let seg = opts.integrator.advance(
-                &sys,
-                t,
-                x,
-                t_stop,
-                &mut ws,
-                &mut stats,
-                &mut |ta, tb, d| log.span(ta, tb, d, &ctx),
-            )?;
-            t = seg.t;
-            x = seg.x;
-            match seg.reason {
-                StopReason::Reached => {
-                    if t_stop >= tk1 {
-                        break;
-                    }
-                }
-                StopReason::Guard { index } => {
-                    let kind = sys.kind(index);
-                    let from = modes;
-                    rig.on_guard(kind, t, &mut modes, &mut x, u_in)?;
-                    events.push(EventRecord {
-                        t,
-                        guard: kind.name(),
-                        from: from.code(),
-                        to: modes.code(),
-                    });
-                    stats.events += 1;
-                    n_events += 1;
-                    if n_events > opts.max_events_per_sample {
-                        return Err(IntegrationError::EventChattering {
-                            t,
-                            t_sample_end: tk1,
-                            guard: kind.name().to_string(),
-                            max: opts.max_events_per_sample,
-                        }
-                        .into());
-                    }
-                }
-            }
-        }
+        run_interval(
+            rig,
+            &opts.integrator,
+            IntervalState {
+                x: &mut x,
+                modes: &mut modes,
+                u_in: &mut u_in,
+                queue: &mut queue,
+                ws: &mut ws,
+                stats: &mut stats,
+            },
+            tk,
+            tk1,
+            opts.max_events_per_sample,
+            &mut |ta, tb, d, m, u| {
+                log.span(
+                    ta,
+                    tb,
+                    d,
+                    &RowCtx {
+                        sc,
+                        modes: m,
+                        u_cmd,
+                        u_in: u,
+                        r,
+                    },
+                )
+            },
+            &mut |e| events.push(e),
+        )?;
     }
     // The log point at t_end, if it lies on the log grid.
     let ctx = RowCtx {

@@ -1,6 +1,7 @@
 //! Subcommands.
 
 pub mod check;
+pub mod fit;
 pub mod run;
 
 use bb_core::Error;

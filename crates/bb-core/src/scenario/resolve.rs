@@ -104,7 +104,7 @@ fn opt_pos(path: &str, v: Option<f64>, default: f64) -> Result<f64> {
     }
 }
 
-fn resolve_plant(p: &PlantSpec) -> Result<PlantModel> {
+pub(crate) fn resolve_plant(p: &PlantSpec) -> Result<PlantModel> {
     Ok(match p {
         PlantSpec::He2007(s) => {
             let m = check_positive("plant.m", s.m)?;
@@ -637,7 +637,10 @@ impl Scenario {
     }
 }
 
-fn resolve_controller(c: &ControllerSpec, rig: &Rig) -> Result<(ControllerModel, ControllerInfo)> {
+pub(crate) fn resolve_controller(
+    c: &ControllerSpec,
+    rig: &Rig,
+) -> Result<(ControllerModel, ControllerInfo)> {
     match c {
         ControllerSpec::StateFeedback {
             k,

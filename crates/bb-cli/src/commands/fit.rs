@@ -1,0 +1,41 @@
+//! `bb fit MANIFEST --out report.json [--plot report.svg]`: the measured-data loop.
+
+use crate::output::write_all_or_nothing;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `bb fit`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Measured-data manifest (TOML, FORMATS.md section 5).
+    pub manifest: PathBuf,
+    /// Fit report (JSON, FORMATS.md section 7).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Plots of the residual before and after, its autocorrelation, measured vs predicted (SVG).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// Run the loop; progress goes to stderr, the report to `--out` (and stdout without it).
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let data = bb_core::measured::MeasuredData::load(&a.manifest)?;
+    let mut progress = |line: &str| eprintln!("{line}");
+    let report = bb_core::fit::fit(&data, bb_core::fit::SearchOptions::default(), &mut progress)?;
+    let text = serde_json::to_string_pretty(&report)?;
+    let mut files = Vec::new();
+    if let Some(p) = &a.out {
+        files.push((p.clone(), text.clone().into_bytes()));
+    }
+    if let Some(p) = &a.plot {
+        files.push((
+            p.clone(),
+            crate::plot::fit_svg(&data, &report)?.into_bytes(),
+        ));
+    }
+    write_all_or_nothing(&files)?;
+    if a.out.is_none() {
+        println!("{text}");
+    }
+    Ok(ExitCode::SUCCESS)
+}

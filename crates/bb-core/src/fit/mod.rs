@@ -1,0 +1,944 @@
+//! The measured-data loop: simulate the declared model on a log, find the residual, trace it
+//! to the effect of the catalogue the model lacks, add it, refit, report before and after.
+//!
+//! - [`predict`]: windowed prediction, the error metric (FORMATS.md section 6);
+//! - [`lm`]: bounded Levenberg-Marquardt;
+//! - [`residual`]: whiteness and cross-correlation tests (MATLAB `resid` conventions);
+//! - this module: the effect search (grid start, LM refinement, BIC forward selection with
+//!   joint refits, 95 % intervals from the Jacobian) and the report (section 7).
+//!
+//! Each candidate is scored with the initial states of every window re-fitted for it
+//! (variable projection: the cost of a parameter value is the cost at the best initial
+//! states), so an effect is credited only with what initial conditions cannot explain.
+
+pub mod lm;
+pub mod predict;
+pub mod residual;
+
+use crate::error::{Error, Result};
+use crate::measured::MeasuredData;
+use crate::plant::PlantModel;
+use crate::rig::Rig;
+use crate::scenario::file::{EffectSpec, PlantSpec};
+use crate::scenario::resolve::resolve_effects;
+use lm::{golden_section, levenberg_marquardt, LmOptions};
+use predict::{WindowFit, WindowModel};
+use serde::Serialize;
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+
+/// One free parameter of a candidate effect.
+#[derive(Debug, Clone)]
+pub struct ParamSpec {
+    /// Key in the effect (`c`, `a1`, ...).
+    pub name: &'static str,
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+    /// Typical magnitude (finite-difference step, convergence test).
+    pub scale: f64,
+    /// Starting grid.
+    pub grid: Vec<f64>,
+    /// The value at which the effect does nothing.
+    pub neutral: f64,
+}
+
+/// A catalogue effect that the search may add.
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    /// `kind` in the catalogue.
+    pub kind: &'static str,
+    /// Free parameters.
+    pub params: Vec<ParamSpec>,
+    /// The physical signal the effect acts through (for the evidence text).
+    pub acts_through: &'static str,
+}
+
+impl Candidate {
+    /// The effect with these parameter values, in scenario syntax.
+    pub fn spec(&self, p: &[f64]) -> EffectSpec {
+        match self.kind {
+            "viscous_ball" => EffectSpec::ViscousBall { c: p[0] },
+            "coulomb_ball" => EffectSpec::CoulombBall { f: p[0] },
+            "viscous_beam" => EffectSpec::ViscousBeam { b: p[0] },
+            "coulomb_beam" => EffectSpec::CoulombBeam { tc: p[0] },
+            "angle_offset" => EffectSpec::AngleOffset { alpha0: p[0] },
+            "rolling_inertia" => EffectSpec::RollingInertia { ratio: p[0] },
+            "backlash" => EffectSpec::Backlash { a1: p[0] },
+            "backlash_deadzone" => EffectSpec::BacklashDeadzone {
+                a1: p[0],
+                a2: p[1],
+                dalpha: 1e-4,
+                dalphadot: 2e-3,
+            },
+            "input_delay" => EffectSpec::InputDelay { delay: p[0] },
+            "actuator_lag" => EffectSpec::ActuatorLag { tau: p[0] },
+            "saturation" => EffectSpec::Saturation { limit: p[0] },
+            "ball_sensor" => EffectSpec::BallSensor {
+                offset: Some(p[0]),
+                scale: Some(p[1]),
+            },
+            _ => EffectSpec::AngleSensor { scale: p[0] },
+        }
+    }
+}
+
+fn logspace(a: f64, b: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| a * (b / a).powf(i as f64 / (n - 1) as f64))
+        .collect()
+}
+
+fn par(
+    name: &'static str,
+    lo: f64,
+    hi: f64,
+    scale: f64,
+    grid: Vec<f64>,
+    neutral: f64,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        lo,
+        hi,
+        scale,
+        grid,
+        neutral,
+    }
+}
+
+/// Every catalogue effect that applies to the data's plant family and is not declared yet,
+/// with parameter ranges scaled to the rig (masses, inertias, the logged input, the sample
+/// time).
+pub fn candidates(data: &MeasuredData, plant: &PlantModel) -> Vec<Candidate> {
+    let declared: Vec<&str> = data.file.effect.iter().map(effect_kind).collect();
+    let ts = data.ts;
+    let umax = data.u.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-12);
+    let mut v = Vec::new();
+    let (m, g) = match plant {
+        PlantModel::He2007(p) => (p.m, p.g),
+        PlantModel::BeamAngle(p) => (p.m.unwrap_or(1.0), p.g),
+    };
+    let c = |name, params, acts| Candidate {
+        kind: name,
+        params,
+        acts_through: acts,
+    };
+    v.push(c(
+        "viscous_ball",
+        vec![par(
+            "c",
+            0.0,
+            100.0 * m,
+            0.1 * m,
+            logspace(1e-3 * m, 10.0 * m, 7),
+            0.0,
+        )],
+        "the ball velocity xd",
+    ));
+    v.push(c(
+        "coulomb_ball",
+        vec![par(
+            "f",
+            0.0,
+            m * g,
+            1e-2 * m * g,
+            logspace(1e-4 * m * g, 0.05 * m * g, 6),
+            0.0,
+        )],
+        "the sign of the ball velocity",
+    ));
+    v.push(c(
+        "angle_offset",
+        vec![par(
+            "alpha0",
+            -0.1,
+            0.1,
+            1e-3,
+            vec![-0.02, -0.01, -0.005, -0.002, 0.002, 0.005, 0.01, 0.02],
+            0.0,
+        )],
+        "a constant tilt of the track",
+    ));
+    v.push(c(
+        "rolling_inertia",
+        vec![par(
+            "ratio",
+            0.01,
+            20.0,
+            1.0,
+            vec![0.25, 0.5, 0.75, 1.5, 2.0, 3.0, 5.0],
+            1.0,
+        )],
+        "the ball acceleration per unit angle",
+    ));
+    v.push(c(
+        "backlash",
+        vec![par("a1", 1e-6, 0.05, 1e-3, logspace(2e-4, 0.02, 7), 0.0)],
+        "reversals of the beam angle",
+    ));
+    v.push(c(
+        "input_delay",
+        vec![par(
+            "delay",
+            0.0,
+            5.0 * ts,
+            0.1 * ts,
+            vec![0.2 * ts, 0.5 * ts, ts, 1.5 * ts, 2.0 * ts, 3.0 * ts],
+            0.0,
+        )],
+        "the input lagged in time",
+    ));
+    v.push(c(
+        "actuator_lag",
+        vec![par(
+            "tau",
+            1e-4,
+            20.0 * ts,
+            0.1 * ts,
+            logspace(0.05 * ts, 5.0 * ts, 6),
+            0.0,
+        )],
+        "the input filtered",
+    ));
+    v.push(c(
+        "saturation",
+        vec![par(
+            "limit",
+            0.05 * umax,
+            umax,
+            0.05 * umax,
+            vec![0.3 * umax, 0.5 * umax, 0.7 * umax, 0.85 * umax, 0.95 * umax],
+            umax,
+        )],
+        "the clipped input",
+    ));
+    v.push(c(
+        "ball_sensor",
+        vec![
+            par("offset", -0.1, 0.1, 1e-3, vec![-0.01, 0.0, 0.01], 0.0),
+            par("scale", 0.5, 2.0, 0.01, vec![0.9, 1.0, 1.1], 1.0),
+        ],
+        "the measured ball position",
+    ));
+    if let PlantModel::He2007(p) = plant {
+        let tmax = (p.b * umax).abs();
+        v.push(c(
+            "viscous_beam",
+            vec![par(
+                "b",
+                0.0,
+                100.0 * p.j,
+                0.1 * p.j,
+                logspace(1e-3 * p.j, 10.0 * p.j, 7),
+                0.0,
+            )],
+            "the beam rate ad",
+        ));
+        v.push(c(
+            "coulomb_beam",
+            vec![par(
+                "tc",
+                0.0,
+                2.0 * tmax,
+                1e-2 * tmax,
+                logspace(1e-3 * tmax, 0.5 * tmax, 6),
+                0.0,
+            )],
+            "the sign of the beam rate",
+        ));
+        v.push(c(
+            "angle_sensor",
+            vec![par("scale", 0.3, 3.0, 0.01, vec![0.8, 0.9, 1.1, 1.25], 1.0)],
+            "the measured beam angle",
+        ));
+    }
+    v.retain(|c| !declared.contains(&c.kind));
+    if declared.contains(&"backlash_deadzone") {
+        v.retain(|c| c.kind != "backlash");
+    }
+    if let Some(list) = &data.file.fit.candidates {
+        v.retain(|c| list.iter().any(|k| k == c.kind));
+    }
+    v
+}
+
+fn effect_kind(e: &EffectSpec) -> &'static str {
+    match e {
+        EffectSpec::ViscousBall { .. } => "viscous_ball",
+        EffectSpec::CoulombBall { .. } => "coulomb_ball",
+        EffectSpec::ViscousBeam { .. } => "viscous_beam",
+        EffectSpec::CoulombBeam { .. } => "coulomb_beam",
+        EffectSpec::AngleOffset { .. } => "angle_offset",
+        EffectSpec::RollingInertia { .. } => "rolling_inertia",
+        EffectSpec::Backlash { .. } => "backlash",
+        EffectSpec::BacklashDeadzone { .. } => "backlash_deadzone",
+        EffectSpec::InputDelay { .. } => "input_delay",
+        EffectSpec::ActuatorLag { .. } => "actuator_lag",
+        EffectSpec::Saturation { .. } => "saturation",
+        EffectSpec::BallSensor { .. } => "ball_sensor",
+        EffectSpec::AngleSensor { .. } => "angle_sensor",
+    }
+}
+
+/// Error metric of one output.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OutputMetric {
+    /// `100 (1 - |y - yhat| / |y - mean(y)|)` over all windows.
+    pub fit_percent: f64,
+    /// Root-mean-square prediction error (output units).
+    pub rmse: f64,
+}
+
+/// A model evaluated on the data: residuals at the best initial states of every window.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// Weighted residuals, window after window (`[sample][output]` inside a window).
+    pub r: Vec<f64>,
+    /// Fitted initial state of every window.
+    pub inner: Vec<WindowFit>,
+    /// Weighted sum of squares.
+    pub rss: f64,
+}
+
+/// Evaluates models made of the declared rig plus added effects.
+pub struct Evaluator<'a> {
+    /// The data.
+    pub data: &'a MeasuredData,
+    /// Plant (with a unit mass set for a `beam_angle` without one, so force effects exist).
+    pub plant_spec: PlantSpec,
+    /// Horizon (s).
+    pub horizon_s: f64,
+}
+
+impl<'a> Evaluator<'a> {
+    /// For the data's declared model.
+    pub fn new(data: &'a MeasuredData, horizon_s: f64) -> Self {
+        let mut plant_spec = data.file.plant.clone();
+        if let PlantSpec::BeamAngle(s) = &mut plant_spec {
+            if s.m.is_none() {
+                s.m = Some(1.0);
+            }
+        }
+        Evaluator {
+            data,
+            plant_spec,
+            horizon_s,
+        }
+    }
+
+    /// The effect list of a model: declared effects, then the added ones.
+    pub fn effects(&self, added: &[EffectSpec]) -> Vec<EffectSpec> {
+        let mut v = self.data.file.effect.clone();
+        v.extend_from_slice(added);
+        v
+    }
+
+    /// The rig of a model.
+    pub fn rig(&self, added: &[EffectSpec]) -> Result<Rig> {
+        let plant = crate::scenario::resolve::resolve_plant(&self.plant_spec)?;
+        let effects = resolve_effects(&plant, &self.effects(added))?;
+        Ok(Rig { plant, effects })
+    }
+
+    /// Evaluate a model, re-fitting every window's initial state (warm-started from `warm`).
+    pub fn evaluate(&self, added: &[EffectSpec], warm: Option<&[WindowFit]>) -> Result<Evaluation> {
+        let rig = self.rig(added)?;
+        let wm = WindowModel::new(self.data, rig, self.horizon_s);
+        let work = |(w, &k0): (usize, &usize)| wm.fit_window(k0, warm.and_then(|c| c.get(w)));
+        #[cfg(feature = "parallel")]
+        let per: Vec<WindowFit> = {
+            use rayon::prelude::*;
+            wm.starts.par_iter().enumerate().map(work).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let per: Vec<WindowFit> = wm.starts.iter().enumerate().map(work).collect();
+        let mut r = Vec::with_capacity(per.len() * wm.n_resid());
+        for f in &per {
+            r.extend_from_slice(&f.r);
+        }
+        let rss = r.iter().map(|v| v * v).sum();
+        Ok(Evaluation { r, inner: per, rss })
+    }
+
+    /// Number of free initial-state parameters of a model over all windows.
+    pub fn n_inner_total(&self, added: &[EffectSpec]) -> Result<usize> {
+        let rig = self.rig(added)?;
+        let wm = WindowModel::new(self.data, rig, self.horizon_s);
+        Ok(wm.n_inner() * wm.starts.len())
+    }
+
+    /// Per-output error metrics from weighted residuals.
+    pub fn metrics(&self, r: &[f64]) -> BTreeMap<String, OutputMetric> {
+        let no = self.data.outputs.len();
+        let per = self.data.window_len(self.horizon_s);
+        let n = self.data.t.len();
+        let starts: Vec<usize> = (0..)
+            .map(|w| w * per)
+            .take_while(|s| s + per <= n)
+            .collect();
+        let mut out = BTreeMap::new();
+        for (o, output) in self.data.outputs.iter().enumerate() {
+            let mut ys = Vec::new();
+            let mut es = Vec::new();
+            for (w, &k0) in starts.iter().enumerate() {
+                for i in 0..per {
+                    ys.push(output.values[k0 + i]);
+                    es.push(r[(w * per + i) * no + o] * output.sigma);
+                }
+            }
+            let mean = ys.iter().sum::<f64>() / ys.len() as f64;
+            let den = ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>().sqrt();
+            let num = es.iter().map(|e| e * e).sum::<f64>().sqrt();
+            out.insert(
+                output.name.clone(),
+                OutputMetric {
+                    fit_percent: 100.0 * (1.0 - num / den.max(1e-300)),
+                    rmse: num / (es.len() as f64).sqrt(),
+                },
+            );
+        }
+        out
+    }
+
+    /// The residual of one output, unweighted, concatenated over windows.
+    pub fn output_residual(&self, r: &[f64], o: usize) -> Vec<f64> {
+        let no = self.data.outputs.len();
+        let sigma = self.data.outputs[o].sigma;
+        r.iter().skip(o).step_by(no).map(|v| v * sigma).collect()
+    }
+
+    /// The logged input at the samples of the residual.
+    pub fn input_at_windows(&self) -> Vec<f64> {
+        let per = self.data.window_len(self.horizon_s);
+        let n = self.data.t.len();
+        (0..)
+            .map(|w| w * per)
+            .take_while(|s| s + per <= n)
+            .flat_map(|k0| self.data.u[k0..k0 + per].to_vec())
+            .collect()
+    }
+}
+
+/// BIC of a weighted least-squares fit with `k` free parameters.
+pub fn bic(rss: f64, n: usize, k: usize) -> f64 {
+    let n = n as f64;
+    n * (rss / n).ln() + k as f64 * n.ln()
+}
+
+/// A fitted set of added effects.
+#[derive(Debug, Clone)]
+pub struct FittedSet {
+    /// Candidates (indices into the candidate list) and their parameter values.
+    pub members: Vec<(usize, Vec<f64>)>,
+    /// The evaluation at the optimum.
+    pub eval: Evaluation,
+    /// BIC.
+    pub bic: f64,
+    /// 95 % half-widths of every parameter, in member order.
+    pub half_width: Vec<f64>,
+}
+
+/// Options of the effect search.
+#[derive(Debug, Clone, Copy)]
+pub struct SearchOptions {
+    /// BIC improvement an effect must bring to be added (default 10).
+    pub min_delta_bic: f64,
+    /// Effects within this BIC of the best are reported as confusable (default 10).
+    pub confusable_delta_bic: f64,
+    /// Largest number of effects added (default 4).
+    pub max_effects: usize,
+}
+
+impl Default for SearchOptions {
+    fn default() -> Self {
+        SearchOptions {
+            min_delta_bic: 10.0,
+            confusable_delta_bic: 10.0,
+            max_effects: 4,
+        }
+    }
+}
+
+struct Search<'a, 'b> {
+    ev: &'b Evaluator<'a>,
+    cands: Vec<Candidate>,
+    n_resid: usize,
+}
+
+impl Search<'_, '_> {
+    fn specs(&self, members: &[(usize, Vec<f64>)]) -> Vec<EffectSpec> {
+        members
+            .iter()
+            .map(|(c, p)| self.cands[*c].spec(p))
+            .collect()
+    }
+
+    fn score(&self, members: &[(usize, Vec<f64>)], eval: &Evaluation) -> Result<f64> {
+        let k_global: usize = members.iter().map(|(_, p)| p.len()).sum();
+        let k_inner = self.ev.n_inner_total(&self.specs(members))?;
+        Ok(bic(eval.rss, self.n_resid, k_global + k_inner))
+    }
+
+    /// Fit the parameters of the last member (grid start) and then all members jointly.
+    /// `fixed` members keep their values in the grid stage.
+    fn fit(
+        &self,
+        mut members: Vec<(usize, Vec<f64>)>,
+        warm: &[WindowFit],
+        joint: bool,
+    ) -> Result<FittedSet> {
+        let last = members.len() - 1;
+        let cand = &self.cands[members[last].0];
+        // Grid start over the new member's parameters (the product grid).
+        let mut grid: Vec<Vec<f64>> = vec![vec![]];
+        for p in &cand.params {
+            grid = grid
+                .iter()
+                .flat_map(|g| {
+                    p.grid.iter().map(move |v| {
+                        let mut h = g.clone();
+                        h.push(*v);
+                        h
+                    })
+                })
+                .collect();
+        }
+        let mut best: Option<(f64, Vec<f64>, Evaluation)> = None;
+        for g in grid {
+            members[last].1 = g.clone();
+            let e = self.ev.evaluate(&self.specs(&members), Some(warm))?;
+            if best.as_ref().is_none_or(|b| e.rss < b.0) {
+                best = Some((e.rss, g, e));
+            }
+        }
+        let (_, g0, mut e0) = best.expect("non-empty grid");
+        members[last].1 = g0.clone();
+        // One parameter: golden section between the grid neighbours (robust for the
+        // non-smooth costs of bands, delays and dry friction), then LM below.
+        if cand.params.len() == 1 {
+            let ps = &cand.params[0];
+            let mut pts = ps.grid.clone();
+            pts.sort_by(f64::total_cmp);
+            let i = pts.iter().position(|v| *v == g0[0]).unwrap_or(0);
+            let a = if i == 0 {
+                ps.lo
+                    .max(pts[0] - (pts.get(1).copied().unwrap_or(ps.hi) - pts[0]))
+            } else {
+                pts[i - 1]
+            };
+            let b = if i + 1 == pts.len() {
+                ps.hi
+                    .min(pts[i] + (pts[i] - pts.get(i.wrapping_sub(1)).copied().unwrap_or(ps.lo)))
+            } else {
+                pts[i + 1]
+            };
+            let (a, b) = (a.max(ps.lo), b.min(ps.hi));
+            let warm_g = e0.inner.clone();
+            let mut failed = None;
+            let (xb, _) = golden_section(
+                |v| {
+                    members[last].1 = vec![v];
+                    match self.ev.evaluate(&self.specs(&members), Some(&warm_g)) {
+                        Ok(e) => e.rss,
+                        Err(err) => {
+                            failed = Some(err);
+                            f64::INFINITY
+                        }
+                    }
+                },
+                a,
+                b,
+                12,
+            );
+            if let Some(err) = failed {
+                return Err(err);
+            }
+            members[last].1 = vec![xb];
+            let e = self.ev.evaluate(&self.specs(&members), Some(&warm_g))?;
+            if e.rss < e0.rss {
+                e0 = e;
+            } else {
+                members[last].1 = g0.clone();
+            }
+        }
+        // LM over the free parameters (the new member's, or all of them when joint).
+        let free: Vec<(usize, usize)> = members
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| joint || *i == last)
+            .flat_map(|(i, (_, p))| (0..p.len()).map(move |j| (i, j)))
+            .collect();
+        let spec_of = |i: usize, j: usize| &self.cands[members[i].0].params[j];
+        let lo: Vec<f64> = free.iter().map(|&(i, j)| spec_of(i, j).lo).collect();
+        let hi: Vec<f64> = free.iter().map(|&(i, j)| spec_of(i, j).hi).collect();
+        let scale: Vec<f64> = free.iter().map(|&(i, j)| spec_of(i, j).scale).collect();
+        let p0: Vec<f64> = free.iter().map(|&(i, j)| members[i].1[j]).collect();
+        let warm_lm = std::cell::RefCell::new(e0.inner.clone());
+        let err_cell = std::cell::RefCell::new(None);
+        let base_members = members.clone();
+        let eval_at = |q: &[f64]| -> Vec<f64> {
+            let mut m = base_members.clone();
+            for (k, &(i, j)) in free.iter().enumerate() {
+                m[i].1[j] = q[k];
+            }
+            match self.ev.evaluate(&self.specs(&m), Some(&warm_lm.borrow())) {
+                Ok(e) => e.r,
+                Err(err) => {
+                    *err_cell.borrow_mut() = Some(err);
+                    vec![1e3; self.n_resid]
+                }
+            }
+        };
+        let res = levenberg_marquardt(
+            eval_at,
+            &p0,
+            &lo,
+            &hi,
+            &scale,
+            LmOptions {
+                max_iter: 10,
+                ftol: 1e-7,
+                xtol: 1e-6,
+                fd_rel: 1e-4,
+            },
+        );
+        if let Some(err) = err_cell.into_inner() {
+            return Err(err);
+        }
+        for (k, &(i, j)) in free.iter().enumerate() {
+            members[i].1[j] = res.p[k];
+        }
+        let eval = self.ev.evaluate(&self.specs(&members), Some(&e0.inner))?;
+        let (eval, members) = if eval.rss <= e0.rss {
+            (eval, members)
+        } else {
+            let mut m = members;
+            for (k, &(i, j)) in free.iter().enumerate() {
+                m[i].1[j] = p0[k];
+            }
+            (e0, m)
+        };
+        // 95 % intervals: covariance s^2 (J^T J)^-1 of the free parameters.
+        let mut half_width = vec![f64::NAN; members.iter().map(|(_, p)| p.len()).sum()];
+        if let Some(j) = &res.jacobian {
+            let dof = (self.n_resid as f64
+                - (free.len() + self.ev.n_inner_total(&self.specs(&members))?) as f64)
+                .max(1.0);
+            let s2 = eval.rss / dof;
+            if let Some(inv) = (j.transpose() * j).try_inverse() {
+                let offsets: Vec<usize> = members
+                    .iter()
+                    .scan(0, |acc, (_, p)| {
+                        let o = *acc;
+                        *acc += p.len();
+                        Some(o)
+                    })
+                    .collect();
+                for (k, &(i, jj)) in free.iter().enumerate() {
+                    half_width[offsets[i] + jj] = 1.96 * (s2 * inv[(k, k)]).max(0.0).sqrt();
+                }
+            }
+        }
+        let bic = self.score(&members, &eval)?;
+        Ok(FittedSet {
+            members,
+            eval,
+            bic,
+            half_width,
+        })
+    }
+}
+
+/// Correlation of two equally long vectors (0 when either is constant).
+fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len()) as f64;
+    if n < 2.0 {
+        return 0.0;
+    }
+    let ma = a.iter().sum::<f64>() / n;
+    let mb = b.iter().sum::<f64>() / n;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    if saa <= 0.0 || sbb <= 0.0 {
+        0.0
+    } else {
+        sab / (saa * sbb).sqrt()
+    }
+}
+
+/// Progress messages of a fit.
+pub trait Progress {
+    /// One line of progress.
+    fn message(&mut self, line: &str);
+}
+
+impl Progress for () {
+    fn message(&mut self, _line: &str) {}
+}
+
+impl<F: FnMut(&str)> Progress for F {
+    fn message(&mut self, line: &str) {
+        self(line)
+    }
+}
+
+/// Run the whole loop on a measured log and return the fit report (FORMATS.md section 7).
+pub fn fit(data: &MeasuredData, opts: SearchOptions, progress: &mut dyn Progress) -> Result<Value> {
+    let horizon = data.horizon_s;
+    let ev = Evaluator::new(data, horizon);
+    let plant = crate::scenario::resolve::resolve_plant(&ev.plant_spec)?;
+    let cands = candidates(data, &plant);
+    let base = ev.evaluate(&[], None)?;
+    let n_resid = base.r.len();
+    let search = Search {
+        ev: &ev,
+        cands,
+        n_resid,
+    };
+    let base_bic = search.score(&[], &base)?;
+    let before = ev.metrics(&base.r);
+    progress.message(&format!(
+        "declared model: {} windows of {} s, {} residuals; fit {}",
+        base.inner.len(),
+        horizon,
+        n_resid,
+        fmt_metrics(&before)
+    ));
+
+    // Signatures: how each effect, switched on slightly, changes the prediction at the
+    // declared model's initial states (a score test); correlated with the residual.
+    let signature_r = |c: &Candidate| -> Result<f64> {
+        let rig0 = ev.rig(&[])?;
+        let p: Vec<f64> = c
+            .params
+            .iter()
+            .map(|s| {
+                let step = 0.05
+                    * (s.grid
+                        .iter()
+                        .fold(0.0f64, |a, v| a.max((v - s.neutral).abs())))
+                    .max(s.scale);
+                if s.neutral + step <= s.hi {
+                    s.neutral + step
+                } else {
+                    s.neutral - step
+                }
+            })
+            .collect();
+        let rig1 = ev.rig(&[c.spec(&p)])?;
+        let w0 = WindowModel::new(data, rig0, horizon);
+        let w1 = WindowModel::new(data, rig1, horizon);
+        let mut sig = Vec::with_capacity(n_resid);
+        for (w, &k0) in w0.starts.iter().enumerate() {
+            let mut q = base.inner[w].p.clone();
+            if w1.n_inner() > q.len() {
+                q.push(0.0);
+            }
+            let a = w0.residuals(k0, &base.inner[w].p);
+            let b = w1.residuals(k0, &q);
+            sig.extend(a.iter().zip(&b).map(|(x, y)| x - y));
+        }
+        Ok(correlation(&base.r, &sig))
+    };
+
+    let mut chosen: Vec<(usize, Vec<f64>)> = Vec::new();
+    let mut current = FittedSet {
+        members: vec![],
+        eval: base.clone(),
+        bic: base_bic,
+        half_width: vec![],
+    };
+    let mut found: Vec<Value> = Vec::new();
+    let mut rejected: Vec<Value> = Vec::new();
+    let mut tried: Vec<Value> = Vec::new();
+    loop {
+        if chosen.len() >= opts.max_effects {
+            break;
+        }
+        let mut round: Vec<(usize, FittedSet)> = Vec::new();
+        for ci in 0..search.cands.len() {
+            if chosen.iter().any(|(c, _)| *c == ci) {
+                continue;
+            }
+            let kind = search.cands[ci].kind;
+            let mut members = current.members.clone();
+            members.push((
+                ci,
+                search.cands[ci].params.iter().map(|p| p.neutral).collect(),
+            ));
+            match search.fit(members, &current.eval.inner, false) {
+                Ok(fs) => {
+                    progress.message(&format!(
+                        "  tried {kind:<18} {}  delta BIC {:+.1}",
+                        fmt_params(&search.cands[ci], &fs.members.last().expect("member").1),
+                        fs.bic - current.bic
+                    ));
+                    round.push((ci, fs));
+                }
+                Err(Error::Scenario(e)) => {
+                    progress.message(&format!("  skipped {kind}: {e}"));
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        round.sort_by(|a, b| a.1.bic.total_cmp(&b.1.bic));
+        let Some((best_c, best)) = round.first().cloned() else {
+            break;
+        };
+        let delta = best.bic - current.bic;
+        if delta > -opts.min_delta_bic {
+            for (ci, fs) in &round {
+                rejected.push(json!({ "kind": search.cands[*ci].kind, "delta_bic": round2(fs.bic - current.bic, 1),
+                    "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }));
+            }
+            break;
+        }
+        let confusable: Vec<&str> = round[1..]
+            .iter()
+            .filter(|(_, fs)| fs.bic - best.bic < opts.confusable_delta_bic)
+            .map(|(ci, _)| search.cands[*ci].kind)
+            .collect();
+        for (ci, fs) in &round {
+            tried.push(
+                json!({ "round": chosen.len() + 1, "kind": search.cands[*ci].kind,
+                "delta_bic": round2(fs.bic - current.bic, 1),
+                "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }),
+            );
+        }
+        // Joint refit of every added parameter.
+        let joint = if best.members.len() > 1 {
+            let j = search.fit(best.members.clone(), &best.eval.inner, true)?;
+            if j.bic <= best.bic {
+                j
+            } else {
+                best.clone()
+            }
+        } else {
+            best.clone()
+        };
+        let cand = &search.cands[best_c];
+        let sig = signature_r(cand)?;
+        chosen = joint.members.clone();
+        progress.message(&format!(
+            "added {} {}  (delta BIC {:.1})",
+            cand.kind,
+            fmt_params(cand, &joint.members.last().expect("member").1),
+            joint.bic - current.bic
+        ));
+        let mut evidence = format!(
+            "acts through {}; the declared model's residual correlates with its signature (r = {:.2}); delta BIC = {:.1}",
+            cand.acts_through,
+            sig,
+            joint.bic - current.bic
+        );
+        if !confusable.is_empty() {
+            evidence.push_str(&format!(
+                "; confusable with {} (within {} of BIC)",
+                confusable.join(", "),
+                opts.confusable_delta_bic
+            ));
+        }
+        if matches!(plant, PlantModel::BeamAngle(_))
+            && data.rig.plant != plant
+            && matches!(cand.kind, "viscous_ball" | "coulomb_ball")
+        {
+            evidence.push_str("; the ball mass is not declared: the force is per kg of ball (plant.m = 1 in the model)");
+        }
+        found.push(json!({ "kind": cand.kind, "evidence": evidence, "confusable_with": confusable, "delta_bic": round2(joint.bic - current.bic, 1) }));
+        current = joint;
+    }
+    // Parameters and intervals of the final joint fit, in the order the effects were added.
+    let mut offset = 0;
+    for (k, (ci, p)) in current.members.iter().enumerate() {
+        let cand = &search.cands[*ci];
+        let mut params = serde_json::Map::new();
+        let mut ci95 = serde_json::Map::new();
+        for (j, ps) in cand.params.iter().enumerate() {
+            params.insert(ps.name.into(), json!(p[j]));
+            let hw = current
+                .half_width
+                .get(offset + j)
+                .copied()
+                .unwrap_or(f64::NAN);
+            if hw.is_finite() {
+                ci95.insert(ps.name.into(), json!([p[j] - hw, p[j] + hw]));
+            } else {
+                ci95.insert(ps.name.into(), Value::Null);
+            }
+        }
+        offset += p.len();
+        if let Some(obj) = found[k].as_object_mut() {
+            obj.insert("params".into(), Value::Object(params));
+            obj.insert("ci95".into(), Value::Object(ci95));
+        }
+    }
+    let after = ev.metrics(&current.eval.r);
+    progress.message(&format!("fitted model: fit {}", fmt_metrics(&after)));
+    let added_specs = search.specs(&current.members);
+    let model = json!({
+        "plant": serde_json::to_value(&ev.plant_spec).unwrap_or(Value::Null),
+        "effect": serde_json::to_value(ev.effects(&added_specs)).unwrap_or(Value::Null),
+    });
+    let resid_tests = |r: &[f64]| -> Value {
+        let u = ev.input_at_windows();
+        let per = data.window_len(horizon);
+        let mut m = serde_json::Map::new();
+        for (o, out) in data.outputs.iter().enumerate() {
+            let e = ev.output_residual(r, o);
+            m.insert(
+                out.name.clone(),
+                serde_json::to_value(residual::resid_tests(&e, &u, per, 25)).unwrap_or(Value::Null),
+            );
+        }
+        Value::Object(m)
+    };
+    Ok(json!({
+        "manifest": data.manifest.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        "horizon_s": horizon,
+        "initial_state_method": "per window: all plant states (and the backlash memory) fitted by least squares to the window's samples, starting from the measured positions and velocities of a local quadratic fit; actuator-lag state from the logged input",
+        "weights": data.outputs.iter().map(|o| (o.name.clone(), o.sigma)).collect::<BTreeMap<_, _>>(),
+        "before": before,
+        "effects": found,
+        "after": after,
+        "rejected": rejected,
+        "tried": tried,
+        "bic": { "declared": round2(base_bic, 1), "fitted": round2(current.bic, 1), "n_residuals": n_resid },
+        "residual_tests": { "before": resid_tests(&base.r), "after": resid_tests(&current.eval.r) },
+        "model": model,
+    }))
+}
+
+fn round2(v: f64, d: i32) -> f64 {
+    let s = 10f64.powi(d);
+    (v * s).round() / s
+}
+
+fn params_json(c: &Candidate, p: &[f64]) -> Value {
+    let mut m = serde_json::Map::new();
+    for (s, v) in c.params.iter().zip(p) {
+        m.insert(s.name.into(), json!(v));
+    }
+    Value::Object(m)
+}
+
+fn fmt_params(c: &Candidate, p: &[f64]) -> String {
+    c.params
+        .iter()
+        .zip(p)
+        .map(|(s, v)| format!("{} = {:.5}", s.name, v))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn fmt_metrics(m: &BTreeMap<String, OutputMetric>) -> String {
+    m.iter()
+        .map(|(k, v)| format!("{k} {:.1} % (rmse {:.3e})", v.fit_percent, v.rmse))
+        .collect::<Vec<_>>()
+        .join(", ")
+}

@@ -1,0 +1,434 @@
+//! Measured-data manifests and their logs (FORMATS.md section 5).
+//!
+//! A manifest declares a rig's nominal model next to a CSV log; the log may hold effects the
+//! manifest does not declare. Every problem with either file is a [`DataError`] naming the
+//! file, the line and the column.
+
+use crate::error::{DataError, Error, Result, ScenarioError};
+use crate::plant::PlantModel;
+use crate::rig::Rig;
+use crate::scenario::file::{ControllerSpec, EffectSpec, PlantSpec, SensorsSpec};
+use crate::scenario::resolve::{resolve_effects, resolve_plant, Sensors};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// `[data]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataSpec {
+    /// CSV file, relative to the manifest.
+    pub file: String,
+    /// Column of the time stamps (s); omit it and give `sample_time`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_column: Option<String>,
+    /// Sample time (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_time: Option<f64>,
+}
+
+/// `[signals]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SignalsSpec {
+    /// Column of the input actually commanded.
+    pub input: String,
+    /// Column of the reference (optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<String>,
+    /// State name -> column.
+    pub outputs: BTreeMap<String, String>,
+}
+
+/// `[fit]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitSpec {
+    /// Windowed prediction horizon (s).
+    pub horizon_s: f64,
+    /// Effect kinds to try (default: every kind of the catalogue that applies to the plant).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub candidates: Option<Vec<String>>,
+}
+
+/// A whole manifest file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManifestFile {
+    /// `[data]`.
+    pub data: DataSpec,
+    /// `[signals]`.
+    pub signals: SignalsSpec,
+    /// `[plant]`.
+    pub plant: PlantSpec,
+    /// `[[effect]]`: effects already known for this rig.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub effect: Vec<EffectSpec>,
+    /// `[controller]`: the controller that ran (not needed by the open-loop prediction).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerSpec>,
+    /// `[sensors]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorsSpec>,
+    /// `[fit]`.
+    pub fit: FitSpec,
+}
+
+/// One measured output.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    /// State name (`x`, `alpha`).
+    pub name: String,
+    /// Index of the state in the plant.
+    pub index: usize,
+    /// Column in the CSV.
+    pub column: String,
+    /// Samples.
+    pub values: Vec<f64>,
+    /// Noise scale used to weight this output's residuals (std of noise and quantisation,
+    /// from `[sensors]`, or estimated from the data when not declared).
+    pub sigma: f64,
+}
+
+/// A validated manifest with its log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredData {
+    /// Manifest path as given.
+    pub manifest: PathBuf,
+    /// The parsed manifest.
+    pub file: ManifestFile,
+    /// The declared rig (plant + declared effects).
+    pub rig: Rig,
+    /// Sample time (s).
+    pub ts: f64,
+    /// Time stamps (s).
+    pub t: Vec<f64>,
+    /// The commanded input.
+    pub u: Vec<f64>,
+    /// The reference, if logged.
+    pub reference: Option<Vec<f64>>,
+    /// Measured outputs, in the plant's state order.
+    pub outputs: Vec<Output>,
+    /// Declared sensor noise and quantisation.
+    pub sensors: Sensors,
+    /// `[fit] horizon_s`.
+    pub horizon_s: f64,
+}
+
+fn data_err(
+    file: &str,
+    line: Option<usize>,
+    column: Option<&str>,
+    message: impl Into<String>,
+) -> Error {
+    Error::Data(DataError::Invalid {
+        file: file.to_string(),
+        line,
+        column: column.map(str::to_string),
+        message: message.into(),
+    })
+}
+
+/// Re-attribute a validation error of the manifest's sections to the manifest file.
+fn in_manifest(name: &str, e: Error) -> Error {
+    match e {
+        Error::Scenario(ScenarioError::Invalid { path, message }) => {
+            data_err(name, None, None, format!("{path}: {message}"))
+        }
+        other => other,
+    }
+}
+
+/// Noise scale of a signal estimated from its second differences (robust to smooth motion):
+/// for white noise of std s, the second difference has std s sqrt(6).
+fn noise_from_data(v: &[f64]) -> f64 {
+    if v.len() < 3 {
+        return 0.0;
+    }
+    let mut d: Vec<f64> = v
+        .windows(3)
+        .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+        .collect();
+    d.sort_by(f64::total_cmp);
+    // Median absolute value of a zero-mean Gaussian is 0.6745 of its std.
+    d[d.len() / 2] / 0.6745 / 6f64.sqrt()
+}
+
+impl MeasuredData {
+    /// Load a manifest and its log, checking everything listed in FORMATS.md section 5.
+    pub fn load(manifest: &Path) -> Result<MeasuredData> {
+        let name = manifest.display().to_string();
+        let text = std::fs::read_to_string(manifest).map_err(|source| Error::Io {
+            path: name.clone(),
+            source,
+        })?;
+        let file: ManifestFile = toml::from_str(&text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            data_err(&name, line, None, e.message().trim_end().to_string())
+        })?;
+        let plant = resolve_plant(&file.plant).map_err(|e| in_manifest(&name, e))?;
+        let effects = resolve_effects(&plant, &file.effect).map_err(|e| in_manifest(&name, e))?;
+        let rig = Rig { plant, effects };
+        if let Some(c) = &file.controller {
+            // The controller is not needed by the open-loop prediction, but a manifest that
+            // declares one must declare a valid one.
+            crate::scenario::resolve::resolve_controller(c, &rig)
+                .map_err(|e| in_manifest(&name, e))?;
+        }
+        let horizon_s = crate::error::check_positive("fit.horizon_s", file.fit.horizon_s)
+            .map_err(|e| in_manifest(&name, e.into()))?;
+        let sensors = match &file.sensors {
+            None => Sensors::default(),
+            Some(ss) => {
+                let c = |p: &str, v: Option<f64>| -> Result<f64> {
+                    crate::error::check_nonnegative(p, v.unwrap_or(0.0))
+                        .map_err(|e| in_manifest(&name, e.into()))
+                };
+                Sensors {
+                    x_quantum: c("sensors.x_quantum", ss.x_quantum)?,
+                    alpha_quantum: c("sensors.alpha_quantum", ss.alpha_quantum)?,
+                    x_noise_std: c("sensors.x_noise_std", ss.x_noise_std)?,
+                    alpha_noise_std: c("sensors.alpha_noise_std", ss.alpha_noise_std)?,
+                    seed: ss.seed.unwrap_or(0),
+                }
+            }
+        };
+        if let Some(ts) = file.data.sample_time {
+            crate::error::check_positive("data.sample_time", ts)
+                .map_err(|e| in_manifest(&name, e.into()))?;
+        }
+        if file.data.time_column.is_none() && file.data.sample_time.is_none() {
+            return Err(data_err(
+                &name,
+                None,
+                None,
+                "data: give time_column or sample_time",
+            ));
+        }
+        let names = plant.state_names();
+        for state in file.signals.outputs.keys() {
+            if !names.contains(&state.as_str()) {
+                return Err(data_err(
+                    &name,
+                    None,
+                    None,
+                    format!(
+                        "signals.outputs: \"{state}\" is not a state of plant \"{}\" (states: {})",
+                        plant.family(),
+                        names.join(", ")
+                    ),
+                ));
+            }
+        }
+        if file.signals.outputs.is_empty() {
+            return Err(data_err(
+                &name,
+                None,
+                None,
+                "signals.outputs: at least one measured state is needed",
+            ));
+        }
+
+        // The CSV log.
+        let csv_path = manifest
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&file.data.file);
+        let cname = csv_path.display().to_string();
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .trim(csv::Trim::All)
+            .from_path(&csv_path)
+            .map_err(|e| match e.into_kind() {
+                csv::ErrorKind::Io(source) => Error::Io {
+                    path: cname.clone(),
+                    source,
+                },
+                other => data_err(&cname, None, None, format!("{other:?}")),
+            })?;
+        let headers: Vec<String> = rdr
+            .headers()
+            .map_err(|e| data_err(&cname, Some(1), None, e.to_string()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let col = |c: &str| -> Result<usize> {
+            headers.iter().position(|h| h == c).ok_or_else(|| {
+                data_err(
+                    &cname,
+                    Some(1),
+                    Some(c),
+                    format!("missing column (the header has: {})", headers.join(", ")),
+                )
+            })
+        };
+        let mut wanted: Vec<(String, usize)> = Vec::new();
+        if let Some(tc) = &file.data.time_column {
+            wanted.push((tc.clone(), col(tc)?));
+        }
+        wanted.push((file.signals.input.clone(), col(&file.signals.input)?));
+        if let Some(rc) = &file.signals.reference {
+            wanted.push((rc.clone(), col(rc)?));
+        }
+        let mut out_cols: Vec<(String, usize, String)> = Vec::new();
+        for (state, c) in &file.signals.outputs {
+            out_cols.push((
+                state.clone(),
+                plant
+                    .state_names()
+                    .iter()
+                    .position(|n| n == state)
+                    .unwrap_or(0),
+                c.clone(),
+            ));
+            wanted.push((c.clone(), col(c)?));
+        }
+        let mut columns: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
+        for (row, rec) in rdr.records().enumerate() {
+            let line = row + 2;
+            let rec = rec.map_err(|e| data_err(&cname, Some(line), None, e.to_string()))?;
+            for (j, (cn, ci)) in wanted.iter().enumerate() {
+                let cell = rec.get(*ci).ok_or_else(|| {
+                    data_err(&cname, Some(line), Some(cn), "missing cell (short row)")
+                })?;
+                let v: f64 = cell.parse().map_err(|_| {
+                    data_err(
+                        &cname,
+                        Some(line),
+                        Some(cn),
+                        format!("not a number: \"{cell}\""),
+                    )
+                })?;
+                if !v.is_finite() {
+                    return Err(data_err(
+                        &cname,
+                        Some(line),
+                        Some(cn),
+                        format!("not a finite number: {cell}"),
+                    ));
+                }
+                columns[j].push(v);
+            }
+        }
+        let n = columns[0].len();
+        let mut idx = 0;
+        let (t, ts) = if let Some(tc) = &file.data.time_column {
+            let t = std::mem::take(&mut columns[0]);
+            idx = 1;
+            if n < 2 {
+                return Err(data_err(&cname, None, None, format!("only {n} samples")));
+            }
+            let span = t[n - 1] - t[0];
+            let ts_est = span / (n - 1) as f64;
+            for k in 1..n {
+                if t[k] <= t[k - 1] {
+                    return Err(data_err(
+                        &cname,
+                        Some(k + 2),
+                        Some(tc),
+                        format!(
+                            "time stamp {} does not increase (previous {})",
+                            t[k],
+                            t[k - 1]
+                        ),
+                    ));
+                }
+            }
+            let ts = file.data.sample_time.unwrap_or(ts_est);
+            if (ts_est - ts).abs() > 0.01 * ts {
+                return Err(data_err(
+                    &cname,
+                    None,
+                    Some(tc),
+                    format!(
+                        "mean sample interval {ts_est} s differs from data.sample_time = {ts} s"
+                    ),
+                ));
+            }
+            for k in 1..n {
+                let dt = t[k] - t[k - 1];
+                if (dt - ts).abs() > 0.01 * ts {
+                    return Err(data_err(
+                        &cname,
+                        Some(k + 2),
+                        Some(tc),
+                        format!("irregular time stamps: step {dt} s from {} to {} (sample time {ts} s, 1 % jitter allowed): a gap in the log?", t[k - 1], t[k]),
+                    ));
+                }
+            }
+            (t, ts)
+        } else {
+            let ts = file.data.sample_time.unwrap_or(1.0);
+            ((0..n).map(|k| k as f64 * ts).collect(), ts)
+        };
+        let u = std::mem::take(&mut columns[idx]);
+        idx += 1;
+        let reference = if file.signals.reference.is_some() {
+            idx += 1;
+            Some(std::mem::take(&mut columns[idx - 1]))
+        } else {
+            None
+        };
+        let mut outputs = Vec::new();
+        for (state, index, column) in out_cols {
+            let values = std::mem::take(&mut columns[idx]);
+            idx += 1;
+            let (q, s) = if state == "x" {
+                (sensors.x_quantum, sensors.x_noise_std)
+            } else {
+                (sensors.alpha_quantum, sensors.alpha_noise_std)
+            };
+            let declared = (s * s + q * q / 12.0).sqrt();
+            let sigma = if declared > 0.0 {
+                declared
+            } else {
+                noise_from_data(&values)
+            };
+            let sigma = if sigma > 0.0 { sigma } else { 1e-9 };
+            outputs.push(Output {
+                name: state,
+                index,
+                column,
+                values,
+                sigma,
+            });
+        }
+        outputs.sort_by_key(|o| o.index);
+        let per = (horizon_s / ts).round() as usize;
+        if per < 2 {
+            return Err(data_err(
+                &name,
+                None,
+                None,
+                format!("fit.horizon_s = {horizon_s} s is shorter than two samples ({ts} s)"),
+            ));
+        }
+        if n < 2 * per {
+            return Err(data_err(&cname, None, None, format!("{n} samples: fewer than two horizons of {per} samples (fit.horizon_s = {horizon_s} s)")));
+        }
+        Ok(MeasuredData {
+            manifest: manifest.to_path_buf(),
+            file,
+            rig,
+            ts,
+            t,
+            u,
+            reference,
+            outputs,
+            sensors,
+            horizon_s,
+        })
+    }
+
+    /// Samples per prediction window.
+    pub fn window_len(&self, horizon_s: f64) -> usize {
+        (horizon_s / self.ts).round() as usize
+    }
+
+    /// The plant family of the declared model.
+    pub fn plant(&self) -> &PlantModel {
+        &self.rig.plant
+    }
+}
