@@ -26,6 +26,8 @@ enum Command {
     Run(commands::run::Args),
     /// Fit a measured log: residual of the declared model, the effects it lacks, before/after.
     Fit(commands::fit::Args),
+    /// Evaluate a fitted model (a fit report) and the declared one on another log.
+    Predict(commands::predict::Args),
     /// Validate a scenario and print what it resolves to (controller gains, poles, options).
     Check(commands::check::Args),
 }
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Command::Run(a) => commands::run::run(a),
         Command::Check(a) => commands::check::run(a),
         Command::Fit(a) => commands::fit::run(a),
+        Command::Predict(a) => commands::predict::run(a),
     };
     match result {
         Ok(code) => code,

@@ -68,6 +68,18 @@ fn panel<DB: DrawingBackend>(
     series: &[Series],
     xr: (f64, f64),
 ) -> Result<(), String> {
+    panel_x(area, title, "t [s]", ylabel, t, series, xr)
+}
+
+fn panel_x<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    t: &[f64],
+    series: &[Series],
+    xr: (f64, f64),
+) -> Result<(), String> {
     let yr = range(series.iter().flat_map(|(_, y, _)| {
         y.iter()
             .zip(t)
@@ -83,7 +95,7 @@ fn panel<DB: DrawingBackend>(
         .map_err(|e| e.to_string())?;
     chart
         .configure_mesh()
-        .x_desc("t [s]")
+        .x_desc(xlabel)
         .y_desc(ylabel)
         .draw()
         .map_err(|e| e.to_string())?;
@@ -220,12 +232,83 @@ pub fn trajectory_svg(sc: &Scenario, r: &SimResponse, s: &Summary) -> anyhow::Re
     Ok(buf)
 }
 
-/// Plot a fit report: residual of each output before and after, and the autocorrelation of
-/// the residual with its 99 % bounds.
+/// Plot a fit: per output, measured versus predicted (declared and fitted model) and the
+/// residual before and after; and the residual autocorrelation with its 99 % bounds.
 pub fn fit_svg(
     data: &bb_core::measured::MeasuredData,
     report: &serde_json::Value,
+    series: &bb_core::fit::FitSeries,
 ) -> anyhow::Result<String> {
-    let _ = (data, report);
-    anyhow::bail!("fit plots are not available yet")
+    let e = |e: String| anyhow::anyhow!(e);
+    let mut buf = String::new();
+    let no = series.outputs.len();
+    {
+        let root = SVGBackend::with_string(&mut buf, (1100, 330 * (2 * no + 1) as u32))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+        let areas = root.split_evenly((2 * no + 1, 1));
+        let xr = (
+            series.t.first().copied().unwrap_or(0.0),
+            series.t.last().copied().unwrap_or(1.0),
+        );
+        let name = data.manifest.display().to_string();
+        for (o, (out, meas, pb, pa)) in series.outputs.iter().enumerate() {
+            let fb = report["before"][out]["fit_percent"]
+                .as_f64()
+                .unwrap_or(f64::NAN);
+            let fa = report["after"][out]["fit_percent"]
+                .as_f64()
+                .unwrap_or(f64::NAN);
+            panel(&areas[2 * o], &format!("{name}: {out}, measured and {}-s window predictions (fit {fb:.1} % -> {fa:.1} %)", data.horizon_s),
+                  out, &series.t, &[("measured", meas, BLACK), ("declared model", pb, RED), ("fitted model", pa, BLUE)], xr)
+                .map_err(e)?;
+            let rb: Vec<f64> = meas.iter().zip(pb).map(|(y, p)| y - p).collect();
+            let ra: Vec<f64> = meas.iter().zip(pa).map(|(y, p)| y - p).collect();
+            panel(
+                &areas[2 * o + 1],
+                &format!("residual of {out}, before and after"),
+                out,
+                &series.t,
+                &[("before", &rb, RED), ("after", &ra, BLUE)],
+                xr,
+            )
+            .map_err(e)?;
+        }
+        // Autocorrelation of the first output's residual, before and after, with bounds.
+        let first = series
+            .outputs
+            .first()
+            .map(|o| o.0.clone())
+            .unwrap_or_default();
+        let get = |which: &str| -> Vec<f64> {
+            report["residual_tests"][which][&first]["autocorrelation"]
+                .as_array()
+                .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
+                .unwrap_or_default()
+        };
+        let (ab, aa) = (get("before"), get("after"));
+        let bound = report["residual_tests"]["after"][&first]["bound_99"]
+            .as_f64()
+            .unwrap_or(0.0);
+        let lags: Vec<f64> = (0..ab.len().max(aa.len())).map(|k| k as f64).collect();
+        let bp = vec![bound; lags.len()];
+        let bm = vec![-bound; lags.len()];
+        panel_x(
+            &areas[2 * no],
+            &format!("autocorrelation of the {first} residual (99 % bounds)"),
+            "lag [samples]",
+            "r(k)",
+            &lags,
+            &[
+                ("before", &ab, RED),
+                ("after", &aa, BLUE),
+                ("+bound", &bp, GREEN),
+                ("-bound", &bm, GREEN),
+            ],
+            (0.0, lags.len().saturating_sub(1).max(1) as f64),
+        )
+        .map_err(e)?;
+        root.present().map_err(|x| e(x.to_string()))?;
+    }
+    Ok(buf)
 }

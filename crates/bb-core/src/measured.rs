@@ -337,16 +337,6 @@ impl MeasuredData {
                 }
             }
             let ts = file.data.sample_time.unwrap_or(ts_est);
-            if (ts_est - ts).abs() > 0.01 * ts {
-                return Err(data_err(
-                    &cname,
-                    None,
-                    Some(tc),
-                    format!(
-                        "mean sample interval {ts_est} s differs from data.sample_time = {ts} s"
-                    ),
-                ));
-            }
             for k in 1..n {
                 let dt = t[k] - t[k - 1];
                 if (dt - ts).abs() > 0.01 * ts {
@@ -357,6 +347,16 @@ impl MeasuredData {
                         format!("irregular time stamps: step {dt} s from {} to {} (sample time {ts} s, 1 % jitter allowed): a gap in the log?", t[k - 1], t[k]),
                     ));
                 }
+            }
+            if (ts_est - ts).abs() > 0.01 * ts {
+                return Err(data_err(
+                    &cname,
+                    None,
+                    Some(tc),
+                    format!(
+                        "mean sample interval {ts_est} s differs from data.sample_time = {ts} s"
+                    ),
+                ));
             }
             (t, ts)
         } else {

@@ -66,9 +66,36 @@ pub struct SimResponse {
     pub measured: Vec<Vec<f64>>,
     /// Controller output computed at each sample instant.
     pub commanded: Vec<f64>,
+    /// Reference at each sample instant.
+    pub sample_reference: Vec<f64>,
 }
 
 impl SimResponse {
+    /// The run as a measured log (FORMATS.md section 5): one row per sample instant with
+    /// `t, x_ref, <input>, <measured positions>`, the positions as the sensors read them
+    /// (sensor effects, noise, quantisation). `input` names the input column.
+    pub fn measured_log_csv(&self, input: &str, positions: &[&str]) -> String {
+        use std::fmt::Write as _;
+        let mut s = format!("t,x_ref,{input}");
+        for p in positions {
+            s.push(',');
+            s.push_str(p);
+        }
+        s.push('\n');
+        for k in 0..self.sample_time.len() {
+            let _ = write!(
+                s,
+                "{},{},{}",
+                self.sample_time[k], self.sample_reference[k], self.commanded[k]
+            );
+            for m in &self.measured {
+                let _ = write!(s, ",{}", m[k]);
+            }
+            s.push('\n');
+        }
+        s
+    }
+
     /// A state's log by name.
     pub fn state(&self, name: &str) -> Option<&[f64]> {
         self.state_names
@@ -323,6 +350,7 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
             log.out.measured[j].push(y[p]);
         }
         log.out.commanded.push(u_cmd);
+        log.out.sample_reference.push(r);
         queue.push_back((tk + delay, u_cmd));
 
         run_interval(

@@ -21,7 +21,12 @@ pub struct Args {
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let data = bb_core::measured::MeasuredData::load(&a.manifest)?;
     let mut progress = |line: &str| eprintln!("{line}");
-    let report = bb_core::fit::fit(&data, bb_core::fit::SearchOptions::default(), &mut progress)?;
+    let outcome = bb_core::fit::fit_with_series(
+        &data,
+        bb_core::fit::SearchOptions::default(),
+        &mut progress,
+    )?;
+    let report = &outcome.report;
     let text = serde_json::to_string_pretty(&report)?;
     let mut files = Vec::new();
     if let Some(p) = &a.out {
@@ -30,7 +35,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if let Some(p) = &a.plot {
         files.push((
             p.clone(),
-            crate::plot::fit_svg(&data, &report)?.into_bytes(),
+            crate::plot::fit_svg(&data, report, &outcome.series)?.into_bytes(),
         ));
     }
     write_all_or_nothing(&files)?;

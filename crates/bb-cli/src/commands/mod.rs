@@ -2,6 +2,7 @@
 
 pub mod check;
 pub mod fit;
+pub mod predict;
 pub mod run;
 
 use bb_core::Error;

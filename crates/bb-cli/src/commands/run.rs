@@ -13,6 +13,10 @@ pub struct Args {
     /// Trajectory CSV (t, x_ref, u, u_applied, states..., theta, mode).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The run as a measured log (CSV at the sample instants: t, x_ref, input, measured
+    /// positions through the sensors), ready for a manifest (FORMATS.md section 5).
+    #[arg(long)]
+    pub log: Option<PathBuf>,
     /// Run summary JSON (FORMATS.md section 8).
     #[arg(long)]
     pub summary: Option<PathBuf>,
@@ -33,6 +37,20 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     if let Some(p) = &a.out {
         files.push((p.clone(), trajectory_csv(&res).into_bytes()));
+    }
+    if let Some(p) = &a.log {
+        let names: Vec<&str> = sc
+            .rig
+            .plant
+            .position_velocity_pairs()
+            .iter()
+            .map(|(i, _)| sc.rig.plant.state_names()[*i])
+            .collect();
+        files.push((
+            p.clone(),
+            res.measured_log_csv(sc.rig.plant.input_name(), &names)
+                .into_bytes(),
+        ));
     }
     if let Some(p) = &a.summary {
         files.push((p.clone(), summary_json.clone().into_bytes()));

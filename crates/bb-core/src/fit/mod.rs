@@ -255,8 +255,9 @@ pub fn candidates(data: &MeasuredData, plant: &PlantModel) -> Vec<Candidate> {
         ));
     }
     v.retain(|c| !declared.contains(&c.kind));
-    if declared.contains(&"backlash_deadzone") {
-        v.retain(|c| c.kind != "backlash");
+    // One band per rig.
+    if declared.contains(&"backlash_deadzone") || declared.contains(&"backlash") {
+        v.retain(|c| c.kind != "backlash" && c.kind != "backlash_deadzone");
     }
     if let Some(list) = &data.file.fit.candidates {
         v.retain(|c| list.iter().any(|k| k == c.kind));
@@ -310,6 +311,8 @@ pub struct Evaluator<'a> {
     pub plant_spec: PlantSpec,
     /// Horizon (s).
     pub horizon_s: f64,
+    /// Effects every model has (the manifest's declared ones).
+    pub declared: Vec<EffectSpec>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -325,12 +328,28 @@ impl<'a> Evaluator<'a> {
             data,
             plant_spec,
             horizon_s,
+            declared: data.file.effect.clone(),
+        }
+    }
+
+    /// For a given model (plant and full effect list, e.g. a fit report's `model`).
+    pub fn for_model(
+        data: &'a MeasuredData,
+        plant_spec: PlantSpec,
+        effects: Vec<EffectSpec>,
+        horizon_s: f64,
+    ) -> Self {
+        Evaluator {
+            data,
+            plant_spec,
+            horizon_s,
+            declared: effects,
         }
     }
 
     /// The effect list of a model: declared effects, then the added ones.
     pub fn effects(&self, added: &[EffectSpec]) -> Vec<EffectSpec> {
-        let mut v = self.data.file.effect.clone();
+        let mut v = self.declared.clone();
         v.extend_from_slice(added);
         v
     }
@@ -688,8 +707,66 @@ impl<F: FnMut(&str)> Progress for F {
     }
 }
 
+/// Time series behind a fit report, for plots.
+#[derive(Debug, Clone, Default)]
+pub struct FitSeries {
+    /// Times of the samples inside the windows (s).
+    pub t: Vec<f64>,
+    /// Index of the window of each sample.
+    pub window: Vec<usize>,
+    /// Per output: (name, measured, predicted by the declared model, predicted by the fitted model).
+    pub outputs: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)>,
+}
+
+/// A fit: the report (FORMATS.md section 7) and the series behind it.
+#[derive(Debug, Clone)]
+pub struct FitOutcome {
+    /// The report.
+    pub report: Value,
+    /// The series.
+    pub series: FitSeries,
+}
+
+fn series(ev: &Evaluator, before: &[f64], after: &[f64]) -> FitSeries {
+    let data = ev.data;
+    let per = data.window_len(ev.horizon_s);
+    let n = data.t.len();
+    let starts: Vec<usize> = (0..)
+        .map(|w| w * per)
+        .take_while(|s| s + per <= n)
+        .collect();
+    let mut out = FitSeries::default();
+    for (w, &k0) in starts.iter().enumerate() {
+        for i in 0..per {
+            out.t.push(data.t[k0 + i]);
+            out.window.push(w);
+        }
+    }
+    for (o, output) in data.outputs.iter().enumerate() {
+        let rb = ev.output_residual(before, o);
+        let ra = ev.output_residual(after, o);
+        let meas: Vec<f64> = starts
+            .iter()
+            .flat_map(|&k0| output.values[k0..k0 + per].to_vec())
+            .collect();
+        let pb = meas.iter().zip(&rb).map(|(y, e)| y - e).collect();
+        let pa = meas.iter().zip(&ra).map(|(y, e)| y - e).collect();
+        out.outputs.push((output.name.clone(), meas, pb, pa));
+    }
+    out
+}
+
 /// Run the whole loop on a measured log and return the fit report (FORMATS.md section 7).
 pub fn fit(data: &MeasuredData, opts: SearchOptions, progress: &mut dyn Progress) -> Result<Value> {
+    Ok(fit_with_series(data, opts, progress)?.report)
+}
+
+/// [`fit`], with the time series behind the report.
+pub fn fit_with_series(
+    data: &MeasuredData,
+    opts: SearchOptions,
+    progress: &mut dyn Progress,
+) -> Result<FitOutcome> {
     let horizon = data.horizon_s;
     let ev = Evaluator::new(data, horizon);
     let plant = crate::scenario::resolve::resolve_plant(&ev.plant_spec)?;
@@ -898,7 +975,8 @@ pub fn fit(data: &MeasuredData, opts: SearchOptions, progress: &mut dyn Progress
         }
         Value::Object(m)
     };
-    Ok(json!({
+    let series = series(&ev, &base.r, &current.eval.r);
+    let report = json!({
         "manifest": data.manifest.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         "horizon_s": horizon,
         "initial_state_method": "per window: all plant states (and the backlash memory) fitted by least squares to the window's samples, starting from the measured positions and velocities of a local quadratic fit; actuator-lag state from the logged input",
@@ -911,7 +989,8 @@ pub fn fit(data: &MeasuredData, opts: SearchOptions, progress: &mut dyn Progress
         "bic": { "declared": round2(base_bic, 1), "fitted": round2(current.bic, 1), "n_residuals": n_resid },
         "residual_tests": { "before": resid_tests(&base.r), "after": resid_tests(&current.eval.r) },
         "model": model,
-    }))
+    });
+    Ok(FitOutcome { report, series })
 }
 
 fn round2(v: f64, d: i32) -> f64 {
@@ -941,4 +1020,41 @@ fn fmt_metrics(m: &BTreeMap<String, OutputMetric>) -> String {
         .map(|(k, v)| format!("{k} {:.1} % (rmse {:.3e})", v.fit_percent, v.rmse))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// Evaluate the declared model of `data` (before) and a fitted `model` (after, the `model`
+/// section of a fit report) on `data`: `{ "horizon_s", "before", "after" }`.
+pub fn predict(data: &MeasuredData, model: &Value) -> Result<Value> {
+    let bad = |what: &str, e: String| {
+        Error::Data(crate::error::DataError::Invalid {
+            file: "model".into(),
+            line: None,
+            column: None,
+            message: format!("{what}: {e}"),
+        })
+    };
+    let m = model.get("model").unwrap_or(model);
+    let plant: PlantSpec = serde_json::from_value(
+        m.get("plant")
+            .cloned()
+            .ok_or_else(|| bad("model.plant", "missing".into()))?,
+    )
+    .map_err(|e| bad("model.plant", e.to_string()))?;
+    let effects: Vec<EffectSpec> = match m.get("effect") {
+        None | Some(Value::Null) => Vec::new(),
+        Some(v) => {
+            serde_json::from_value(v.clone()).map_err(|e| bad("model.effect", e.to_string()))?
+        }
+    };
+    let horizon = data.horizon_s;
+    let declared = Evaluator::new(data, horizon);
+    let before = declared.evaluate(&[], None)?;
+    let fitted = Evaluator::for_model(data, plant, effects, horizon);
+    let after = fitted.evaluate(&[], None)?;
+    Ok(json!({
+        "manifest": data.manifest.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+        "horizon_s": horizon,
+        "before": declared.metrics(&before.r),
+        "after": fitted.metrics(&after.r),
+    }))
 }

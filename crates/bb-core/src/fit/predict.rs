@@ -32,6 +32,68 @@ pub struct WindowModel<'a> {
     pub starts: Vec<usize>,
     integ: IntegratorModel,
     lag: Option<Vec<f64>>,
+    /// Band memory at every sample, from the play operator run over the observed band input.
+    memory: Option<Vec<f64>>,
+}
+
+/// The band memory along the log when the band's input is observed: the measured beam angle
+/// (he2007) or the commanded angle (beam_angle, through the lag when there is one). The play
+/// operator (and Omega's deadzone, with the rate from a central difference) run over that
+/// history gives the band state at every window start, so it is data, not a free parameter;
+/// sensor noise far below the band width does not move the play.
+fn band_memory_from_log(data: &MeasuredData, rig: &Rig, lag: Option<&[f64]>) -> Option<Vec<f64>> {
+    use crate::rig::{deadzone, Band};
+    let band = rig.effects.band?;
+    let n = data.t.len();
+    let alpha: Vec<f64> = match rig.plant {
+        PlantModel::He2007(_) => {
+            let o = data.outputs.iter().find(|o| o.name == "alpha")?;
+            o.values
+                .iter()
+                .map(|v| v / rig.effects.angle_sensor_scale)
+                .collect()
+        }
+        PlantModel::BeamAngle(_) => match lag {
+            Some(l) => l.to_vec(),
+            None => {
+                let d = (rig.effects.input_delay / data.ts).round() as usize;
+                (0..n)
+                    .map(|k| if k >= d { data.u[k - d] } else { data.u[0] })
+                    .collect()
+            }
+        },
+    };
+    let a1 = band.a1();
+    let mut m = alpha[0];
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let a = alpha[k];
+        let rate = if k > 0 && k + 1 < n {
+            (alpha[k + 1] - alpha[k - 1]) / (2.0 * data.ts)
+        } else {
+            0.0
+        };
+        match band {
+            Band::BacklashDeadzone {
+                a2,
+                dalpha,
+                dalphadot,
+                ..
+            } if rate.abs() < dalphadot && a.abs() < a2 + dalpha => {
+                m = deadzone(a, a2);
+            }
+            _ => m = m.clamp(a - a1, a + a1),
+        }
+        out.push(m);
+    }
+    Some(out)
+}
+
+impl WindowModel<'_> {
+    /// Whether the band memory is taken from the log (not fitted).
+    pub fn memory_from_log(&self) -> bool {
+        self.memory.is_some()
+    }
 }
 
 impl<'a> WindowModel<'a> {
@@ -73,6 +135,7 @@ impl<'a> WindowModel<'a> {
             }
             s
         });
+        let memory = band_memory_from_log(data, &rig, lag.as_deref());
         WindowModel {
             data,
             rig,
@@ -80,12 +143,14 @@ impl<'a> WindowModel<'a> {
             starts,
             integ,
             lag,
+            memory,
         }
     }
 
-    /// Number of free initial-state parameters per window.
+    /// Number of free initial-state parameters per window: the plant states, plus the band
+    /// memory when the band's input is not observed.
     pub fn n_inner(&self) -> usize {
-        self.rig.plant.nx() + usize::from(self.rig.effects.band.is_some())
+        self.rig.plant.nx() + usize::from(self.rig.effects.band.is_some() && self.memory.is_none())
     }
 
     /// Number of residuals per window.
@@ -144,7 +209,7 @@ impl<'a> WindowModel<'a> {
         }
         let mut lo = vec![f64::NEG_INFINITY; self.n_inner()];
         let mut hi = vec![f64::INFINITY; self.n_inner()];
-        if let Some(band) = self.rig.effects.band {
+        if let (Some(band), None) = (self.rig.effects.band, &self.memory) {
             let a1 = band.a1();
             p[nxp] = 0.0;
             lo[nxp] = -a1;
@@ -199,7 +264,10 @@ impl<'a> WindowModel<'a> {
             };
             if modes.band != BandMode::Omega {
                 modes.band = BandMode::Hold;
-                modes.memory = alpha0 + p[nxp].clamp(-band.a1(), band.a1());
+                modes.memory = match &self.memory {
+                    Some(m) => m[k0],
+                    None => alpha0 + p[nxp].clamp(-band.a1(), band.a1()),
+                };
             }
         }
         let mut ws = Workspace::default();
@@ -307,47 +375,55 @@ impl<'a> WindowModel<'a> {
         hi: &[f64],
     ) -> Option<WindowFit> {
         let n = p.len();
-        let jtj = j.transpose() * j;
-        let lu = jtj.lu();
+        let lu = (j.transpose() * j).lu();
         let mut p = p.to_vec();
         let mut r = self.residuals(k0, &p);
         let mut cost: f64 = r.iter().map(|v| v * v).sum();
-        for _ in 0..6 {
+        let done = |p: Vec<f64>, r: Vec<f64>| {
+            Some(WindowFit {
+                p,
+                r,
+                jac: Some(j.clone()),
+            })
+        };
+        for _ in 0..10 {
             let g = j.transpose() * DVector::from_column_slice(&r);
-            let step = lu.solve(&(-g))?;
-            let q: Vec<f64> = (0..n)
-                .map(|i| (p[i] + step[i]).clamp(lo[i], hi[i]))
-                .collect();
-            let rq = self.residuals(k0, &q);
-            let cq: f64 = rq.iter().map(|v| v * v).sum();
-            if !(cq < cost) {
-                // No more progress with the frozen Jacobian: converged if the last drop was
-                // already small, otherwise let the full solver take over.
-                return if (0..n).all(|i| step[i].abs() <= 1e-6 * (p[i].abs() + 1e-12))
-                    || cost <= 1e-300
-                {
-                    Some(WindowFit {
-                        p,
-                        r,
-                        jac: Some(j.clone()),
-                    })
+            let step = lu.solve(&(-&g))?;
+            // Decrease predicted by the linear model: converged when it is negligible.
+            let predicted = -(g.dot(&step));
+            if predicted <= 1e-8 * cost.max(1e-300) {
+                return done(p, r);
+            }
+            let mut accepted = false;
+            for frac in [1.0, 0.5, 0.25] {
+                let q: Vec<f64> = (0..n)
+                    .map(|i| (p[i] + frac * step[i]).clamp(lo[i], hi[i]))
+                    .collect();
+                let rq = self.residuals(k0, &q);
+                let cq: f64 = rq.iter().map(|v| v * v).sum();
+                if cq < cost {
+                    let drop = (cost - cq) / cost.max(1e-300);
+                    p = q;
+                    r = rq;
+                    cost = cq;
+                    accepted = true;
+                    if drop < 1e-8 {
+                        return done(p, r);
+                    }
+                    break;
+                }
+            }
+            if !accepted {
+                // The frozen Jacobian no longer points downhill: fine if little was left to
+                // gain, otherwise the full solver takes over.
+                return if predicted <= 1e-5 * cost {
+                    done(p, r)
                 } else {
                     None
                 };
             }
-            let drop = (cost - cq) / cost.max(1e-300);
-            p = q;
-            r = rq;
-            cost = cq;
-            if drop < 1e-7 {
-                return Some(WindowFit {
-                    p,
-                    r,
-                    jac: Some(j.clone()),
-                });
-            }
         }
-        None
+        done(p, r)
     }
 }
 

@@ -1,0 +1,377 @@
+//! The measured-data loop on logs with undeclared effects.
+//!
+//! Two sources: the shared synthetic logs (truth in `truth.json`), and logs this suite makes
+//! itself with the engine's simulator in the closed loop of the synthetic manifest (its
+//! plant, controller, noise and quantisation), one or two magnitudes of every catalogue
+//! effect. Each must yield the injected kind first with its parameters within 25 %; a log
+//! without an undeclared effect must yield none.
+
+use bb_core::fit::{fit, SearchOptions};
+use bb_core::measured::MeasuredData;
+use bb_core::scenario::Scenario;
+use bb_core::sim::simulate;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn shared() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/synthetic")
+}
+
+fn run_fit(manifest: &Path) -> Value {
+    let data =
+        MeasuredData::load(manifest).unwrap_or_else(|e| panic!("{}: {e}", manifest.display()));
+    fit(&data, SearchOptions::default(), &mut ()).unwrap()
+}
+
+fn check(report: &Value, kind: Option<&str>, truth: &[(&str, f64)], label: &str) {
+    let effects = report["effects"].as_array().unwrap();
+    let before = report["before"]["x"]["fit_percent"].as_f64().unwrap();
+    let after = report["after"]["x"]["fit_percent"].as_f64().unwrap();
+    eprintln!(
+        "{label}: fit % of x {before:.2} -> {after:.2}; effects {}",
+        serde_json::to_string(&report["effects"]).unwrap()
+    );
+    match kind {
+        None => assert!(
+            effects.is_empty(),
+            "{label}: expected no effect, found {effects:?}"
+        ),
+        Some(k) => {
+            assert!(
+                !effects.is_empty(),
+                "{label}: no effect found (tried: {})",
+                report["tried"]
+            );
+            // The injected kind must come first, or be reported as confusable with the first
+            // (explaining the residual equally well); then its own round-1 fit must be right.
+            let first = &effects[0];
+            let params = if first["kind"] == k {
+                first["params"].clone()
+            } else {
+                let confusable: Vec<&str> = first["confusable_with"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter_map(|v| v.as_str())
+                    .collect();
+                assert!(
+                    confusable.contains(&k),
+                    "{label}: first effect {first} (report: {})",
+                    report["effects"]
+                );
+                report["tried"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|t| t["round"] == 1 && t["kind"] == k)
+                    .unwrap()["params"]
+                    .clone()
+            };
+            for (name, want) in truth {
+                let got = params[*name].as_f64().unwrap();
+                assert!(
+                    ((got - want) / want).abs() < 0.25,
+                    "{label}: {name} = {got}, truth {want}"
+                );
+            }
+            assert!(after >= before, "{label}: fit got worse");
+        }
+    }
+}
+
+fn truth_of(dir: &Path) -> (Option<String>, Vec<(String, f64)>) {
+    let t: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap()).unwrap();
+    let eff = t["effects"].as_object().unwrap();
+    match eff.iter().next() {
+        None => (None, vec![]),
+        Some((k, v)) => (
+            Some(k.clone()),
+            v.as_object()
+                .unwrap()
+                .iter()
+                .map(|(n, x)| (n.clone(), x.as_f64().unwrap()))
+                .collect(),
+        ),
+    }
+}
+
+fn shared_case(name: &str) {
+    let dir = shared().join(name);
+    let (kind, truth) = truth_of(&dir);
+    let truth: Vec<(&str, f64)> = truth.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+    let report = run_fit(&dir.join("fit.toml"));
+    check(&report, kind.as_deref(), &truth, &format!("shared/{name}"));
+    // The fitted model on the validation log of the same rig.
+    let val = MeasuredData::load(&dir.join("val.toml")).unwrap();
+    let pred = bb_core::fit::predict(&val, &report).unwrap();
+    let (b, a) = (
+        pred["before"]["x"]["fit_percent"].as_f64().unwrap(),
+        pred["after"]["x"]["fit_percent"].as_f64().unwrap(),
+    );
+    eprintln!("shared/{name} validation: fit % of x {b:.2} -> {a:.2}");
+    assert!(a >= b - 0.05, "validation fit got worse: {b} -> {a}");
+}
+
+#[test]
+fn test_shared_null_log_yields_no_effect() {
+    shared_case("null");
+}
+#[test]
+fn test_shared_viscous_ball() {
+    shared_case("viscous_ball");
+}
+#[test]
+fn test_shared_backlash() {
+    shared_case("backlash");
+}
+#[test]
+fn test_shared_angle_offset() {
+    shared_case("angle_offset");
+}
+#[test]
+fn test_shared_rolling_inertia() {
+    shared_case("rolling_inertia");
+}
+
+/// Simulate the synthetic manifest's closed loop with one injected effect and return the
+/// path of a manifest for the log (which does not declare the effect).
+fn make_log(dir: &Path, effect: &str, seed: u64) -> PathBuf {
+    let manifest = std::fs::read_to_string(shared().join("null/fit.toml")).unwrap();
+    let table = |name: &str| -> String {
+        let start = manifest.find(&format!("[{name}]")).unwrap();
+        let rest = &manifest[start..];
+        let end = rest[1..].find("\n[").map_or(rest.len(), |e| e + 1);
+        rest[..end].to_string()
+    };
+    let scenario = format!(
+        "{}\n{effect}\n{}\n{}\nseed = {seed}\n[reference]\nkind = \"square\"\namplitude = 0.1\nperiod = 20.0\n[sim]\nt_end = 60.0\nrtol = 1e-10\natol = 1e-12\n",
+        table("plant"),
+        table("controller"),
+        table("sensors").trim_end()
+    );
+    let sc = Scenario::from_toml_str(&scenario, "make_log", None)
+        .unwrap_or_else(|e| panic!("{e}\n{scenario}"));
+    let r = simulate(&sc).unwrap();
+    std::fs::write(
+        dir.join("log.csv"),
+        r.measured_log_csv("tau", &["x", "alpha"]),
+    )
+    .unwrap();
+    let m = manifest.replace("file = \"fit.csv\"", "file = \"log.csv\"");
+    let p = dir.join("log.toml");
+    std::fs::write(&p, m).unwrap();
+    p
+}
+
+fn self_made(effect_toml: &str, kind: &str, truth: &[(&str, f64)], seed: u64) {
+    let dir = tempfile_dir(kind, seed);
+    let manifest = make_log(&dir, effect_toml, seed);
+    let report = run_fit(&manifest);
+    check(
+        &report,
+        Some(kind),
+        truth,
+        &format!("self-made {kind} {truth:?}"),
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn tempfile_dir(kind: &str, seed: u64) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bbsim-fit-{kind}-{seed}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+macro_rules! effect_test {
+    ($name:ident, $kind:literal, $toml:literal, [$(($p:literal, $v:expr)),*], $seed:expr) => {
+        #[test]
+        fn $name() {
+            self_made(concat!("[[effect]]\nkind = \"", $kind, "\"\n", $toml), $kind, &[$(($p, $v)),*], $seed);
+        }
+    };
+}
+
+effect_test!(
+    test_self_made_viscous_ball_small,
+    "viscous_ball",
+    "c = 0.05\n",
+    [("c", 0.05)],
+    11
+);
+effect_test!(
+    test_self_made_viscous_ball_large,
+    "viscous_ball",
+    "c = 0.3\n",
+    [("c", 0.3)],
+    12
+);
+effect_test!(
+    test_self_made_coulomb_ball,
+    "coulomb_ball",
+    "f = 0.01\n",
+    [("f", 0.01)],
+    13
+);
+effect_test!(
+    test_self_made_coulomb_ball_large,
+    "coulomb_ball",
+    "f = 0.03\n",
+    [("f", 0.03)],
+    14
+);
+effect_test!(
+    test_self_made_viscous_beam,
+    "viscous_beam",
+    "b = 0.05\n",
+    [("b", 0.05)],
+    15
+);
+effect_test!(
+    test_self_made_viscous_beam_large,
+    "viscous_beam",
+    "b = 0.2\n",
+    [("b", 0.2)],
+    16
+);
+effect_test!(
+    test_self_made_coulomb_beam,
+    "coulomb_beam",
+    "tc = 0.02\n",
+    [("tc", 0.02)],
+    17
+);
+effect_test!(
+    test_self_made_coulomb_beam_large,
+    "coulomb_beam",
+    "tc = 0.06\n",
+    [("tc", 0.06)],
+    18
+);
+effect_test!(
+    test_self_made_angle_offset,
+    "angle_offset",
+    "alpha0 = 0.004\n",
+    [("alpha0", 0.004)],
+    19
+);
+effect_test!(
+    test_self_made_angle_offset_negative,
+    "angle_offset",
+    "alpha0 = -0.012\n",
+    [("alpha0", -0.012)],
+    20
+);
+effect_test!(
+    test_self_made_rolling_inertia,
+    "rolling_inertia",
+    "ratio = 1.8\n",
+    [("ratio", 1.8)],
+    21
+);
+effect_test!(
+    test_self_made_rolling_inertia_small,
+    "rolling_inertia",
+    "ratio = 0.6\n",
+    [("ratio", 0.6)],
+    22
+);
+effect_test!(
+    test_self_made_backlash,
+    "backlash",
+    "a1 = 0.002\n",
+    [("a1", 0.002)],
+    23
+);
+effect_test!(
+    test_self_made_backlash_large,
+    "backlash",
+    "a1 = 0.006\n",
+    [("a1", 0.006)],
+    24
+);
+effect_test!(
+    test_self_made_backlash_deadzone,
+    "backlash_deadzone",
+    "a1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
+    [("a1", 0.006), ("a2", 0.004)],
+    25
+);
+effect_test!(
+    test_self_made_input_delay,
+    "input_delay",
+    "delay = 0.012\n",
+    [("delay", 0.012)],
+    26
+);
+effect_test!(
+    test_self_made_input_delay_large,
+    "input_delay",
+    "delay = 0.035\n",
+    [("delay", 0.035)],
+    27
+);
+effect_test!(
+    test_self_made_actuator_lag,
+    "actuator_lag",
+    "tau = 0.01\n",
+    [("tau", 0.01)],
+    28
+);
+effect_test!(
+    test_self_made_actuator_lag_large,
+    "actuator_lag",
+    "tau = 0.04\n",
+    [("tau", 0.04)],
+    29
+);
+effect_test!(
+    test_self_made_saturation,
+    "saturation",
+    "limit = 0.65\n",
+    [("limit", 0.65)],
+    30
+);
+effect_test!(
+    test_self_made_saturation_mild,
+    "saturation",
+    "limit = 0.8\n",
+    [("limit", 0.8)],
+    31
+);
+effect_test!(
+    test_self_made_ball_sensor,
+    "ball_sensor",
+    "offset = 0.005\nscale = 1.08\n",
+    [("offset", 0.005), ("scale", 1.08)],
+    32
+);
+effect_test!(
+    test_self_made_ball_sensor_negative,
+    "ball_sensor",
+    "offset = -0.01\nscale = 0.93\n",
+    [("offset", -0.01), ("scale", 0.93)],
+    33
+);
+effect_test!(
+    test_self_made_angle_sensor,
+    "angle_sensor",
+    "scale = 1.1\n",
+    [("scale", 1.1)],
+    34
+);
+effect_test!(
+    test_self_made_angle_sensor_small,
+    "angle_sensor",
+    "scale = 0.85\n",
+    [("scale", 0.85)],
+    35
+);
+
+#[test]
+fn test_self_made_log_without_effect_yields_none() {
+    let dir = tempfile_dir("none", 40);
+    let manifest = make_log(&dir, "", 40);
+    let report = run_fit(&manifest);
+    check(&report, None, &[], "self-made, no effect");
+}
