@@ -179,6 +179,14 @@ pub fn candidates(data: &MeasuredData, plant: &PlantModel) -> Vec<Candidate> {
         "reversals of the beam angle",
     ));
     v.push(c(
+        "backlash_deadzone",
+        vec![
+            par("a1", 1e-6, 0.05, 1e-3, logspace(5e-4, 0.02, 5), 0.0),
+            par("a2", 0.0, 0.05, 1e-3, vec![0.001, 0.003, 0.006], 0.0),
+        ],
+        "reversals of the beam angle, and capture near rest (dalpha = 1e-4 rad, dalphadot = 2e-3 rad/s held)",
+    ));
+    v.push(c(
         "input_delay",
         vec![par(
             "delay",

@@ -222,6 +222,11 @@ impl<'a> WindowModel<'a> {
     /// Predicted measured outputs of window `k0` from initial parameters `p`, flattened as
     /// `[sample][output]`; `None` if the prediction failed.
     pub fn predict(&self, k0: usize, p: &[f64]) -> Option<Vec<f64>> {
+        self.predict_from(k0, p, BandStart::History)
+    }
+
+    /// [`WindowModel::predict`] with an explicit choice of the band state at the start.
+    pub fn predict_from(&self, k0: usize, p: &[f64], start: BandStart) -> Option<Vec<f64>> {
         let rig = &self.rig;
         let ts = self.data.ts;
         let nxp = rig.plant.nx();
@@ -262,12 +267,22 @@ impl<'a> WindowModel<'a> {
                     None => u_in,
                 },
             };
-            if modes.band != BandMode::Omega {
-                modes.band = BandMode::Hold;
-                modes.memory = match &self.memory {
-                    Some(m) => m[k0],
-                    None => alpha0 + p[nxp].clamp(-band.a1(), band.a1()),
-                };
+            match (start, band) {
+                (BandStart::Deadzone, crate::rig::Band::BacklashDeadzone { a2, .. }) => {
+                    // Captured (or just released) at the start: theta = dz(alpha); Omega
+                    // proper if the fitted state lies inside it.
+                    if modes.band != BandMode::Omega {
+                        modes.band = BandMode::Hold;
+                        modes.memory = crate::rig::deadzone(alpha0, a2);
+                    }
+                }
+                _ => {
+                    modes.band = BandMode::Hold;
+                    modes.memory = match &self.memory {
+                        Some(m) => m[k0],
+                        None => alpha0 + p[nxp].clamp(-band.a1(), band.a1()),
+                    };
+                }
             }
         }
         let mut ws = Workspace::default();
@@ -310,8 +325,13 @@ impl<'a> WindowModel<'a> {
 
     /// Weighted residuals `(y - yhat) / sigma` of window `k0`.
     pub fn residuals(&self, k0: usize, p: &[f64]) -> Vec<f64> {
+        self.residuals_from(k0, p, BandStart::History)
+    }
+
+    /// [`WindowModel::residuals`] with an explicit band start.
+    pub fn residuals_from(&self, k0: usize, p: &[f64], start: BandStart) -> Vec<f64> {
         let no = self.data.outputs.len();
-        match self.predict(k0, p) {
+        match self.predict_from(k0, p, start) {
             Some(yhat) => {
                 let mut r = Vec::with_capacity(yhat.len());
                 for i in 0..self.per {
@@ -331,6 +351,27 @@ impl<'a> WindowModel<'a> {
     /// state over a window, so two or three of them converge at the cost of one simulation
     /// each. A full Levenberg-Marquardt solve (with a fresh Jacobian) is the fallback.
     pub fn fit_window(&self, k0: usize, warm: Option<&WindowFit>) -> WindowFit {
+        if matches!(
+            self.rig.effects.band,
+            Some(crate::rig::Band::BacklashDeadzone { .. })
+        ) {
+            // Whether the ball starts captured is a discrete choice that the fitted initial
+            // rate (against a threshold of 2e-3 rad/s) cannot settle: fit both, keep the better.
+            let a = self.fit_window_from(k0, warm, BandStart::History);
+            let b = self.fit_window_from(k0, warm, BandStart::Deadzone);
+            let ca: f64 = a.r.iter().map(|v| v * v).sum();
+            let cb: f64 = b.r.iter().map(|v| v * v).sum();
+            return if cb < ca { b } else { a };
+        }
+        self.fit_window_from(k0, warm, BandStart::History)
+    }
+
+    fn fit_window_from(
+        &self,
+        k0: usize,
+        warm: Option<&WindowFit>,
+        start_mode: BandStart,
+    ) -> WindowFit {
         let (p0, lo, hi, scale) = self.inner_start(k0);
         let n = p0.len();
         if let Some(WindowFit {
@@ -338,7 +379,7 @@ impl<'a> WindowModel<'a> {
         }) = warm
         {
             if p.len() == n && j.ncols() == n && j.nrows() == self.n_resid() {
-                if let Some(f) = self.frozen_gauss_newton(k0, p, j, &lo, &hi) {
+                if let Some(f) = self.frozen_gauss_newton(k0, p, j, &lo, &hi, start_mode) {
                     return f;
                 }
             }
@@ -358,7 +399,14 @@ impl<'a> WindowModel<'a> {
             xtol: 1e-9,
             fd_rel: 1e-6,
         };
-        let res = levenberg_marquardt(|p| self.residuals(k0, p), &start, &lo, &hi, &scale, opts);
+        let res = levenberg_marquardt(
+            |p| self.residuals_from(k0, p, start_mode),
+            &start,
+            &lo,
+            &hi,
+            &scale,
+            opts,
+        );
         WindowFit {
             p: res.p,
             r: res.r,
@@ -373,11 +421,12 @@ impl<'a> WindowModel<'a> {
         j: &DMatrix<f64>,
         lo: &[f64],
         hi: &[f64],
+        start: BandStart,
     ) -> Option<WindowFit> {
         let n = p.len();
         let lu = (j.transpose() * j).lu();
         let mut p = p.to_vec();
-        let mut r = self.residuals(k0, &p);
+        let mut r = self.residuals_from(k0, &p, start);
         let mut cost: f64 = r.iter().map(|v| v * v).sum();
         let done = |p: Vec<f64>, r: Vec<f64>| {
             Some(WindowFit {
@@ -399,7 +448,7 @@ impl<'a> WindowModel<'a> {
                 let q: Vec<f64> = (0..n)
                     .map(|i| (p[i] + frac * step[i]).clamp(lo[i], hi[i]))
                     .collect();
-                let rq = self.residuals(k0, &q);
+                let rq = self.residuals_from(k0, &q, start);
                 let cq: f64 = rq.iter().map(|v| v * v).sum();
                 if cq < cost {
                     let drop = (cost - cq) / cost.max(1e-300);
@@ -425,6 +474,15 @@ impl<'a> WindowModel<'a> {
         }
         done(p, r)
     }
+}
+
+/// The band state at a window start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BandStart {
+    /// The play memory from the observed history (or fitted when unobserved).
+    History,
+    /// Captured by the deadzone: theta = dz(alpha) (`backlash_deadzone` only).
+    Deadzone,
 }
 
 /// A window's fitted initial state, its residuals, and the Jacobian used.
