@@ -17,5 +17,11 @@ fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check --upgrade pip
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r python/requirements-test.txt
 
+echo "== building the bbcore extension into the venv (maturin)"
+VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH" .venv/bin/maturin develop --release --quiet
+
+echo "== stubs against the extension (mypy.stubtest)"
+.venv/bin/python -m mypy.stubtest bbcore._bbcore
+
 echo "== pytest"
 BB_BIN="$PWD/target/release/bb" .venv/bin/python -m pytest python/tests

@@ -1,1 +1,219 @@
+//! `bbcore`: Python bindings of bb-core. Conversion and GIL handling only: every number is
+//! computed by bb-core. Long calls run with the GIL released (`py.detach`), and a Rust panic
+//! is caught and raised as `bbcore.BbError`, never unwinding into Python.
 
+use bb_core::scenario::Scenario;
+use numpy::{IntoPyArray, PyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyType};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+
+/// The error kinds of bb-core, raised as the classes of `bbcore._errors`.
+struct PyBbError(bb_core::Error);
+
+fn raise(py: Python<'_>, class: &str, msg: String) -> PyErr {
+    match py.import("bbcore._errors").and_then(|m| m.getattr(class)) {
+        Ok(cls) => match cls.downcast_into::<PyType>() {
+            Ok(t) => PyErr::from_type(t, msg),
+            Err(_) => PyValueError::new_err(msg),
+        },
+        Err(e) => e,
+    }
+}
+
+impl From<PyBbError> for PyErr {
+    fn from(e: PyBbError) -> PyErr {
+        let class = match &e.0 {
+            bb_core::Error::Scenario(_) => "ScenarioError",
+            bb_core::Error::Data(_) => "DataError",
+            bb_core::Error::Integration(_) => "IntegrationError",
+            bb_core::Error::Analysis(_) => "AnalysisError",
+            bb_core::Error::Io { .. } => "DataError",
+            _ => "BbError",
+        };
+        Python::attach(|py| raise(py, class, e.0.to_string()))
+    }
+}
+
+/// Run `f` without the GIL; a panic becomes a `BbError`.
+fn run_detached<T: Send, F: FnOnce() -> bb_core::Result<T> + Send>(py: Python<'_>, f: F) -> PyResult<T> {
+    let out = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
+    match out {
+        Ok(Ok(v)) => Ok(v),
+        Ok(Err(e)) => Err(PyBbError(e).into()),
+        Err(p) => {
+            let msg = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(raise(py, "BbError", format!("internal error (please report): {msg}")))
+        }
+    }
+}
+
+fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(v).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+fn py_to_toml_value(obj: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    let json = obj.py().import("json")?.call_method1("dumps", (obj,))?;
+    let text: String = json.extract()?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    toml::Value::try_from(v).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// A validated scenario (FORMATS.md section 3). Immutable.
+#[pyclass(name = "Scenario", module = "bbcore", frozen)]
+struct PyScenario {
+    inner: Scenario,
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Parse a scenario from TOML text.
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, text: String) -> PyResult<PyScenario> {
+        let inner = run_detached(py, || Scenario::from_toml_str(&text, "<string>", None))?;
+        Ok(PyScenario { inner })
+    }
+
+    /// Load a scenario file.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf) -> PyResult<PyScenario> {
+        let inner = run_detached(py, || Scenario::load(&path))?;
+        Ok(PyScenario { inner })
+    }
+
+    /// Parse a scenario from a dict with the file's structure.
+    #[staticmethod]
+    fn from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<PyScenario> {
+        let v = py_to_toml_value(d.as_any())?;
+        let text = toml::to_string(&v).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let inner = run_detached(py, || Scenario::from_toml_str(&text, "<dict>", None))?;
+        Ok(PyScenario { inner })
+    }
+
+    /// A copy with parameters replaced by dotted path, e.g. `{"effect.0.a2": 0.0063}`.
+    fn with_overrides(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<PyScenario> {
+        let mut pairs = Vec::new();
+        for (k, v) in overrides.iter() {
+            pairs.push((k.extract::<String>()?, py_to_toml_value(&v)?));
+        }
+        let sc = &self.inner;
+        let inner = run_detached(py, || {
+            let refs: Vec<(&str, toml::Value)> = pairs.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
+            sc.with_overrides(&refs)
+        })?;
+        Ok(PyScenario { inner })
+    }
+
+    /// The scenario as TOML text.
+    fn to_toml(&self) -> String {
+        self.inner.to_toml()
+    }
+
+    /// Names of the states, in order.
+    #[getter]
+    fn state_names(&self) -> Vec<String> {
+        self.inner.rig.state_names().iter().map(|s| s.to_string()).collect()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Scenario({:?}, plant={})", self.inner.name, self.inner.rig.plant.family())
+    }
+}
+
+/// Result of [`simulate`]: arrays indexed (signal, time).
+#[pyclass(name = "SimResult", module = "bbcore", frozen)]
+struct PySimResult {
+    #[pyo3(get)]
+    time: Py<PyAny>,
+    #[pyo3(get)]
+    states: Py<PyAny>,
+    #[pyo3(get)]
+    inputs: Py<PyAny>,
+    #[pyo3(get)]
+    theta: Py<PyAny>,
+    #[pyo3(get)]
+    modes: Py<PyAny>,
+    #[pyo3(get)]
+    events: Py<PyAny>,
+    #[pyo3(get)]
+    summary: Py<PyAny>,
+    #[pyo3(get)]
+    state_names: Vec<String>,
+}
+
+/// Simulate a scenario.
+#[pyfunction]
+fn simulate(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyResult<PySimResult> {
+    let sc = &scenario.get().inner;
+    let (r, summary) = run_detached(py, || {
+        let r = bb_core::sim::simulate(sc)?;
+        let s = bb_core::analysis::summarize(sc, &r);
+        Ok((r, s))
+    })?;
+    let summary = serde_json::to_value(&summary).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let states = PyArray2::from_vec2(py, &r.states).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let events = PyList::empty(py);
+    for e in &r.events {
+        let d = PyDict::new(py);
+        d.set_item("t", e.t)?;
+        d.set_item("guard", e.guard)?;
+        d.set_item("from", e.from)?;
+        d.set_item("to", e.to)?;
+        events.append(d)?;
+    }
+    Ok(PySimResult {
+        time: r.time.into_pyarray(py).into_any().unbind(),
+        states: states.into_any().unbind(),
+        inputs: r.inputs.into_pyarray(py).into_any().unbind(),
+        theta: r.theta.into_pyarray(py).into_any().unbind(),
+        modes: r.modes.into_pyarray(py).into_any().unbind(),
+        events: events.into_any().unbind(),
+        summary: json_to_py(py, &summary)?.unbind(),
+        state_names: r.state_names.iter().map(|s| s.to_string()).collect(),
+    })
+}
+
+/// The measured-data loop on a manifest (FORMATS.md section 5): the fit report (section 7).
+#[pyfunction]
+#[pyo3(signature = (manifest, *, horizon_s=None))]
+fn fit(py: Python<'_>, manifest: PathBuf, horizon_s: Option<f64>) -> PyResult<Py<PyAny>> {
+    let report = run_detached(py, || {
+        let mut data = bb_core::measured::MeasuredData::load(&manifest)?;
+        if let Some(h) = horizon_s {
+            data = data.with_horizon(h)?;
+        }
+        bb_core::fit::fit(&data, bb_core::fit::SearchOptions::default(), &mut ())
+    })?;
+    Ok(json_to_py(py, &report)?.unbind())
+}
+
+/// Evaluate the declared model and a fitted one (a fit report or its `model`) on a log.
+#[pyfunction]
+fn predict(py: Python<'_>, manifest: PathBuf, model: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    let text: String = py.import("json")?.call_method1("dumps", (model,))?.extract()?;
+    let model: serde_json::Value = serde_json::from_str(&text).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let out = run_detached(py, || {
+        let data = bb_core::measured::MeasuredData::load(&manifest)?;
+        bb_core::fit::predict(&data, &model)
+    })?;
+    Ok(json_to_py(py, &out)?.unbind())
+}
+
+/// The Python module.
+#[pymodule]
+fn _bbcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<PyScenario>()?;
+    m.add_class::<PySimResult>()?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(fit, m)?)?;
+    m.add_function(wrap_pyfunction!(predict, m)?)?;
+    Ok(())
+}

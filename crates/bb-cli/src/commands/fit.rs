@@ -12,6 +12,9 @@ pub struct Args {
     /// Fit report (JSON, FORMATS.md section 7).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Prediction horizon in s (overrides `[fit] horizon_s` of the manifest).
+    #[arg(long)]
+    pub horizon: Option<f64>,
     /// Plots of the residual before and after, its autocorrelation, measured vs predicted (SVG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -19,7 +22,10 @@ pub struct Args {
 
 /// Run the loop; progress goes to stderr, the report to `--out` (and stdout without it).
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    let data = bb_core::measured::MeasuredData::load(&a.manifest)?;
+    let mut data = bb_core::measured::MeasuredData::load(&a.manifest)?;
+    if let Some(h) = a.horizon {
+        data = data.with_horizon(h)?;
+    }
     let mut progress = |line: &str| eprintln!("{line}");
     let outcome = bb_core::fit::fit_with_series(
         &data,

@@ -1,0 +1,17 @@
+"""bbcore: the ball-and-beam rig as it really behaves (Python bindings of bb-core)."""
+from ._errors import AnalysisError, BbError, DataError, IntegrationError, ScenarioError
+from ._bbcore import Scenario, SimResult, __version__, fit, predict, simulate
+
+__all__ = [
+    "AnalysisError",
+    "BbError",
+    "DataError",
+    "IntegrationError",
+    "Scenario",
+    "ScenarioError",
+    "SimResult",
+    "__version__",
+    "fit",
+    "predict",
+    "simulate",
+]

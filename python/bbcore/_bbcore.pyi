@@ -1,0 +1,61 @@
+"""Type stubs of the compiled extension (kept by hand; checked by mypy.stubtest)."""
+from os import PathLike
+from typing import Any, final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["Scenario", "SimResult", "__version__", "fit", "predict", "simulate"]
+
+__version__: str
+
+@final
+class Scenario:
+    """A validated scenario (FORMATS.md section 3). Immutable."""
+
+    @staticmethod
+    def from_toml(text: str) -> Scenario:
+        """Parse a scenario from TOML text; raises ScenarioError naming the field."""
+    @staticmethod
+    def load(path: str | PathLike[str]) -> Scenario:
+        """Load a scenario file."""
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> Scenario:
+        """Parse a scenario from a dict with the file's structure."""
+    def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
+        """A copy with parameters replaced by dotted path (``{"effect.0.a2": 0.0063}``)."""
+    def to_toml(self) -> str:
+        """The scenario as TOML text."""
+    @property
+    def state_names(self) -> list[str]:
+        """Names of the states, in order."""
+
+@final
+class SimResult:
+    """Result of :func:`simulate`; arrays are indexed (signal, time)."""
+
+    @property
+    def time(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def states(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def inputs(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def theta(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def modes(self) -> npt.NDArray[np.uint8]: ...
+    @property
+    def events(self) -> list[dict[str, Any]]: ...
+    @property
+    def summary(self) -> dict[str, Any]: ...
+    @property
+    def state_names(self) -> list[str]: ...
+
+def simulate(scenario: Scenario) -> SimResult:
+    """Simulate a scenario (the GIL is released while it runs)."""
+
+def fit(manifest: str | PathLike[str], *, horizon_s: float | None = None) -> dict[str, Any]:
+    """The measured-data loop: the fit report of FORMATS.md section 7."""
+
+def predict(manifest: str | PathLike[str], model: dict[str, Any]) -> dict[str, Any]:
+    """Evaluate the declared and a fitted model on a log: ``{horizon_s, before, after}``."""

@@ -1,0 +1,117 @@
+"""The Python module bbcore: arrays, errors, GIL release, the measured-data loop."""
+import json
+import pathlib
+import threading
+import time
+
+import numpy as np
+import pytest
+
+bbcore = pytest.importorskip("bbcore")
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SCEN = ROOT / "scenarios"
+SHARED = ROOT.parent / "shared"
+
+
+def test_simulate_arrays_dtypes_shapes_contiguity():
+    sc = bbcore.Scenario.load(SCEN / "he2007_kd1_backlash.toml")
+    r = bbcore.simulate(sc)
+    nt = r.time.shape[0]
+    assert r.time.dtype == np.float64 and r.time.ndim == 1
+    assert r.states.dtype == np.float64 and r.states.shape == (4, nt)
+    assert r.inputs.shape == (nt,) and r.theta.shape == (nt,)
+    assert r.modes.dtype == np.uint8 and r.modes.shape == (nt,)
+    for a in (r.time, r.states, r.inputs, r.theta, r.modes):
+        assert a.flags["C_CONTIGUOUS"]
+    assert r.state_names == ["x", "xd", "alpha", "ad"]
+    assert abs(r.summary["limit_cycle"]["frequency_rad_s"] - 0.9751) < 1e-3
+    assert r.events and {"t", "guard", "from", "to"} <= set(r.events[0])
+    # theta stays within the play of alpha
+    assert np.all(np.abs(r.theta - r.states[2]) <= 0.007 + 1e-12)
+
+
+def test_scenario_round_trip_and_overrides():
+    sc = bbcore.Scenario.load(SCEN / "he2007_kd1_deadzone_square.toml")
+    again = bbcore.Scenario.from_toml(sc.to_toml())
+    assert again.to_toml() == sc.to_toml()
+    low = bbcore.simulate(sc.with_overrides({"effect.0.a2": 0.0063})).summary["segments"]
+    high = bbcore.simulate(sc.with_overrides({"effect.0.a2": 0.0070})).summary["segments"]
+    assert low[1]["outcome"] == "oscillating" and high[1]["outcome"] == "settled"
+
+
+def test_scenario_from_dict():
+    import tomllib
+
+    d = tomllib.loads((SCEN / "he2007_kd1_backlash.toml").read_text())
+    d["sim"]["t_end"] = 10.0
+    del d["analysis"]
+    r = bbcore.simulate(bbcore.Scenario.from_dict(d))
+    assert r.time[-1] == pytest.approx(10.0)
+
+
+@pytest.mark.parametrize(
+    "patch,cls,match",
+    [
+        (("m = 0.27", "m = -0.27"), bbcore.ScenarioError, r"plant\.m: must be > 0, got -0\.27"),
+        (("a1 = 0.007", "a1 = nan"), bbcore.ScenarioError, r"effect\.0\.a1"),
+        (("g = 9.8", "g = 9.8\ngravity = 1"), bbcore.ScenarioError, "gravity"),
+        (("sample_time = 0.05", "sample_time = 0"), bbcore.ScenarioError, "controller.sample_time"),
+    ],
+)
+def test_error_hierarchy(patch, cls, match):
+    text = (SCEN / "he2007_kd1_backlash.toml").read_text().replace(*patch)
+    with pytest.raises(cls, match=match) as info:
+        bbcore.Scenario.from_toml(text)
+    assert isinstance(info.value, bbcore.BbError) and isinstance(info.value, ValueError)
+
+
+def test_integration_error_is_not_a_value_error():
+    text = (SCEN / "he2007_kd1_backlash.toml").read_text().replace(
+        "K = [25.0418, 26.9373, 56.1205, 6.1019]", "K = [-25.0, -26.9, 56.1, 6.1]"
+    )
+    with pytest.raises(bbcore.IntegrationError, match="the ball left the beam at t = ") as info:
+        bbcore.simulate(bbcore.Scenario.from_toml(text))
+    assert not isinstance(info.value, ValueError)
+
+
+def test_simulate_releases_the_gil():
+    text = (SCEN / "he2007_kd1_backlash.toml").read_text()
+    text = text.replace("t_end = 120.0", "t_end = 1500.0").replace('integrator = "dopri5"', 'integrator = "rk4"\ndt = 0.0005')
+    text = text.replace("rtol = 1e-10\n", "").replace("atol = 1e-12\n", "").replace("log_dt = 0.002", "log_dt = 0.05")
+    text = text.replace("window = [40.0, 120.0]", "window = [40.0, 1500.0]")
+    sc = bbcore.Scenario.from_toml(text)
+    done = threading.Event()
+
+    def work():
+        bbcore.simulate(sc)
+        done.set()
+
+    th = threading.Thread(target=work)
+    count = 0
+    th.start()
+    while not done.is_set():
+        count += 1
+        time.sleep(0)
+    th.join()
+    # Had the GIL been held for the whole run, this loop could not have run meanwhile.
+    assert count > 100, count
+
+
+def test_fit_returns_the_report_and_predict_evaluates_it(tmp_path):
+    rep = bbcore.fit(SHARED / "data" / "synthetic" / "null" / "fit.toml")
+    assert rep["effects"] == []
+    assert set(rep) >= {"manifest", "horizon_s", "before", "effects", "after", "rejected", "residual_tests", "model"}
+    assert rep["before"]["x"]["fit_percent"] > 95
+    json.dumps(rep)  # plain data
+    pred = bbcore.predict(SHARED / "data" / "synthetic" / "null" / "val.toml", rep)
+    assert set(pred) >= {"horizon_s", "before", "after"}
+    assert pred["after"]["x"]["fit_percent"] == pytest.approx(pred["before"]["x"]["fit_percent"])
+
+
+def test_fit_bad_manifest_is_a_data_error(tmp_path):
+    m = (SHARED / "data" / "synthetic" / "null" / "fit.toml").read_text().replace("m = 0.27", "m = 0")
+    (tmp_path / "fit.csv").write_text((SHARED / "data" / "synthetic" / "null" / "fit.csv").read_text())
+    (tmp_path / "fit.toml").write_text(m)
+    with pytest.raises(bbcore.DataError, match=r"plant\.m: must be > 0"):
+        bbcore.fit(tmp_path / "fit.toml")
