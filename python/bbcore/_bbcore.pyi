@@ -5,7 +5,7 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Scenario", "SimResult", "__version__", "fit", "predict", "simulate"]
+__all__ = ["Scenario", "SimResult", "__version__", "describing_function", "fit", "predict", "simulate"]
 
 __version__: str
 
@@ -59,3 +59,6 @@ def fit(manifest: str | PathLike[str], *, horizon_s: float | None = None) -> dic
 
 def predict(manifest: str | PathLike[str], model: dict[str, Any]) -> dict[str, Any]:
     """Evaluate the declared and a fitted model on a log: ``{horizon_s, before, after}``."""
+
+def describing_function(scenario: Scenario) -> dict[str, Any]:
+    """Describing-function analysis of the scenario's band (FORMATS.md section 10)."""

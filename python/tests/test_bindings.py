@@ -115,3 +115,12 @@ def test_fit_bad_manifest_is_a_data_error(tmp_path):
     (tmp_path / "fit.toml").write_text(m)
     with pytest.raises(bbcore.DataError, match=r"plant\.m: must be > 0"):
         bbcore.fit(tmp_path / "fit.toml")
+
+
+def test_describing_function_kd1():
+    rep = bbcore.describing_function(bbcore.Scenario.load(SCEN / "he2007_kd1_backlash.toml"))
+    assert rep["nonlinearity"] == {"kind": "backlash", "a1": 0.007}
+    (i,) = rep["intersections"]
+    assert i["omega_rad_s"] == pytest.approx(1.192, rel=0.01)
+    assert i["amplitude_ratio"] == pytest.approx(1.326, rel=0.01)
+    assert i["stable"] is True

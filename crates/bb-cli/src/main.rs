@@ -28,6 +28,8 @@ enum Command {
     Fit(commands::fit::Args),
     /// Evaluate a fitted model (a fit report) and the declared one on another log.
     Predict(commands::predict::Args),
+    /// Describing-function analysis of the band against the sampled-data loop (Nyquist plot).
+    Df(commands::df::Args),
     /// Validate a scenario and print what it resolves to (controller gains, poles, options).
     Check(commands::check::Args),
 }
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
         Command::Run(a) => commands::run::run(a),
         Command::Check(a) => commands::check::run(a),
         Command::Fit(a) => commands::fit::run(a),
+        Command::Df(a) => commands::df::run(a),
         Command::Predict(a) => commands::predict::run(a),
     };
     match result {

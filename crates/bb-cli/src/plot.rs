@@ -312,3 +312,110 @@ pub fn fit_svg(
     }
     Ok(buf)
 }
+
+/// Nyquist plot of -G(jw) with the -1/N(A) locus and the intersections.
+pub fn nyquist_svg(
+    name: &str,
+    rep: &bb_core::describing_function::DfReport,
+) -> anyhow::Result<String> {
+    let e = |x: String| anyhow::anyhow!(x);
+    // Frame the plot on the intersections (or on the locus when there is none).
+    let (cx, cy, span) = match rep.intersections.first() {
+        Some(i) => {
+            let n = rep
+                .locus_amplitude
+                .iter()
+                .position(|a| *a >= i.amplitude)
+                .unwrap_or(0);
+            let p = rep.locus_minus_inv_n[n];
+            (p[0], p[1], 3.0 * (p[0].hypot(p[1])).max(1e-3))
+        }
+        None => (0.0, 0.0, 10.0),
+    };
+    let xr = (cx - span, cx + span);
+    let yr = (cy - span, cy + span);
+    let inside = |p: &[f64; 2]| {
+        p[0].is_finite()
+            && p[1].is_finite()
+            && p[0] >= xr.0
+            && p[0] <= xr.1
+            && p[1] >= yr.0
+            && p[1] <= yr.1
+    };
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (900, 800)).into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("{name}: -G(jw) and -1/N(A)"), ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+            .map_err(|x| e(x.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("Re")
+            .y_desc("Im")
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        let g: Vec<(f64, f64)> = rep
+            .nyquist_minus_g
+            .iter()
+            .filter(|p| inside(p))
+            .map(|p| (p[0], p[1]))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(g, BLUE.stroke_width(2)))
+            .map_err(|x| e(x.to_string()))?
+            .label("-G(jw), sampled-data fundamental")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+        let n: Vec<(f64, f64)> = rep
+            .locus_minus_inv_n
+            .iter()
+            .filter(|p| inside(p))
+            .map(|p| (p[0], p[1]))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(n, RED.stroke_width(2)))
+            .map_err(|x| e(x.to_string()))?
+            .label("-1/N(A)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+        for i in &rep.intersections {
+            let k = rep
+                .locus_amplitude
+                .iter()
+                .position(|a| *a >= i.amplitude)
+                .unwrap_or(0);
+            let p = rep.locus_minus_inv_n[k];
+            chart
+                .draw_series(std::iter::once(Circle::new(
+                    (p[0], p[1]),
+                    6,
+                    BLACK.filled(),
+                )))
+                .map_err(|x| e(x.to_string()))?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!(
+                        "w0 = {:.3} rad/s, A/a1 = {:.3} ({})",
+                        i.omega_rad_s,
+                        i.amplitude_ratio,
+                        if i.stable { "stable" } else { "unstable" }
+                    ),
+                    (p[0] + 0.03 * span, p[1] + 0.05 * span),
+                    ("sans-serif", 15),
+                )))
+                .map_err(|x| e(x.to_string()))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        root.present().map_err(|x| e(x.to_string()))?;
+    }
+    Ok(buf)
+}

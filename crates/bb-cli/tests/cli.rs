@@ -192,3 +192,48 @@ fn test_check_prints_resolved_gain() {
     let s = String::from_utf8_lossy(&out.stdout);
     assert!(s.contains("37.5558"), "{s}");
 }
+
+#[test]
+fn test_df_verify_table_and_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (js, svg) = (dir.path().join("df.json"), dir.path().join("n.svg"));
+    let out = bb()
+        .arg("df")
+        .arg(scenario("he2007_kd1_backlash.toml"))
+        .args([
+            "--verify",
+            "--json",
+            js.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.contains("describing function") && s.contains("simulation"),
+        "{s}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&js).unwrap()).unwrap();
+    let w = v["intersections"][0]["omega_rad_s"].as_f64().unwrap();
+    assert!((w - 1.192).abs() < 0.012, "{w}");
+    assert!((v["verify"]["frequency_rad_s"].as_f64().unwrap() - 0.975).abs() < 0.01);
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("-1/N(A)"));
+}
+
+#[test]
+fn test_df_without_band_is_an_analysis_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(scenario("he2007_kd1_backlash.toml")).unwrap();
+    let text = good.replace("[[effect]]\nkind = \"backlash\"\na1 = 0.007\n", "");
+    let p = write(dir.path(), "noband.toml", &text);
+    let out = bb().arg("df").arg(&p).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no backlash"));
+}

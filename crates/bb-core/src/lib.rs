@@ -51,6 +51,7 @@
 pub mod analysis;
 pub mod controller;
 pub mod data;
+pub mod describing_function;
 pub mod error;
 pub mod fit;
 pub mod integrate;

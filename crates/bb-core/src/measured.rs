@@ -425,7 +425,8 @@ impl MeasuredData {
     /// The same data with another prediction horizon (checked like `[fit] horizon_s`).
     pub fn with_horizon(mut self, horizon_s: f64) -> Result<MeasuredData> {
         let name = self.manifest.display().to_string();
-        crate::error::check_positive("fit.horizon_s", horizon_s).map_err(|e| in_manifest(&name, e.into()))?;
+        crate::error::check_positive("fit.horizon_s", horizon_s)
+            .map_err(|e| in_manifest(&name, e.into()))?;
         let per = (horizon_s / self.ts).round() as usize;
         if per < 2 || self.t.len() < 2 * per {
             return Err(data_err(&name, None, None, format!("horizon {horizon_s} s: needs at least 2 samples per window and 2 windows ({} samples at {} s)", self.t.len(), self.ts)));

@@ -38,7 +38,10 @@ impl From<PyBbError> for PyErr {
 }
 
 /// Run `f` without the GIL; a panic becomes a `BbError`.
-fn run_detached<T: Send, F: FnOnce() -> bb_core::Result<T> + Send>(py: Python<'_>, f: F) -> PyResult<T> {
+fn run_detached<T: Send, F: FnOnce() -> bb_core::Result<T> + Send>(
+    py: Python<'_>,
+    f: F,
+) -> PyResult<T> {
     let out = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
     match out {
         Ok(Ok(v)) => Ok(v),
@@ -49,7 +52,11 @@ fn run_detached<T: Send, F: FnOnce() -> bb_core::Result<T> + Send>(py: Python<'_
                 .cloned()
                 .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
                 .unwrap_or_else(|| "unknown panic".into());
-            Err(raise(py, "BbError", format!("internal error (please report): {msg}")))
+            Err(raise(
+                py,
+                "BbError",
+                format!("internal error (please report): {msg}"),
+            ))
         }
     }
 }
@@ -62,7 +69,8 @@ fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
 fn py_to_toml_value(obj: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     let json = obj.py().import("json")?.call_method1("dumps", (obj,))?;
     let text: String = json.extract()?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| PyValueError::new_err(e.to_string()))?;
     toml::Value::try_from(v).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
@@ -98,14 +106,19 @@ impl PyScenario {
     }
 
     /// A copy with parameters replaced by dotted path, e.g. `{"effect.0.a2": 0.0063}`.
-    fn with_overrides(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<PyScenario> {
+    fn with_overrides(
+        &self,
+        py: Python<'_>,
+        overrides: &Bound<'_, PyDict>,
+    ) -> PyResult<PyScenario> {
         let mut pairs = Vec::new();
         for (k, v) in overrides.iter() {
             pairs.push((k.extract::<String>()?, py_to_toml_value(&v)?));
         }
         let sc = &self.inner;
         let inner = run_detached(py, || {
-            let refs: Vec<(&str, toml::Value)> = pairs.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
+            let refs: Vec<(&str, toml::Value)> =
+                pairs.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
             sc.with_overrides(&refs)
         })?;
         Ok(PyScenario { inner })
@@ -119,11 +132,20 @@ impl PyScenario {
     /// Names of the states, in order.
     #[getter]
     fn state_names(&self) -> Vec<String> {
-        self.inner.rig.state_names().iter().map(|s| s.to_string()).collect()
+        self.inner
+            .rig
+            .state_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
     }
 
     fn __repr__(&self) -> String {
-        format!("Scenario({:?}, plant={})", self.inner.name, self.inner.rig.plant.family())
+        format!(
+            "Scenario({:?}, plant={})",
+            self.inner.name,
+            self.inner.rig.plant.family()
+        )
     }
 }
 
@@ -157,8 +179,10 @@ fn simulate(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyResult<PySimR
         let s = bb_core::analysis::summarize(sc, &r);
         Ok((r, s))
     })?;
-    let summary = serde_json::to_value(&summary).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let states = PyArray2::from_vec2(py, &r.states).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let summary =
+        serde_json::to_value(&summary).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let states =
+        PyArray2::from_vec2(py, &r.states).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let events = PyList::empty(py);
     for e in &r.events {
         let d = PyDict::new(py);
@@ -197,13 +221,27 @@ fn fit(py: Python<'_>, manifest: PathBuf, horizon_s: Option<f64>) -> PyResult<Py
 /// Evaluate the declared model and a fitted one (a fit report or its `model`) on a log.
 #[pyfunction]
 fn predict(py: Python<'_>, manifest: PathBuf, model: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-    let text: String = py.import("json")?.call_method1("dumps", (model,))?.extract()?;
-    let model: serde_json::Value = serde_json::from_str(&text).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let text: String = py
+        .import("json")?
+        .call_method1("dumps", (model,))?
+        .extract()?;
+    let model: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let out = run_detached(py, || {
         let data = bb_core::measured::MeasuredData::load(&manifest)?;
         bb_core::fit::predict(&data, &model)
     })?;
     Ok(json_to_py(py, &out)?.unbind())
+}
+
+/// Describing-function analysis of a scenario's band against its loop (FORMATS.md
+/// section 10): `nonlinearity`, `intersections`, `approximations`, and Nyquist arrays.
+#[pyfunction]
+fn describing_function(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyResult<Py<PyAny>> {
+    let sc = &scenario.get().inner;
+    let rep = run_detached(py, || bb_core::describing_function::analyse(sc))?;
+    let v = serde_json::to_value(&rep).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(json_to_py(py, &v)?.unbind())
 }
 
 /// The Python module.
@@ -215,5 +253,6 @@ fn _bbcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(predict, m)?)?;
+    m.add_function(wrap_pyfunction!(describing_function, m)?)?;
     Ok(())
 }

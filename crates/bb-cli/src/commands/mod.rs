@@ -1,6 +1,7 @@
 //! Subcommands.
 
 pub mod check;
+pub mod df;
 pub mod fit;
 pub mod predict;
 pub mod run;
