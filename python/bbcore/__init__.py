@@ -1,6 +1,6 @@
 """bbcore: the ball-and-beam rig as it really behaves (Python bindings of bb-core)."""
 from ._errors import AnalysisError, BbError, DataError, IntegrationError, ScenarioError
-from ._bbcore import Scenario, SimResult, __version__, describing_function, fit, predict, simulate
+from ._bbcore import Scenario, SimResult, __version__, describing_function, fit, predict, simulate, sweep
 
 __all__ = [
     "AnalysisError",
@@ -15,4 +15,5 @@ __all__ = [
     "fit",
     "predict",
     "simulate",
+    "sweep",
 ]

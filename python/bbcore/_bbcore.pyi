@@ -5,7 +5,7 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Scenario", "SimResult", "__version__", "describing_function", "fit", "predict", "simulate"]
+__all__ = ["Scenario", "SimResult", "__version__", "describing_function", "fit", "predict", "simulate", "sweep"]
 
 __version__: str
 
@@ -62,3 +62,13 @@ def predict(manifest: str | PathLike[str], model: dict[str, Any]) -> dict[str, A
 
 def describing_function(scenario: Scenario) -> dict[str, Any]:
     """Describing-function analysis of the scenario's band (FORMATS.md section 10)."""
+
+def sweep(
+    scenario: Scenario,
+    params: dict[str, Any],
+    *,
+    samples: int | None = None,
+    seed: int = 0,
+    threads: int | None = None,
+) -> dict[str, Any]:
+    """Sweep parameters by dotted path; a dict of numpy arrays, one row per sample."""

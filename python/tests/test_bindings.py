@@ -124,3 +124,26 @@ def test_describing_function_kd1():
     assert i["omega_rad_s"] == pytest.approx(1.192, rel=0.01)
     assert i["amplitude_ratio"] == pytest.approx(1.326, rel=0.01)
     assert i["stable"] is True
+
+
+def test_sweep_dict_of_arrays_deterministic_across_threads():
+    sc = bbcore.Scenario.load(SCEN / "he2007_kd1_deadzone_square.toml").with_overrides({"sim.t_end": 40.0, "sim.log_dt": 0.05})
+    params = {"effect.0.a2": (0.006, 0.0072)}
+    a = bbcore.sweep(sc, params, samples=64, seed=3, threads=1)
+    b = bbcore.sweep(sc, params, samples=64, seed=3, threads=2)
+    for k in ("effect.0.a2", "lc_peak_to_peak", "final_error"):
+        assert a[k].dtype == np.float64 and a[k].shape == (64,)
+        np.testing.assert_array_equal(a[k], b[k])
+    assert a["segment_outcomes"].dtype == np.uint8 and a["segment_outcomes"].shape == (64, 2)
+    assert a["lc_detected"].dtype == np.bool_
+    second = a["segment_outcomes"][:, 1] == 1
+    a2 = a["effect.0.a2"]
+    assert a2[second].min() > a2[~second].max()  # a clean switch
+    assert 0.0063 < a2[second].min() < 0.0070
+
+
+def test_sweep_grid_of_values():
+    sc = bbcore.Scenario.load(SCEN / "he2007_kd1_deadzone_square.toml").with_overrides({"sim.t_end": 40.0})
+    g = bbcore.sweep(sc, {"effect.0.a2": [0.0063, 0.0070], "effect.0.a1": np.array([0.0069, 0.0071])})
+    assert g["effect.0.a2"].tolist() == [0.0063, 0.0063, 0.0070, 0.0070]
+    assert g["segment_outcomes"][:, 1].tolist() == [0, 0, 1, 1]

@@ -30,6 +30,8 @@ enum Command {
     Predict(commands::predict::Args),
     /// Describing-function analysis of the band against the sampled-data loop (Nyquist plot).
     Df(commands::df::Args),
+    /// Monte-Carlo or grid sweep over scenario parameters (a1/a2 maps, thresholds).
+    Sweep(commands::sweep::Args),
     /// Validate a scenario and print what it resolves to (controller gains, poles, options).
     Check(commands::check::Args),
 }
@@ -41,6 +43,7 @@ fn main() -> ExitCode {
         Command::Check(a) => commands::check::run(a),
         Command::Fit(a) => commands::fit::run(a),
         Command::Df(a) => commands::df::run(a),
+        Command::Sweep(a) => commands::sweep::run(a),
         Command::Predict(a) => commands::predict::run(a),
     };
     match result {

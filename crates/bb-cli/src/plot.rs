@@ -419,3 +419,87 @@ pub fn nyquist_svg(
     }
     Ok(buf)
 }
+
+/// Map of a sweep: the first two parameters, coloured by the chosen half period's outcome
+/// (or by limit-cycle detection when the reference is not a square wave).
+pub fn sweep_map_svg(
+    name: &str,
+    params: &[&str],
+    pts: &[(f64, f64, Option<bool>, bool)],
+    segment: usize,
+) -> anyhow::Result<String> {
+    let e = |x: String| anyhow::anyhow!(x);
+    let two = params.len() >= 2;
+    let xr = range(pts.iter().map(|p| p.0));
+    let yr = if two {
+        range(pts.iter().map(|p| p.1))
+    } else {
+        (-0.5, 1.5)
+    };
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (900, 800)).into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+        let what = if pts.iter().any(|p| p.2.is_some()) {
+            format!("half period {segment}")
+        } else {
+            "limit cycle".into()
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("{name}: outcome of {what} ({} samples)", pts.len()),
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+            .map_err(|x| e(x.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc(params[0])
+            .y_desc(if two {
+                params[1]
+            } else {
+                "outcome (1 = settled)"
+            })
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        let classify = |p: &(f64, f64, Option<bool>, bool)| -> bool { p.2.unwrap_or(!p.3) };
+        for (settled, color, label) in [
+            (true, BLUE, "settled / captured"),
+            (false, RED, "oscillating"),
+        ] {
+            let sel: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|p| classify(p) == settled)
+                .map(|p| {
+                    (
+                        p.0,
+                        if two {
+                            p.1
+                        } else if settled {
+                            1.0
+                        } else {
+                            0.0
+                        },
+                    )
+                })
+                .collect();
+            chart
+                .draw_series(sel.into_iter().map(|q| Circle::new(q, 2, color.filled())))
+                .map_err(|x| e(x.to_string()))?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        root.present().map_err(|x| e(x.to_string()))?;
+    }
+    Ok(buf)
+}

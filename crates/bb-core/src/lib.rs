@@ -61,6 +61,7 @@ pub mod rig;
 pub mod scenario;
 pub mod signal;
 pub mod sim;
+pub mod sweep;
 #[cfg(any(test, feature = "test-models"))]
 pub mod test_models;
 

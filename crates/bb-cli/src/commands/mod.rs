@@ -5,6 +5,7 @@ pub mod df;
 pub mod fit;
 pub mod predict;
 pub mod run;
+pub mod sweep;
 
 use bb_core::Error;
 
