@@ -32,6 +32,8 @@ enum Command {
     Df(commands::df::Args),
     /// Monte-Carlo or grid sweep over scenario parameters (a1/a2 maps, thresholds).
     Sweep(commands::sweep::Args),
+    /// Reproduce the papers' numbers and figures: paper versus ours, with the assumptions.
+    Reproduce(commands::reproduce::Args),
     /// Validate a scenario and print what it resolves to (controller gains, poles, options).
     Check(commands::check::Args),
 }
@@ -44,6 +46,7 @@ fn main() -> ExitCode {
         Command::Fit(a) => commands::fit::run(a),
         Command::Df(a) => commands::df::run(a),
         Command::Sweep(a) => commands::sweep::run(a),
+        Command::Reproduce(a) => commands::reproduce::run(a),
         Command::Predict(a) => commands::predict::run(a),
     };
     match result {

@@ -237,3 +237,71 @@ fn test_df_without_band_is_an_analysis_error() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no backlash"));
 }
+
+#[test]
+fn test_reproduce_rows_match_where_the_reference_matches() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = bb()
+        .arg("reproduce")
+        .args(["--out", dir.path().to_str().unwrap()])
+        .args(["--scenarios", scenario("").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A progress line per item.
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .matches("he2007.")
+            .count()
+            >= 9
+    );
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("reproduce.json")).unwrap())
+            .unwrap();
+    let reference: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("../../../shared/reference/reference.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let mut checked = 0;
+    for r in rows.as_array().unwrap() {
+        for k in [
+            "id",
+            "quantity",
+            "paper",
+            "ours",
+            "unit",
+            "tolerance",
+            "status",
+            "note",
+        ] {
+            assert!(r.get(k).is_some(), "row without {k}: {r}");
+        }
+        let id = r["id"].as_str().unwrap();
+        let item = id.split('.').fold(&reference, |acc, k| &acc[k]);
+        if item["match"] == serde_json::Value::Bool(true) {
+            assert_eq!(r["status"], "match", "{id}: {r}");
+            checked += 1;
+        }
+        if item["match"] == serde_json::Value::Bool(false) {
+            assert_eq!(r["status"], "differs", "{id}: {r}");
+        }
+    }
+    assert!(checked >= 4);
+    for f in [
+        "REPORT.md",
+        "fig5_nyquist_kd1.svg",
+        "fig6_kd1_limit_cycle.svg",
+        "fig7_kd1_deadzone_square.svg",
+        "fig8_kd2_deadzone_square.svg",
+    ] {
+        assert!(dir.path().join(f).exists(), "{f} missing");
+    }
+}

@@ -57,6 +57,7 @@ pub mod fit;
 pub mod integrate;
 pub mod measured;
 pub mod plant;
+pub mod reproduce;
 pub mod rig;
 pub mod scenario;
 pub mod signal;

@@ -4,6 +4,7 @@ pub mod check;
 pub mod df;
 pub mod fit;
 pub mod predict;
+pub mod reproduce;
 pub mod run;
 pub mod sweep;
 
