@@ -104,6 +104,19 @@ def test_fit_returns_the_report_and_predict_evaluates_it(tmp_path):
     assert set(rep) >= {"manifest", "horizon_s", "before", "effects", "after", "rejected", "residual_tests", "model"}
     assert rep["before"]["x"]["fit_percent"] > 95
     json.dumps(rep)  # plain data
+    # The fitted model pastes into a scenario and simulates.
+    import tomllib
+
+    manifest = tomllib.loads((SHARED / "data" / "synthetic" / "null" / "fit.toml").read_text())
+    scen = {
+        "plant": rep["model"]["plant"],
+        "effect": rep["model"]["effect"] + [{"kind": "backlash", "a1": 0.004}],
+        "controller": manifest["controller"],
+        "reference": {"kind": "square", "amplitude": 0.1, "period": 20.0},
+        "sim": {"t_end": 5.0},
+    }
+    run = bbcore.simulate(bbcore.Scenario.from_dict(scen))
+    assert run.states.shape[0] == 4 and abs(run.states[0, -1]) < 0.4
     pred = bbcore.predict(SHARED / "data" / "synthetic" / "null" / "val.toml", rep)
     assert set(pred) >= {"horizon_s", "before", "after"}
     assert pred["after"]["x"]["fit_percent"] == pytest.approx(pred["before"]["x"]["fit_percent"])
@@ -124,6 +137,9 @@ def test_describing_function_kd1():
     assert i["omega_rad_s"] == pytest.approx(1.192, rel=0.01)
     assert i["amplitude_ratio"] == pytest.approx(1.326, rel=0.01)
     assert i["stable"] is True
+    assert rep["nyquist_minus_g"].dtype == np.complex128
+    assert rep["nyquist_omega"].shape == rep["nyquist_minus_g"].shape
+    assert rep["locus_minus_inv_n"].dtype == np.complex128
 
 
 def test_sweep_dict_of_arrays_deterministic_across_threads():

@@ -241,7 +241,27 @@ fn describing_function(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyRe
     let sc = &scenario.get().inner;
     let rep = run_detached(py, || bb_core::describing_function::analyse(sc))?;
     let v = serde_json::to_value(&rep).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    Ok(json_to_py(py, &v)?.unbind())
+    let d = json_to_py(py, &v)?;
+    // The curves as numpy arrays: frequencies, amplitudes, and complex -G and -1/N.
+    let cplx = |pts: &[[f64; 2]]| -> Vec<num_complex::Complex64> {
+        pts.iter()
+            .map(|p| num_complex::Complex64::new(p[0], p[1]))
+            .collect()
+    };
+    d.set_item("nyquist_omega", rep.nyquist_omega.clone().into_pyarray(py))?;
+    d.set_item(
+        "nyquist_minus_g",
+        cplx(&rep.nyquist_minus_g).into_pyarray(py),
+    )?;
+    d.set_item(
+        "locus_amplitude",
+        rep.locus_amplitude.clone().into_pyarray(py),
+    )?;
+    d.set_item(
+        "locus_minus_inv_n",
+        cplx(&rep.locus_minus_inv_n).into_pyarray(py),
+    )?;
+    Ok(d.unbind())
 }
 
 /// Sweep scenario parameters by dotted path: `{"effect.0.a2": (lo, hi)}` draws uniformly

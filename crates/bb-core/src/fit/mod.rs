@@ -832,6 +832,11 @@ pub fn fit_with_series(
         Ok(correlation(&base.r, &sig))
     };
 
+    // The score test of every candidate against the declared model's residual.
+    let mut signatures = Vec::with_capacity(search.cands.len());
+    for c in &search.cands {
+        signatures.push(signature_r(c).unwrap_or(f64::NAN));
+    }
     let mut chosen: Vec<(usize, Vec<f64>)> = Vec::new();
     let mut current = FittedSet {
         members: vec![],
@@ -880,6 +885,7 @@ pub fn fit_with_series(
         if delta > -opts.min_delta_bic {
             for (ci, fs) in &round {
                 rejected.push(json!({ "kind": search.cands[*ci].kind, "delta_bic": round2(fs.bic - current.bic, 1),
+                    "signature_r": round2(signatures[*ci], 3),
                     "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }));
             }
             break;
@@ -893,6 +899,7 @@ pub fn fit_with_series(
             tried.push(
                 json!({ "round": chosen.len() + 1, "kind": search.cands[*ci].kind,
                 "delta_bic": round2(fs.bic - current.bic, 1),
+                "signature_r": round2(signatures[*ci], 3),
                 "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }),
             );
         }
@@ -908,7 +915,7 @@ pub fn fit_with_series(
             best.clone()
         };
         let cand = &search.cands[best_c];
-        let sig = signature_r(cand)?;
+        let sig = signatures[best_c];
         chosen = joint.members.clone();
         progress.message(&format!(
             "added {} {}  (delta BIC {:.1})",
