@@ -49,6 +49,10 @@ pub struct FitSpec {
     /// Effect kinds to try (default: every kind of the catalogue that applies to the plant).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub candidates: Option<Vec<String>>,
+    /// Plant parameters known only within bounds, fitted with the effects:
+    /// `uncertain = { J = [0.1, 0.2], input_gain = [0.4, 0.6] }`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertain: Option<BTreeMap<String, [f64; 2]>>,
 }
 
 /// A whole manifest file.

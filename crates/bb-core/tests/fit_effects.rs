@@ -390,3 +390,30 @@ fn test_self_made_log_without_effect_yields_none() {
     let report = run_fit(&manifest);
     check(&report, None, &[], "self-made, no effect");
 }
+
+/// `[fit] uncertain`: a plant parameter known only within bounds is fitted with the effects.
+/// The shared viscous_ball log with the beam inertia declared 15 % too high.
+#[test]
+fn test_uncertain_plant_parameter_fitted_with_the_effect() {
+    let dir = tempfile_dir("uncertain", 50);
+    let src = shared().join("viscous_ball");
+    std::fs::copy(src.join("fit.csv"), dir.join("fit.csv")).unwrap();
+    let m = std::fs::read_to_string(src.join("fit.toml"))
+        .unwrap()
+        .replace(
+            "input_gain = 0.4897639337839162",
+            "input_gain = 0.4897639337839162\nJ = 0.1612",
+        )
+        .replace(
+            "horizon_s = 1.0",
+            "horizon_s = 1.0\nuncertain = { J = [0.1, 0.25] }",
+        );
+    std::fs::write(dir.join("fit.toml"), m).unwrap();
+    let report = run_fit(&dir.join("fit.toml"));
+    let j = report["plant_parameters"]["params"]["J"].as_f64().unwrap();
+    let truth = 0.1402 + 4.32e-5;
+    assert!((j / truth - 1.0).abs() < 0.01, "J = {j}");
+    assert_eq!(report["model"]["plant"]["J"].as_f64().unwrap(), j);
+    check(&report, Some("viscous_ball"), &[("c", 0.15)], "uncertain J");
+    let _ = std::fs::remove_dir_all(&dir);
+}

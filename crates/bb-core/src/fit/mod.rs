@@ -84,6 +84,78 @@ impl Candidate {
     }
 }
 
+/// Kind of the pseudo-candidate that holds the uncertain plant parameters.
+pub const PLANT: &str = "plant";
+
+/// A plant spec with some of its keys replaced.
+fn with_plant_params(plant: &PlantSpec, c: &Candidate, p: &[f64]) -> PlantSpec {
+    let mut v = serde_json::to_value(plant).unwrap_or(Value::Null);
+    if let Some(obj) = v.as_object_mut() {
+        for (ps, val) in c.params.iter().zip(p) {
+            obj.insert(ps.name.to_string(), json!(val));
+        }
+    }
+    serde_json::from_value(v).unwrap_or_else(|_| plant.clone())
+}
+
+/// The uncertain plant parameters of `[fit] uncertain` as a pseudo-candidate.
+fn plant_candidate(data: &MeasuredData, plant_spec: &PlantSpec) -> Result<Option<Candidate>> {
+    let Some(unc) = &data.file.fit.uncertain else {
+        return Ok(None);
+    };
+    if unc.is_empty() {
+        return Ok(None);
+    }
+    let declared = serde_json::to_value(plant_spec).unwrap_or(Value::Null);
+    let resolved = crate::scenario::resolve::resolve_plant(plant_spec)?;
+    let mut params = Vec::new();
+    for (key, bounds) in unc {
+        let bad = |m: String| {
+            Error::Data(crate::error::DataError::Invalid {
+                file: data.manifest.display().to_string(),
+                line: None,
+                column: None,
+                message: format!("fit.uncertain.{key}: {m}"),
+            })
+        };
+        let name: &'static str = match key.as_str() {
+            "m" => "m", "r" => "r", "Ib" => "Ib", "Iw" => "Iw", "g" => "g", "input_gain" => "input_gain", "J" => "J", "inertia_ratio" => "inertia_ratio",
+            other => return Err(bad(format!("\"{other}\" is not an uncertain parameter of the plant (m, r, Ib, Iw, g, input_gain, J, inertia_ratio)"))),
+        };
+        let [lo, hi] = *bounds;
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(bad(format!("bounds [{lo}, {hi}] are not an interval")));
+        }
+        // Start at the declared (or defaulted) value.
+        let start = declared
+            .get(name)
+            .and_then(|v| v.as_f64())
+            .or(match (&resolved, name) {
+                (PlantModel::He2007(p), "J") => Some(p.j),
+                (PlantModel::He2007(p), "input_gain") => Some(p.b),
+                (PlantModel::He2007(p), "g") => Some(p.g),
+                (PlantModel::BeamAngle(p), "g") => Some(p.g),
+                (PlantModel::BeamAngle(p), "inertia_ratio") => Some(p.inertia_ratio),
+                _ => None,
+            })
+            .unwrap_or(0.5 * (lo + hi))
+            .clamp(lo, hi);
+        params.push(par(
+            name,
+            lo,
+            hi,
+            0.01 * start.abs().max(1e-6),
+            vec![start],
+            start,
+        ));
+    }
+    Ok(Some(Candidate {
+        kind: PLANT,
+        params,
+        acts_through: "the plant's own parameters",
+    }))
+}
+
 fn logspace(a: f64, b: f64, n: usize) -> Vec<f64> {
     (0..n)
         .map(|i| a * (b / a).powf(i as f64 / (n - 1) as f64))
@@ -364,14 +436,29 @@ impl<'a> Evaluator<'a> {
 
     /// The rig of a model.
     pub fn rig(&self, added: &[EffectSpec]) -> Result<Rig> {
-        let plant = crate::scenario::resolve::resolve_plant(&self.plant_spec)?;
+        self.rig_with(&self.plant_spec, added)
+    }
+
+    /// The rig of a model with another plant (uncertain plant parameters set).
+    pub fn rig_with(&self, plant_spec: &PlantSpec, added: &[EffectSpec]) -> Result<Rig> {
+        let plant = crate::scenario::resolve::resolve_plant(plant_spec)?;
         let effects = resolve_effects(&plant, &self.effects(added))?;
         Ok(Rig { plant, effects })
     }
 
     /// Evaluate a model, re-fitting every window's initial state (warm-started from `warm`).
     pub fn evaluate(&self, added: &[EffectSpec], warm: Option<&[WindowFit]>) -> Result<Evaluation> {
-        let rig = self.rig(added)?;
+        self.evaluate_with(&self.plant_spec, added, warm)
+    }
+
+    /// [`Evaluator::evaluate`] with another plant.
+    pub fn evaluate_with(
+        &self,
+        plant_spec: &PlantSpec,
+        added: &[EffectSpec],
+        warm: Option<&[WindowFit]>,
+    ) -> Result<Evaluation> {
+        let rig = self.rig_with(plant_spec, added)?;
         let wm = WindowModel::new(self.data, rig, self.horizon_s);
         let work = |(w, &k0): (usize, &usize)| wm.fit_window(k0, warm.and_then(|c| c.get(w)));
         #[cfg(feature = "parallel")]
@@ -391,7 +478,16 @@ impl<'a> Evaluator<'a> {
 
     /// Number of free initial-state parameters of a model over all windows.
     pub fn n_inner_total(&self, added: &[EffectSpec]) -> Result<usize> {
-        let rig = self.rig(added)?;
+        self.n_inner_total_with(&self.plant_spec, added)
+    }
+
+    /// [`Evaluator::n_inner_total`] with another plant.
+    pub fn n_inner_total_with(
+        &self,
+        plant_spec: &PlantSpec,
+        added: &[EffectSpec],
+    ) -> Result<usize> {
+        let rig = self.rig_with(plant_spec, added)?;
         let wm = WindowModel::new(self.data, rig, self.horizon_s);
         Ok(wm.n_inner() * wm.starts.len())
     }
@@ -498,13 +594,37 @@ impl Search<'_, '_> {
     fn specs(&self, members: &[(usize, Vec<f64>)]) -> Vec<EffectSpec> {
         members
             .iter()
+            .filter(|(c, _)| self.cands[*c].kind != PLANT)
             .map(|(c, p)| self.cands[*c].spec(p))
             .collect()
     }
 
+    /// The plant with the uncertain parameters of `members` set.
+    fn plant(&self, members: &[(usize, Vec<f64>)]) -> PlantSpec {
+        let mut plant = self.ev.plant_spec.clone();
+        for (c, p) in members.iter().filter(|(c, _)| self.cands[*c].kind == PLANT) {
+            plant = with_plant_params(&plant, &self.cands[*c], p);
+        }
+        plant
+    }
+
+    fn evaluate(
+        &self,
+        members: &[(usize, Vec<f64>)],
+        warm: Option<&[WindowFit]>,
+    ) -> Result<Evaluation> {
+        self.ev
+            .evaluate_with(&self.plant(members), &self.specs(members), warm)
+    }
+
+    fn n_inner(&self, members: &[(usize, Vec<f64>)]) -> Result<usize> {
+        self.ev
+            .n_inner_total_with(&self.plant(members), &self.specs(members))
+    }
+
     fn score(&self, members: &[(usize, Vec<f64>)], eval: &Evaluation) -> Result<f64> {
         let k_global: usize = members.iter().map(|(_, p)| p.len()).sum();
-        let k_inner = self.ev.n_inner_total(&self.specs(members))?;
+        let k_inner = self.n_inner(members)?;
         Ok(bic(eval.rss, self.n_resid, k_global + k_inner))
     }
 
@@ -535,7 +655,7 @@ impl Search<'_, '_> {
         let mut best: Option<(f64, Vec<f64>, Evaluation)> = None;
         for g in grid {
             members[last].1 = g.clone();
-            let e = self.ev.evaluate(&self.specs(&members), Some(warm))?;
+            let e = self.evaluate(&members, Some(warm))?;
             if best.as_ref().is_none_or(|b| e.rss < b.0) {
                 best = Some((e.rss, g, e));
             }
@@ -567,7 +687,7 @@ impl Search<'_, '_> {
             let (xb, _) = golden_section(
                 |v| {
                     members[last].1 = vec![v];
-                    match self.ev.evaluate(&self.specs(&members), Some(&warm_g)) {
+                    match self.evaluate(&members, Some(&warm_g)) {
                         Ok(e) => e.rss,
                         Err(err) => {
                             failed = Some(err);
@@ -583,7 +703,7 @@ impl Search<'_, '_> {
                 return Err(err);
             }
             members[last].1 = vec![xb];
-            let e = self.ev.evaluate(&self.specs(&members), Some(&warm_g))?;
+            let e = self.evaluate(&members, Some(&warm_g))?;
             if e.rss < e0.rss {
                 e0 = e;
             } else {
@@ -594,7 +714,7 @@ impl Search<'_, '_> {
         let free: Vec<(usize, usize)> = members
             .iter()
             .enumerate()
-            .filter(|(i, _)| joint || *i == last)
+            .filter(|(i, (c, _))| joint || *i == last || self.cands[*c].kind == PLANT)
             .flat_map(|(i, (_, p))| (0..p.len()).map(move |j| (i, j)))
             .collect();
         let spec_of = |i: usize, j: usize| &self.cands[members[i].0].params[j];
@@ -610,7 +730,7 @@ impl Search<'_, '_> {
             for (k, &(i, j)) in free.iter().enumerate() {
                 m[i].1[j] = q[k];
             }
-            match self.ev.evaluate(&self.specs(&m), Some(&warm_lm.borrow())) {
+            match self.evaluate(&m, Some(&warm_lm.borrow())) {
                 Ok(e) => e.r,
                 Err(err) => {
                     *err_cell.borrow_mut() = Some(err);
@@ -637,7 +757,7 @@ impl Search<'_, '_> {
         for (k, &(i, j)) in free.iter().enumerate() {
             members[i].1[j] = res.p[k];
         }
-        let eval = self.ev.evaluate(&self.specs(&members), Some(&e0.inner))?;
+        let eval = self.evaluate(&members, Some(&e0.inner))?;
         let (eval, members) = if eval.rss <= e0.rss {
             (eval, members)
         } else {
@@ -650,9 +770,8 @@ impl Search<'_, '_> {
         // 95 % intervals: covariance s^2 (J^T J)^-1 of the free parameters.
         let mut half_width = vec![f64::NAN; members.iter().map(|(_, p)| p.len()).sum()];
         if let Some(j) = &res.jacobian {
-            let dof = (self.n_resid as f64
-                - (free.len() + self.ev.n_inner_total(&self.specs(&members))?) as f64)
-                .max(1.0);
+            let dof =
+                (self.n_resid as f64 - (free.len() + self.n_inner(&members)?) as f64).max(1.0);
             let s2 = eval.rss / dof;
             if let Some(inv) = (j.transpose() * j).try_inverse() {
                 let offsets: Vec<usize> = members
@@ -781,6 +900,12 @@ pub fn fit_with_series(
     let cands = candidates(data, &plant);
     let base = ev.evaluate(&[], None)?;
     let n_resid = base.r.len();
+    let mut cands = cands;
+    let plant_cand = plant_candidate(data, &ev.plant_spec)?;
+    let plant_index = plant_cand.map(|c| {
+        cands.push(c);
+        cands.len() - 1
+    });
     let search = Search {
         ev: &ev,
         cands,
@@ -844,16 +969,29 @@ pub fn fit_with_series(
         bic: base_bic,
         half_width: vec![],
     };
+    // Uncertain plant parameters: fitted first on the declared model, then along with every
+    // candidate; the BIC counts them.
+    if let Some(pi) = plant_index {
+        let start: Vec<f64> = search.cands[pi].params.iter().map(|p| p.neutral).collect();
+        current = search.fit(vec![(pi, start)], &base.inner, true)?;
+        chosen = current.members.clone();
+        progress.message(&format!(
+            "uncertain plant parameters: {}; fit {}",
+            fmt_params(&search.cands[pi], &current.members[0].1),
+            fmt_metrics(&ev.metrics(&current.eval.r))
+        ));
+    }
+    let n_plant = usize::from(plant_index.is_some());
     let mut found: Vec<Value> = Vec::new();
     let mut rejected: Vec<Value> = Vec::new();
     let mut tried: Vec<Value> = Vec::new();
     loop {
-        if chosen.len() >= opts.max_effects {
+        if chosen.len() >= opts.max_effects + n_plant {
             break;
         }
         let mut round: Vec<(usize, FittedSet)> = Vec::new();
         for ci in 0..search.cands.len() {
-            if chosen.iter().any(|(c, _)| *c == ci) {
+            if chosen.iter().any(|(c, _)| *c == ci) || search.cands[ci].kind == PLANT {
                 continue;
             }
             let kind = search.cands[ci].kind;
@@ -947,7 +1085,9 @@ pub fn fit_with_series(
     }
     // Parameters and intervals of the final joint fit, in the order the effects were added.
     let mut offset = 0;
-    for (k, (ci, p)) in current.members.iter().enumerate() {
+    let mut plant_params = serde_json::Map::new();
+    let mut k = 0;
+    for (ci, p) in current.members.iter() {
         let cand = &search.cands[*ci];
         let mut params = serde_json::Map::new();
         let mut ci95 = serde_json::Map::new();
@@ -965,16 +1105,22 @@ pub fn fit_with_series(
             }
         }
         offset += p.len();
-        if let Some(obj) = found[k].as_object_mut() {
+        if cand.kind == PLANT {
+            plant_params.insert("params".into(), Value::Object(params));
+            plant_params.insert("ci95".into(), Value::Object(ci95));
+            continue;
+        }
+        if let Some(obj) = found.get_mut(k).and_then(|f| f.as_object_mut()) {
             obj.insert("params".into(), Value::Object(params));
             obj.insert("ci95".into(), Value::Object(ci95));
         }
+        k += 1;
     }
     let after = ev.metrics(&current.eval.r);
     progress.message(&format!("fitted model: fit {}", fmt_metrics(&after)));
     let added_specs = search.specs(&current.members);
     let model = json!({
-        "plant": serde_json::to_value(&ev.plant_spec).unwrap_or(Value::Null),
+        "plant": serde_json::to_value(search.plant(&current.members)).unwrap_or(Value::Null),
         "effect": serde_json::to_value(ev.effects(&added_specs)).unwrap_or(Value::Null),
     });
     let resid_tests = |r: &[f64]| -> Value {
@@ -997,6 +1143,7 @@ pub fn fit_with_series(
         "initial_state_method": "per window: all plant states (and the backlash memory) fitted by least squares to the window's samples, starting from the measured positions and velocities of a local quadratic fit; actuator-lag state from the logged input",
         "weights": data.outputs.iter().map(|o| (o.name.clone(), o.sigma)).collect::<BTreeMap<_, _>>(),
         "before": before,
+        "plant_parameters": if plant_params.is_empty() { Value::Null } else { Value::Object(plant_params) },
         "effects": found,
         "after": after,
         "rejected": rejected,
