@@ -51,5 +51,62 @@ fn bench_kd1_backlash(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_kd1_backlash);
+fn bench_sweep(c: &mut Criterion) {
+    use bb_core::sweep::{sweep, Draw, Plan, SweepOptions, SweepParam};
+    use std::ops::ControlFlow;
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenarios/he2007_kd1_deadzone_square.toml");
+    let sc = Scenario::load(&p)
+        .expect("shipped scenario")
+        .with_overrides(&[
+            ("sim.rtol", toml::Value::Float(1e-8)),
+            ("sim.atol", toml::Value::Float(1e-10)),
+            ("sim.log_dt", toml::Value::Float(0.05)),
+        ])
+        .expect("valid overrides");
+    let params = vec![
+        SweepParam {
+            path: "effect.0.a2".into(),
+            draw: Draw::Uniform {
+                lo: 0.006,
+                hi: 0.0072,
+            },
+        },
+        SweepParam {
+            path: "effect.0.a1".into(),
+            draw: Draw::Uniform {
+                lo: 0.0065,
+                hi: 0.0075,
+            },
+        },
+    ];
+    let mut g = c.benchmark_group("sweep_a1a2_square_80s");
+    g.sample_size(10);
+    for threads in [1usize, 2] {
+        g.bench_function(format!("1000_samples_{threads}_threads"), |b| {
+            b.iter(|| {
+                let mut n = 0;
+                sweep(
+                    &sc,
+                    &params,
+                    Plan::Random { samples: 1000 },
+                    SweepOptions {
+                        threads: Some(threads),
+                        ..SweepOptions::default()
+                    },
+                    |r| {
+                        n += r.len();
+                        Ok(())
+                    },
+                    |_, _| ControlFlow::Continue(()),
+                )
+                .unwrap();
+                black_box(n)
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_kd1_backlash, bench_sweep);
 criterion_main!(benches);

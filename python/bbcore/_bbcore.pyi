@@ -70,5 +70,11 @@ def sweep(
     samples: int | None = None,
     seed: int = 0,
     threads: int | None = None,
+    start: int | None = None,
+    stop: int | None = None,
 ) -> dict[str, Any]:
-    """Sweep parameters by dotted path; a dict of numpy arrays, one row per sample."""
+    """Sweep parameters by dotted path; a dict of numpy arrays, one row per sample.
+
+    ``start``/``stop`` run only those samples of the plan (the same rows as in the whole
+    sweep): the unit of work of :func:`bbcore.distributed.sweep`.
+    """

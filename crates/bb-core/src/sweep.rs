@@ -72,6 +72,9 @@ pub struct SweepOptions {
     pub threads: Option<usize>,
     /// Samples per chunk between sink calls (default 256).
     pub chunk: usize,
+    /// Run only the samples `[start, end)` of the plan (a distributed worker's share); the
+    /// rows are the same as in the whole sweep.
+    pub range: Option<(usize, usize)>,
 }
 
 impl Default for SweepOptions {
@@ -80,6 +83,7 @@ impl Default for SweepOptions {
             seed: 0,
             threads: None,
             chunk: 256,
+            range: None,
         }
     }
 }
@@ -359,9 +363,12 @@ where
         ),
         None => None,
     };
-    let mut done = 0;
-    while done < total {
-        let end = (done + chunk).min(total);
+    let (first, last) = opts
+        .range
+        .map_or((0, total), |(a, b)| (a.min(total), b.min(total)));
+    let mut done = first;
+    while done < last {
+        let end = (done + chunk).min(last);
         #[cfg(feature = "parallel")]
         let rows = match &pool {
             Some(p) => p.install(|| run_chunk(done, end)),
@@ -371,11 +378,11 @@ where
         let rows = run_chunk(done, end);
         sink(&rows)?;
         done = end;
-        if progress(done, total).is_break() {
+        if progress(done - first, last - first).is_break() {
             break;
         }
     }
-    Ok(done)
+    Ok(done - first)
 }
 
 /// The value of a parameter at which a binary outcome switches, from sweep rows: the cut

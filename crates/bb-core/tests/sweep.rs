@@ -26,6 +26,7 @@ fn collect(
             seed,
             threads: Some(threads),
             chunk,
+            range: None,
         },
         |r| {
             rows.extend_from_slice(r);
@@ -155,4 +156,58 @@ fn test_bad_sweep_path_is_a_scenario_error() {
         |_, _| ControlFlow::Continue(()),
     );
     assert!(matches!(r, Err(bb_core::Error::Scenario(_))));
+}
+
+/// Over 1000 random (a1, a2) samples, the outcome of the capture decision at the default
+/// tolerance (rtol 1e-8) agrees with a tight-tolerance reference (rtol 1e-12) on at least 999.
+#[test]
+fn test_sweep_outcomes_agree_with_tight_tolerance_reference() {
+    let base = common::load("he2007_kd1_deadzone_square.toml")
+        .with_overrides(&[
+            ("sim.t_end", toml::Value::Float(40.0)),
+            ("sim.log_dt", toml::Value::Float(0.05)),
+        ])
+        .unwrap();
+    let params = a1a2();
+    let run = |rtol: f64, atol: f64| {
+        let sc = base
+            .with_overrides(&[
+                ("sim.rtol", toml::Value::Float(rtol)),
+                ("sim.atol", toml::Value::Float(atol)),
+            ])
+            .unwrap();
+        let mut rows = Vec::new();
+        sweep(
+            &sc,
+            &params,
+            Plan::Random { samples: 1000 },
+            SweepOptions {
+                seed: 5,
+                ..SweepOptions::default()
+            },
+            |r| {
+                rows.extend_from_slice(r);
+                Ok(())
+            },
+            |_, _| ControlFlow::Continue(()),
+        )
+        .unwrap();
+        rows
+    };
+    let fast = run(1e-8, 1e-10);
+    let tight = run(1e-12, 1e-14);
+    let agree = fast
+        .iter()
+        .zip(&tight)
+        .filter(|(a, b)| a.segment_outcomes == b.segment_outcomes)
+        .count();
+    let captured = tight.iter().filter(|r| r.segment_outcomes[1] == 1).count();
+    eprintln!(
+        "agreement {agree} of 1000; second half period settled in {captured} of 1000 (tight)"
+    );
+    assert!(agree >= 999, "{agree}");
+    assert!(
+        captured > 50 && captured < 950,
+        "both outcomes must occur: {captured}"
+    );
 }

@@ -268,7 +268,8 @@ fn describing_function(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyRe
 /// (`samples` draws), a list or array gives values (their grid when no `samples`).
 /// Returns a dict of numpy arrays (FORMATS.md section 11).
 #[pyfunction]
-#[pyo3(signature = (scenario, params, *, samples=None, seed=0, threads=None))]
+#[pyo3(signature = (scenario, params, *, samples=None, seed=0, threads=None, start=None, stop=None))]
+#[allow(clippy::too_many_arguments)]
 fn sweep<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyScenario>,
@@ -276,7 +277,13 @@ fn sweep<'py>(
     samples: Option<usize>,
     seed: u64,
     threads: Option<usize>,
+    start: Option<usize>,
+    stop: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let range = match (start, stop) {
+        (None, None) => None,
+        (a, b) => Some((a.unwrap_or(0), b.unwrap_or(usize::MAX))),
+    };
     use bb_core::sweep::{Draw, Plan, SweepOptions, SweepParam};
     let mut ps = Vec::new();
     let mut all_values = true;
@@ -310,6 +317,7 @@ fn sweep<'py>(
                 seed,
                 threads,
                 chunk: 256,
+                range,
             },
             |r| {
                 rows.extend_from_slice(r);
@@ -381,6 +389,13 @@ fn sweep<'py>(
     )?;
     let errors: Vec<Option<String>> = rows.iter().map(|r| r.error.clone()).collect();
     out.set_item("error", errors)?;
+    out.set_item(
+        "sample",
+        rows.iter()
+            .map(|r| r.index as u64)
+            .collect::<Vec<u64>>()
+            .into_pyarray(py),
+    )?;
     Ok(out)
 }
 

@@ -197,6 +197,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             seed: a.seed,
             threads: a.threads,
             chunk: 256,
+            range: None,
         },
         |rows| {
             for r in rows {
