@@ -20,7 +20,7 @@ use crate::measured::MeasuredData;
 use crate::plant::PlantModel;
 use crate::rig::Rig;
 use crate::scenario::file::{EffectSpec, PlantSpec};
-use crate::scenario::resolve::resolve_effects;
+use crate::scenario::resolve::{effect_kind, resolve_effects};
 use lm::{golden_section, levenberg_marquardt, LmOptions};
 use predict::{WindowFit, WindowModel};
 use serde::Serialize;
@@ -343,24 +343,6 @@ pub fn candidates(data: &MeasuredData, plant: &PlantModel) -> Vec<Candidate> {
         v.retain(|c| list.iter().any(|k| k == c.kind));
     }
     v
-}
-
-fn effect_kind(e: &EffectSpec) -> &'static str {
-    match e {
-        EffectSpec::ViscousBall { .. } => "viscous_ball",
-        EffectSpec::CoulombBall { .. } => "coulomb_ball",
-        EffectSpec::ViscousBeam { .. } => "viscous_beam",
-        EffectSpec::CoulombBeam { .. } => "coulomb_beam",
-        EffectSpec::AngleOffset { .. } => "angle_offset",
-        EffectSpec::RollingInertia { .. } => "rolling_inertia",
-        EffectSpec::Backlash { .. } => "backlash",
-        EffectSpec::BacklashDeadzone { .. } => "backlash_deadzone",
-        EffectSpec::InputDelay { .. } => "input_delay",
-        EffectSpec::ActuatorLag { .. } => "actuator_lag",
-        EffectSpec::Saturation { .. } => "saturation",
-        EffectSpec::BallSensor { .. } => "ball_sensor",
-        EffectSpec::AngleSensor { .. } => "angle_sensor",
-    }
 }
 
 /// Error metric of one output.

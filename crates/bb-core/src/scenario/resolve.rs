@@ -168,7 +168,8 @@ pub(crate) fn resolve_plant(p: &PlantSpec) -> Result<PlantModel> {
     })
 }
 
-fn effect_kind(e: &EffectSpec) -> &'static str {
+/// The catalogue `kind` of an effect.
+pub fn effect_kind(e: &EffectSpec) -> &'static str {
     match e {
         EffectSpec::ViscousBall { .. } => "viscous_ball",
         EffectSpec::CoulombBall { .. } => "coulomb_ball",
