@@ -1,6 +1,6 @@
 """bbcore: the ball-and-beam rig as it really behaves (Python bindings of bb-core)."""
 from ._errors import AnalysisError, BbError, DataError, IntegrationError, ScenarioError
-from ._bbcore import Scenario, SimResult, __version__, describing_function, fit, predict, simulate, sweep
+from ._bbcore import Scenario, SimResult, __version__, describing_function, fit, linearize, predict, simulate, sweep
 
 __all__ = [
     "AnalysisError",
@@ -13,6 +13,7 @@ __all__ = [
     "__version__",
     "describing_function",
     "fit",
+    "linearize",
     "predict",
     "simulate",
     "sweep",

@@ -5,7 +5,7 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Scenario", "SimResult", "__version__", "describing_function", "fit", "predict", "simulate", "sweep"]
+__all__ = ["Scenario", "SimResult", "__version__", "describing_function", "fit", "linearize", "predict", "simulate", "sweep"]
 
 __version__: str
 
@@ -78,3 +78,8 @@ def sweep(
     ``start``/``stop`` run only those samples of the plan (the same rows as in the whole
     sweep): the unit of work of :func:`bbcore.distributed.sweep`.
     """
+
+def linearize(
+    scenario: Scenario,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The linear model ``(A, B, C, D)`` of the scenario's rig at the origin."""

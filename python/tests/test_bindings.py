@@ -163,3 +163,15 @@ def test_sweep_grid_of_values():
     g = bbcore.sweep(sc, {"effect.0.a2": [0.0063, 0.0070], "effect.0.a1": np.array([0.0069, 0.0071])})
     assert g["effect.0.a2"].tolist() == [0.0063, 0.0063, 0.0070, 0.0070]
     assert g["segment_outcomes"][:, 1].tolist() == [0, 0, 1, 1]
+
+
+def test_linearize_he2007():
+    A, B, C, D = bbcore.linearize(bbcore.Scenario.load(SCEN / "he2007_kd1_backlash.toml"))
+    assert A.shape == (4, 4) and B.shape == (4, 1) and C.shape == (2, 4) and D.shape == (2, 1)
+    # xdd = m g / (m + Ib/r^2) theta = 7.0 theta (g = 9.8); add = m g / J x; b / J = 0.49 / 0.1402
+    assert A[1, 2] == pytest.approx(7.0, rel=1e-12)
+    assert A[3, 0] == pytest.approx(0.27 * 9.8 / 0.1402, rel=1e-12)
+    assert B[3, 0] == pytest.approx(0.49 / 0.1402, rel=1e-12)
+    assert C[0, 0] == 1.0 and C[1, 2] == 1.0
+    # open-loop unstable: s^4 = 7 * m g / J
+    assert np.max(np.linalg.eigvals(A).real) == pytest.approx((7.0 * 0.27 * 9.8 / 0.1402) ** 0.25, rel=1e-9)

@@ -12,6 +12,7 @@
 use crate::error::IntegrationError;
 use crate::integrate::{Guards, OdeSystem, State, NG_MAX};
 use crate::plant::{Equations, PlantModel};
+use nalgebra::DMatrix;
 
 /// The band between the beam angle alpha and the angle theta the ball sees.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -249,6 +250,53 @@ struct Kinematics {
 }
 
 impl Rig {
+    /// Linear model at the origin with the smooth effects folded in (viscous frictions,
+    /// rolling inertia, an actuator lag as an extra state), `xdot = A x + B u`, `y = C x + D u`
+    /// with y the measured positions through the sensor scales. Memory effects (bands, dry
+    /// friction), delays and saturation have no linear part and are left out.
+    pub fn linearize(&self) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let np = self.plant.nx();
+        let n = self.nx();
+        let (a0, b0) = self.plant.linear_model(self.effects.rolling_inertia);
+        let mut a = DMatrix::zeros(n, n);
+        a.view_mut((0, 0), (np, np)).copy_from(&a0);
+        match self.plant {
+            PlantModel::He2007(p) => {
+                let mb = p.m + self.effects.rolling_inertia * p.ib / (p.r * p.r);
+                a[(1, 1)] -= self.effects.viscous_ball / mb;
+                a[(3, 3)] -= self.effects.viscous_beam / p.j;
+            }
+            PlantModel::BeamAngle(p) => {
+                let m = p.m.unwrap_or(1.0);
+                a[(1, 1)] -= self.effects.viscous_ball
+                    / (m * (1.0 + self.effects.rolling_inertia * p.inertia_ratio));
+            }
+        }
+        let mut b = DMatrix::zeros(n, 1);
+        match (self.effects.actuator_lag, self.lag_index()) {
+            (Some(tau), Some(i)) => {
+                // The plant is driven by the lag state; the lag by the input.
+                for r in 0..np {
+                    a[(r, i)] = b0[(r, 0)];
+                }
+                a[(i, i)] = -1.0 / tau;
+                b[(i, 0)] = 1.0 / tau;
+            }
+            _ => b.view_mut((0, 0), (np, 1)).copy_from(&b0),
+        }
+        let pairs = self.plant.position_velocity_pairs();
+        let mut c = DMatrix::zeros(pairs.len(), n);
+        for (row, &(pi, _)) in pairs.iter().enumerate() {
+            c[(row, pi)] = if row == 0 {
+                self.effects.ball_sensor_scale
+            } else {
+                self.effects.angle_sensor_scale
+            };
+        }
+        let d = DMatrix::zeros(pairs.len(), 1);
+        (a, b, c, d)
+    }
+
     /// Number of continuous states: the plant's plus the actuator-lag state.
     pub fn nx(&self) -> usize {
         self.plant.nx() + usize::from(self.effects.actuator_lag.is_some())

@@ -293,3 +293,19 @@ fn test_sensor_noise_is_seeded() {
     let std = (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     assert!(std > 3e-5 && std < 3e-4, "{std}");
 }
+
+#[test]
+fn test_linearize_folds_in_smooth_effects() {
+    let text = format!(
+        "{}\n[[effect]]\nkind = \"viscous_ball\"\nc = 0.2\n[[effect]]\nkind = \"actuator_lag\"\ntau = 0.05\n[input]\nkind = \"constant\"\nvalue = 0.0\nsample_time = 0.05\n[sim]\nt_end = 1.0\n",
+        common::HE_PLANT_LINEAR
+    );
+    let sc = Scenario::from_toml_str(&text, "lin", None).unwrap();
+    let (a, b, c, d) = sc.rig.linearize();
+    assert_eq!((a.nrows(), b.nrows(), c.nrows(), d.ncols()), (5, 5, 2, 1));
+    let mb = 0.27 + 4.32e-5 / 0.0004;
+    assert!((a[(1, 1)] + 0.2 / mb).abs() < 1e-12);
+    // The torque enters through the lag state.
+    assert!((a[(3, 4)] - 0.49 / 0.1402).abs() < 1e-12 && b[(3, 0)] == 0.0);
+    assert!((a[(4, 4)] + 20.0).abs() < 1e-12 && (b[(4, 0)] - 20.0).abs() < 1e-12);
+}

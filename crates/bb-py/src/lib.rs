@@ -399,6 +399,23 @@ fn sweep<'py>(
     Ok(out)
 }
 
+/// The linear model of a scenario's rig at the origin, `(A, B, C, D)` as numpy arrays
+/// (ready for `control.ss`): smooth effects included, memory effects left out.
+#[pyfunction]
+fn linearize<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyScenario>,
+) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+    let (a, b, c, d) = scenario.get().inner.rig.linearize();
+    let conv = |m: &nalgebra::DMatrix<f64>| -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let rows: Vec<Vec<f64>> = (0..m.nrows())
+            .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+            .collect();
+        PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))
+    };
+    pyo3::types::PyTuple::new(py, [conv(&a)?, conv(&b)?, conv(&c)?, conv(&d)?])
+}
+
 /// The Python module.
 #[pymodule]
 fn _bbcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -410,5 +427,6 @@ fn _bbcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(predict, m)?)?;
     m.add_function(wrap_pyfunction!(describing_function, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(linearize, m)?)?;
     Ok(())
 }
