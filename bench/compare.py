@@ -33,7 +33,8 @@ def main():
         r = bbcore.simulate(sc)
         ours.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        scipy_baseline.simulate("kd1_backlash", rtol=a.rtol, atol=a.atol)
+        # The same model on both sides: the shipped scenario uses the linear equations.
+        scipy_baseline.simulate("kd1_backlash", rtol=a.rtol, atol=a.atol, equations="linear")
         theirs.append(time.perf_counter() - t0)
     mo, mt = statistics.median(ours), statistics.median(theirs)
     lc = r.summary["limit_cycle"]

@@ -175,3 +175,16 @@ def test_linearize_he2007():
     assert C[0, 0] == 1.0 and C[1, 2] == 1.0
     # open-loop unstable: s^4 = 7 * m g / J
     assert np.max(np.linalg.eigvals(A).real) == pytest.approx((7.0 * 0.27 * 9.8 / 0.1402) ** 0.25, rel=1e-9)
+
+
+def test_fit_honours_ctrl_c():
+    import _thread
+
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    timer.start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        bbcore.fit(SHARED / "data" / "synthetic" / "null" / "fit.toml")
+    timer.cancel()
+    # Stopped at the next candidate, well before the whole fit (about 7 s) is done.
+    assert time.perf_counter() - t0 < 5.0

@@ -19,6 +19,9 @@ pub enum Error {
     /// A measured log or its manifest is unusable (bad cell, gap, missing column...).
     #[error(transparent)]
     Data(#[from] DataError),
+    /// The caller asked the computation to stop (Ctrl-C).
+    #[error("interrupted")]
+    Interrupted,
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {

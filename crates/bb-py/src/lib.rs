@@ -31,6 +31,9 @@ impl From<PyBbError> for PyErr {
             bb_core::Error::Integration(_) => "IntegrationError",
             bb_core::Error::Analysis(_) => "AnalysisError",
             bb_core::Error::Io { .. } => "DataError",
+            bb_core::Error::Interrupted => {
+                return pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted");
+            }
             _ => "BbError",
         };
         Python::attach(|py| raise(py, class, e.0.to_string()))
@@ -204,6 +207,16 @@ fn simulate(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyResult<PySimR
     })
 }
 
+/// Progress of a long fit that honours Ctrl-C: the signal is checked between candidates.
+struct SignalCheck;
+
+impl bb_core::fit::Progress for SignalCheck {
+    fn message(&mut self, _line: &str) {}
+    fn cancelled(&mut self) -> bool {
+        Python::attach(|py| py.check_signals().is_err())
+    }
+}
+
 /// The measured-data loop on a manifest (FORMATS.md section 5): the fit report (section 7).
 #[pyfunction]
 #[pyo3(signature = (manifest, *, horizon_s=None))]
@@ -213,7 +226,11 @@ fn fit(py: Python<'_>, manifest: PathBuf, horizon_s: Option<f64>) -> PyResult<Py
         if let Some(h) = horizon_s {
             data = data.with_horizon(h)?;
         }
-        bb_core::fit::fit(&data, bb_core::fit::SearchOptions::default(), &mut ())
+        bb_core::fit::fit(
+            &data,
+            bb_core::fit::SearchOptions::default(),
+            &mut SignalCheck,
+        )
     })?;
     Ok(json_to_py(py, &report)?.unbind())
 }

@@ -804,6 +804,10 @@ fn correlation(a: &[f64], b: &[f64]) -> f64 {
 pub trait Progress {
     /// One line of progress.
     fn message(&mut self, line: &str);
+    /// Asked between candidate fits: `true` stops the fit with [`Error::Interrupted`].
+    fn cancelled(&mut self) -> bool {
+        false
+    }
 }
 
 impl Progress for () {
@@ -975,6 +979,9 @@ pub fn fit_with_series(
         for ci in 0..search.cands.len() {
             if chosen.iter().any(|(c, _)| *c == ci) || search.cands[ci].kind == PLANT {
                 continue;
+            }
+            if progress.cancelled() {
+                return Err(Error::Interrupted);
             }
             let kind = search.cands[ci].kind;
             let mut members = current.members.clone();
