@@ -188,3 +188,13 @@ def test_fit_honours_ctrl_c():
     timer.cancel()
     # Stopped at the next candidate, well before the whole fit (about 7 s) is done.
     assert time.perf_counter() - t0 < 5.0
+
+
+def test_sweep_as_dataframe():
+    pd = pytest.importorskip("pandas")
+    sc = bbcore.Scenario.load(SCEN / "he2007_kd1_deadzone_square.toml").with_overrides({"sim.t_end": 40.0, "sim.log_dt": 0.05})
+    df = bbcore.sweep(sc, {"effect.0.a2": (0.006, 0.0072)}, samples=16, seed=2, as_frame=True)
+    assert isinstance(df, pd.DataFrame) and len(df) == 16
+    assert {"effect.0.a2", "lc_detected", "segment_1", "segment_2", "final_error"} <= set(df.columns)
+    d = bbcore.sweep(sc, {"effect.0.a2": (0.006, 0.0072)}, samples=16, seed=2)
+    np.testing.assert_array_equal(df["segment_2"].to_numpy(), d["segment_outcomes"][:, 1])
