@@ -386,7 +386,7 @@ impl Rig {
             PlantModel::He2007(p) => {
                 let mb = p.m + e.rolling_inertia * p.ib / (p.r * p.r);
                 let grav = match p.equations {
-                    Equations::Nonlinear => p.m * x[0] * ad * ad + p.m * p.g * theta.sin(),
+                    Equations::Nonlinear => ball_gravity_nonlinear(p.m, p.g, x[0], ad, theta),
                     Equations::Linear => p.m * p.g * theta,
                 };
                 (mb, grav - e.viscous_ball * x[1])
@@ -406,12 +406,7 @@ impl Rig {
             PlantModel::He2007(p) => {
                 let visc = self.effects.viscous_beam * x[3];
                 match p.equations {
-                    Equations::Nonlinear => (
-                        p.m * x[0] * x[0] + p.j,
-                        p.b * u_app - 2.0 * p.m * x[0] * x[1] * x[3]
-                            + p.m * p.g * x[0] * x[2].cos()
-                            - visc,
-                    ),
+                    Equations::Nonlinear => beam_drive_nonlinear(&p, x, u_app, visc),
                     Equations::Linear => (p.j, p.b * u_app + p.m * p.g * x[0] - visc),
                 }
             }
@@ -785,6 +780,22 @@ impl Rig {
         }
         Ok(())
     }
+}
+
+// The trigonometric terms of the nonlinear equations live in functions of their own: inlined,
+// LLVM hoists the (pure) sin/cos calls above the `equations` branch, so the linear model paid
+// for them too (a tenth of a run's time).
+#[inline(never)]
+fn ball_gravity_nonlinear(m: f64, g: f64, x: f64, ad: f64, theta: f64) -> f64 {
+    m * x * ad * ad + m * g * theta.sin()
+}
+
+#[inline(never)]
+fn beam_drive_nonlinear(p: &crate::plant::He2007, x: &State, u_app: f64, visc: f64) -> (f64, f64) {
+    (
+        p.m * x[0] * x[0] + p.j,
+        p.b * u_app - 2.0 * p.m * x[0] * x[1] * x[3] + p.m * p.g * x[0] * x[2].cos() - visc,
+    )
 }
 
 /// Friction mode consistent with velocity `v` and driving force `drive` (threshold `limit`).

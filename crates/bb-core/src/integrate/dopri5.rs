@@ -76,7 +76,9 @@ impl Dopri5 {
     fn norm(&self, e: &State, y0: &State, y1: &State, n: usize) -> f64 {
         let mut s = 0.0;
         for i in 0..n {
-            let sc = self.atol + self.rtol * y0[i].abs().max(y1[i].abs());
+            // A plain comparison: f64::max may become a libm call on the hot path.
+            let (a, b) = (y0[i].abs(), y1[i].abs());
+            let sc = self.atol + self.rtol * if a > b { a } else { b };
             let r = e[i] / sc;
             s += r * r;
         }
