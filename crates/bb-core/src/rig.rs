@@ -529,6 +529,13 @@ impl Rig {
     #[inline]
     pub fn guard_value(&self, kind: GuardKind, m: &Modes, x: &State, u_in: f64) -> f64 {
         let k = self.kinematics(x, u_in);
+        self.guard_value_k(kind, m, x, &k)
+    }
+
+    /// [`Rig::guard_value`] with the kinematics already computed (one per state, shared by
+    /// all the guards of a mode).
+    #[inline]
+    fn guard_value_k(&self, kind: GuardKind, m: &Modes, x: &State, k: &Kinematics) -> f64 {
         let a1 = self.effects.band.map_or(0.0, |b| b.a1());
         match kind {
             GuardKind::BandContactPlus => k.alpha - m.memory - a1,
@@ -872,10 +879,9 @@ impl OdeSystem for ModeSystem<'_> {
     }
     #[inline]
     fn guards(&self, _t: f64, x: &State, out: &mut Guards) {
+        let k = self.rig.kinematics(x, self.u_in);
         for i in 0..self.ng {
-            out[i] = self
-                .rig
-                .guard_value(self.kinds[i], &self.modes, x, self.u_in);
+            out[i] = self.rig.guard_value_k(self.kinds[i], &self.modes, x, &k);
         }
     }
     fn direction(&self, i: usize) -> i8 {
