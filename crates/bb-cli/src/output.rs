@@ -4,7 +4,7 @@ use anyhow::Context;
 use bb_core::sim::SimResponse;
 use std::fmt::Write as _;
 use std::io::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The trajectory as CSV: t, x_ref, u, u_applied, states..., theta, mode.
 pub fn trajectory_csv(r: &SimResponse) -> String {
@@ -28,35 +28,44 @@ pub fn trajectory_csv(r: &SimResponse) -> String {
     s
 }
 
+/// A temporary file in the folder of `path` (created if missing), to be renamed onto it.
+pub fn temp_next_to(path: &Path) -> anyhow::Result<tempfile::NamedTempFile> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    tempfile::NamedTempFile::new_in(&dir)
+        .with_context(|| format!("cannot write into {}", dir.display()))
+}
+
+/// Rename a finished temporary file onto `path`, as an ordinary (not private) file.
+pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> anyhow::Result<()> {
+    let file = tmp
+        .persist(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = file.set_permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    #[cfg(not(unix))]
+    let _ = file;
+    Ok(())
+}
+
 /// Write every file, or none: each goes to a temporary file next to its destination, and
 /// the temporaries are renamed only once all of them are written.
 pub fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> anyhow::Result<()> {
     let mut temps = Vec::new();
     for (path, bytes) in files {
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
-        let mut tmp = tempfile::NamedTempFile::new_in(&dir)
-            .with_context(|| format!("cannot write into {}", dir.display()))?;
+        let mut tmp = temp_next_to(path)?;
         tmp.write_all(bytes)
             .with_context(|| format!("cannot write {}", path.display()))?;
         temps.push((tmp, path));
     }
     for (tmp, path) in temps {
-        let file = tmp
-            .persist(path)
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        // Temporary files are created private; the result is an ordinary file.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = file.set_permissions(std::fs::Permissions::from_mode(0o644));
-        }
-        #[cfg(not(unix))]
-        let _ = file;
+        persist(tmp, path)?;
     }
     Ok(())
 }

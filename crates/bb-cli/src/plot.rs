@@ -359,28 +359,25 @@ pub fn nyquist_svg(
             .y_desc("Im")
             .draw()
             .map_err(|x| e(x.to_string()))?;
-        let g: Vec<(f64, f64)> = rep
-            .nyquist_minus_g
-            .iter()
-            .filter(|p| inside(p))
-            .map(|p| (p[0], p[1]))
-            .collect();
-        chart
-            .draw_series(LineSeries::new(g, BLUE.stroke_width(2)))
-            .map_err(|x| e(x.to_string()))?
-            .label("-G(jw), sampled-data fundamental")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
-        let n: Vec<(f64, f64)> = rep
-            .locus_minus_inv_n
-            .iter()
-            .filter(|p| inside(p))
-            .map(|p| (p[0], p[1]))
-            .collect();
-        chart
-            .draw_series(LineSeries::new(n, RED.stroke_width(2)))
-            .map_err(|x| e(x.to_string()))?
-            .label("-1/N(A)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+        for (pts, color, label) in [
+            (
+                &rep.nyquist_minus_g,
+                BLUE,
+                "-G(jw), sampled-data fundamental",
+            ),
+            (&rep.locus_minus_inv_n, RED, "-1/N(A)"),
+        ] {
+            let curve: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|p| inside(p))
+                .map(|p| (p[0], p[1]))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(curve, color.stroke_width(2)))
+                .map_err(|x| e(x.to_string()))?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        }
         for i in &rep.intersections {
             let k = rep
                 .locus_amplitude

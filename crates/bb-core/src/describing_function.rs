@@ -8,7 +8,7 @@
 //!   period after a warm-up period (the element's memory is explicit, so no hidden state).
 //! - [`loop_response`]: the linear part seen by the nonlinearity, `G = theta -> alpha` with the
 //!   sampled state feedback, the ZOH and the gravity coupling closed, as the exact fundamental
-//!   harmonic of the sampled-data response to `theta = e^{j w t}`; [`loop_response_continuous`]
+//!   harmonic of the sampled-data response to `theta = e^{j w t}`; [`LoopModel`]
 //!   the continuous approximations (controller without, or with a `Ts/2` delay for the ZOH).
 //! - [`intersections`]: solutions of `N(A, w) G(j w) = 1` by Newton on `(A, w)` from a grid of
 //!   starts, with the Loeb stability index.
@@ -413,27 +413,6 @@ pub fn loop_response(
             })
         })
         .collect()
-}
-
-/// The continuous approximation of [`loop_response`] (see [`LoopModel`]).
-pub fn loop_response_continuous(
-    rig: &Rig,
-    k: &[f64],
-    ts: f64,
-    w: &[f64],
-    half_delay: bool,
-) -> Result<Vec<Complex64>> {
-    loop_response(
-        rig,
-        k,
-        ts,
-        w,
-        if half_delay {
-            LoopModel::ContinuousHalfDelay
-        } else {
-            LoopModel::Continuous
-        },
-    )
 }
 
 /// A predicted limit cycle.

@@ -5,7 +5,6 @@
 //! file, the line and the column.
 
 use crate::error::{DataError, Error, Result, ScenarioError};
-use crate::plant::PlantModel;
 use crate::rig::Rig;
 use crate::scenario::file::{ControllerSpec, EffectSpec, PlantSpec, SensorsSpec};
 use crate::scenario::resolve::{resolve_effects, resolve_plant, Sensors};
@@ -443,10 +442,5 @@ impl MeasuredData {
     /// Samples per prediction window.
     pub fn window_len(&self, horizon_s: f64) -> usize {
         (horizon_s / self.ts).round() as usize
-    }
-
-    /// The plant family of the declared model.
-    pub fn plant(&self) -> &PlantModel {
-        &self.rig.plant
     }
 }

@@ -525,15 +525,8 @@ impl Rig {
         }
     }
 
-    /// Value of one guard.
-    #[inline]
-    pub fn guard_value(&self, kind: GuardKind, m: &Modes, x: &State, u_in: f64) -> f64 {
-        let k = self.kinematics(x, u_in);
-        self.guard_value_k(kind, m, x, &k)
-    }
-
-    /// [`Rig::guard_value`] with the kinematics already computed (one per state, shared by
-    /// all the guards of a mode).
+    /// Value of one guard, from the kinematics of the state (computed once per state and
+    /// shared by all the guards of a mode).
     #[inline]
     fn guard_value_k(&self, kind: GuardKind, m: &Modes, x: &State, k: &Kinematics) -> f64 {
         let a1 = self.effects.band.map_or(0.0, |b| b.a1());

@@ -111,3 +111,35 @@ fn test_kd2_intersection_predicts_a_cycle() {
     assert!((i.omega_rad_s / 1.062 - 1.0).abs() < 0.005, "{i:?}");
     assert!((i.amplitude_ratio / 1.251 - 1.0).abs() < 0.005, "{i:?}");
 }
+
+#[test]
+fn test_loop_response_satisfies_harmonic_balance_at_the_intersection() {
+    use bb_core::describing_function::{loop_response, LoopModel};
+    let sc = common::load("he2007_kd1_backlash.toml");
+    let i = analyse(&sc).unwrap().intersections[0];
+    let info = sc.controller_info.as_ref().unwrap();
+    let g = loop_response(
+        &sc.rig,
+        &info.k,
+        info.sample_time,
+        &[i.omega_rad_s],
+        LoopModel::Sampled,
+    )
+    .unwrap()[0];
+    let n = Element::Backlash { a1: 0.007 }
+        .df_exact(i.amplitude)
+        .unwrap();
+    assert!((n * g - 1.0).norm() < 1e-9, "N G = {}", n * g);
+    let gc = loop_response(
+        &sc.rig,
+        &info.k,
+        info.sample_time,
+        &[i.omega_rad_s],
+        LoopModel::ContinuousHalfDelay,
+    )
+    .unwrap()[0];
+    assert!(
+        (gc - g).norm() / g.norm() < 0.01,
+        "the Ts/2-delay approximation is close: {gc} vs {g}"
+    );
+}

@@ -178,6 +178,10 @@ log_dt = 0.01
         scale = scale.max(0.5 * mb * xd * xd + 0.5 * (m * x * x + j) * ad * ad);
         worst = worst.max((energy(i) - e0).abs());
     }
+    eprintln!(
+        "energy drift {:.2e} relative to the energy exchanged {scale:.3e} J",
+        worst / scale
+    );
     assert!(
         scale > 1e-4,
         "the run must actually exchange energy (scale {scale})"

@@ -32,6 +32,7 @@ fn test_rk4_harmonic_fourth_order_convergence() {
     let e3 = harmonic_error_rk4(0.005);
     let r1 = e1 / e2;
     let r2 = e2 / e3;
+    eprintln!("RK4 error ratios per halving: {r1:.2}, {r2:.2}");
     assert!(
         (14.0..18.5).contains(&r1),
         "error ratio {r1} ({e1:e} -> {e2:e})"

@@ -162,13 +162,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     // Stream into a temporary file next to the output; it becomes the output only at the end.
     let mut tmp = match &a.out {
         Some(p) => {
-            let dir = p
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .map_or(PathBuf::from("."), |d| d.to_path_buf());
-            std::fs::create_dir_all(&dir)?;
-            let mut t = tempfile::NamedTempFile::new_in(&dir)
-                .with_context(|| format!("cannot write into {}", dir.display()))?;
+            let mut t = crate::output::temp_next_to(p)?;
             t.write_all(csv_header(&params, nseg).as_bytes())?;
             Some(std::io::BufWriter::new(t))
         }
@@ -258,25 +252,26 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         let det = kept.iter().filter(|k| k.3).count();
         println!("limit cycle detected in {det} of {} samples", kept.len());
     }
+    // The map first: the CSV and the plot become outputs together, or neither does.
+    let plot = match &a.plot {
+        Some(p) => {
+            let names: Vec<&str> = params.iter().map(|p| p.path.as_str()).collect();
+            let svg = crate::plot::sweep_map_svg(&sc.name, &names, &kept, a.segment)?;
+            let mut t = crate::output::temp_next_to(p)?;
+            t.write_all(svg.as_bytes())
+                .with_context(|| format!("cannot write {}", p.display()))?;
+            Some((t, p))
+        }
+        None => None,
+    };
     if let (Some(w), Some(p)) = (tmp, &a.out) {
         let t = w
             .into_inner()
             .map_err(|e| anyhow::anyhow!("cannot write {}: {}", p.display(), e.error()))?;
-        let f = t
-            .persist(p)
-            .with_context(|| format!("cannot write {}", p.display()))?;
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = f.set_permissions(std::fs::Permissions::from_mode(0o644));
-        }
-        #[cfg(not(unix))]
-        let _ = f;
+        crate::output::persist(t, p)?;
     }
-    if let Some(p) = &a.plot {
-        let names: Vec<&str> = params.iter().map(|p| p.path.as_str()).collect();
-        let svg = crate::plot::sweep_map_svg(&sc.name, &names, &kept, a.segment)?;
-        crate::output::write_all_or_nothing(&[(p.clone(), svg.into_bytes())])?;
+    if let Some((t, p)) = plot {
+        crate::output::persist(t, p)?;
     }
     Ok(ExitCode::SUCCESS)
 }

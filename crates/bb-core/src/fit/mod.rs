@@ -88,14 +88,20 @@ impl Candidate {
 pub const PLANT: &str = "plant";
 
 /// A plant spec with some of its keys replaced.
-fn with_plant_params(plant: &PlantSpec, c: &Candidate, p: &[f64]) -> PlantSpec {
-    let mut v = serde_json::to_value(plant).unwrap_or(Value::Null);
+fn with_plant_params(plant: &PlantSpec, c: &Candidate, p: &[f64]) -> Result<PlantSpec> {
+    let fail = |e: serde_json::Error| {
+        crate::error::invalid(
+            "fit.uncertain",
+            format!("cannot set the plant parameters: {e}"),
+        )
+    };
+    let mut v = serde_json::to_value(plant).map_err(fail)?;
     if let Some(obj) = v.as_object_mut() {
         for (ps, val) in c.params.iter().zip(p) {
             obj.insert(ps.name.to_string(), json!(val));
         }
     }
-    serde_json::from_value(v).unwrap_or_else(|_| plant.clone())
+    Ok(serde_json::from_value(v).map_err(fail)?)
 }
 
 /// The uncertain plant parameters of `[fit] uncertain` as a pseudo-candidate.
@@ -459,11 +465,6 @@ impl<'a> Evaluator<'a> {
     }
 
     /// Number of free initial-state parameters of a model over all windows.
-    pub fn n_inner_total(&self, added: &[EffectSpec]) -> Result<usize> {
-        self.n_inner_total_with(&self.plant_spec, added)
-    }
-
-    /// [`Evaluator::n_inner_total`] with another plant.
     pub fn n_inner_total_with(
         &self,
         plant_spec: &PlantSpec,
@@ -582,12 +583,12 @@ impl Search<'_, '_> {
     }
 
     /// The plant with the uncertain parameters of `members` set.
-    fn plant(&self, members: &[(usize, Vec<f64>)]) -> PlantSpec {
+    fn plant(&self, members: &[(usize, Vec<f64>)]) -> Result<PlantSpec> {
         let mut plant = self.ev.plant_spec.clone();
         for (c, p) in members.iter().filter(|(c, _)| self.cands[*c].kind == PLANT) {
-            plant = with_plant_params(&plant, &self.cands[*c], p);
+            plant = with_plant_params(&plant, &self.cands[*c], p)?;
         }
-        plant
+        Ok(plant)
     }
 
     fn evaluate(
@@ -596,12 +597,12 @@ impl Search<'_, '_> {
         warm: Option<&[WindowFit]>,
     ) -> Result<Evaluation> {
         self.ev
-            .evaluate_with(&self.plant(members), &self.specs(members), warm)
+            .evaluate_with(&self.plant(members)?, &self.specs(members), warm)
     }
 
     fn n_inner(&self, members: &[(usize, Vec<f64>)]) -> Result<usize> {
         self.ev
-            .n_inner_total_with(&self.plant(members), &self.specs(members))
+            .n_inner_total_with(&self.plant(members)?, &self.specs(members))
     }
 
     fn score(&self, members: &[(usize, Vec<f64>)], eval: &Evaluation) -> Result<f64> {
@@ -1109,7 +1110,7 @@ pub fn fit_with_series(
     progress.message(&format!("fitted model: fit {}", fmt_metrics(&after)));
     let added_specs = search.specs(&current.members);
     let model = json!({
-        "plant": serde_json::to_value(search.plant(&current.members)).unwrap_or(Value::Null),
+        "plant": serde_json::to_value(search.plant(&current.members)?).unwrap_or(Value::Null),
         "effect": serde_json::to_value(ev.effects(&added_specs)).unwrap_or(Value::Null),
     });
     let resid_tests = |r: &[f64]| -> Value {

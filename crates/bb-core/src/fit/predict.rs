@@ -89,13 +89,6 @@ fn band_memory_from_log(data: &MeasuredData, rig: &Rig, lag: Option<&[f64]>) -> 
     Some(out)
 }
 
-impl WindowModel<'_> {
-    /// Whether the band memory is taken from the log (not fitted).
-    pub fn memory_from_log(&self) -> bool {
-        self.memory.is_some()
-    }
-}
-
 impl<'a> WindowModel<'a> {
     /// Model `rig` on `data` with windows of `horizon_s`.
     pub fn new(data: &'a MeasuredData, mut rig: Rig, horizon_s: f64) -> Self {
