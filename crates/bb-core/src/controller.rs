@@ -129,29 +129,128 @@ impl Controller for StateFeedback {
     }
 }
 
+/// A nonlinear law of [`crate::laws`], continuous or sampled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LawController {
+    /// The law.
+    pub law: crate::laws::Law,
+    /// `None`: evaluated continuously inside the right-hand side (the papers' setting);
+    /// `Some(Ts)`: evaluated at `k Ts` on the measured positions (true rates) and held.
+    pub sample_time: Option<f64>,
+}
+
 /// The controllers a scenario can declare.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ControllerModel {
-    /// `state_feedback`.
+    /// `state_feedback` and `lqr`.
     StateFeedback(StateFeedback),
+    /// `ida_pbc`, `ii_oscillator`, `pd_serial`, `pd_parallel`, `hauser_approx`.
+    Law(LawController),
 }
 
-impl Controller for ControllerModel {
-    fn period(&self) -> f64 {
+impl ControllerModel {
+    /// The law evaluated continuously, if this is a continuous-time controller.
+    pub fn continuous_law(&self) -> Option<&crate::laws::Law> {
         match self {
-            ControllerModel::StateFeedback(c) => c.period(),
+            ControllerModel::Law(LawController {
+                law,
+                sample_time: None,
+            }) => Some(law),
+            _ => None,
         }
     }
-    fn update(&mut self, t: f64, y: &Measurement, r: f64) -> f64 {
+
+    /// The nonlinear law, sampled or not.
+    pub fn law(&self) -> Option<&crate::laws::Law> {
         match self {
-            ControllerModel::StateFeedback(c) => c.update(t, y, r),
+            ControllerModel::Law(l) => Some(&l.law),
+            ControllerModel::StateFeedback(_) => None,
         }
     }
-    fn reset(&mut self) {
+
+    /// Output at a sample instant: `y` the measurement, `r` the reference samples (value and
+    /// four derivatives). Continuous laws are evaluated on the true state.
+    pub fn output(&mut self, t: f64, y: &Measurement, r: &crate::laws::RefSample) -> f64 {
         match self {
-            ControllerModel::StateFeedback(c) => c.reset(),
+            ControllerModel::StateFeedback(c) => c.update(t, y, r[0]),
+            ControllerModel::Law(l) => match l.sample_time {
+                None => l.law.u(&y.truth, r),
+                Some(_) => {
+                    // Measured positions, true rates.
+                    let mut s = y.truth;
+                    s[0] = y.y[0];
+                    s[2] = y.y[2];
+                    l.law.u(&s, r)
+                }
+            },
         }
     }
+
+    /// Clear the memory.
+    pub fn reset(&mut self) {
+        if let ControllerModel::StateFeedback(c) = self {
+            c.reset();
+        }
+    }
+}
+
+/// Discrete-time LQR gain: `K = (R + B^T P B)^-1 B^T P A` with P the stabilising solution of
+/// the discrete algebraic Riccati equation `P = Q + A^T P A - A^T P B (R + B^T P B)^-1 B^T P A`,
+/// found by the structure-preserving doubling algorithm (quadratic convergence).
+pub fn dlqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<(Vec<f64>, DMatrix<f64>)> {
+    let n = a.nrows();
+    let singular = |m: &str| AnalysisError::Singular {
+        what: "LQR".into(),
+        message: m.to_string(),
+    };
+    let rinv = r
+        .clone()
+        .try_inverse()
+        .ok_or_else(|| singular("R is singular"))?;
+    let id = DMatrix::<f64>::identity(n, n);
+    let mut ak = a.clone();
+    let mut gk = b * &rinv * b.transpose();
+    let mut hk = q.clone();
+    let mut converged = false;
+    for _ in 0..100 {
+        let w = (&id + &gk * &hk)
+            .try_inverse()
+            .ok_or_else(|| singular("I + G H is singular in the doubling iteration"))?;
+        let a_next = &ak * &w * &ak;
+        let g_next = &gk + &ak * &w * &gk * ak.transpose();
+        let h_next = &hk + ak.transpose() * &hk * &w * &ak;
+        let change = (&h_next - &hk).norm() / h_next.norm().max(1e-300);
+        ak = a_next;
+        gk = g_next;
+        hk = h_next;
+        if !hk.iter().all(|v| v.is_finite()) {
+            break;
+        }
+        if change < 1e-14 {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(singular(
+            "the Riccati iteration did not converge: (A, B) not stabilisable or (A, Q) has              unobservable modes on the unit circle",
+        )
+        .into());
+    }
+    let p = 0.5 * (&hk + hk.transpose());
+    let s = r + b.transpose() * &p * b;
+    let k = s
+        .try_inverse()
+        .ok_or_else(|| singular("R + B^T P B is singular"))?
+        * b.transpose()
+        * &p
+        * a;
+    Ok((k.iter().copied().collect(), p))
 }
 
 /// Exact zero-order-hold discretisation: `[Ad Bd; 0 I] = expm([A B; 0 0] Ts)`.

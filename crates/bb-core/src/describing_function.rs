@@ -318,9 +318,9 @@ fn loop_matrices(rig: &Rig, k: &[f64], ts: f64) -> Result<LoopMatrices> {
             let (ad, bd) = c2d(&a, &b, ts);
             Ok(LoopMatrices { a0: a, b_theta, b_u, ad, bd: bd.column(0).into_owned(), k: k.to_vec(), ts, alpha: 2 })
         }
-        PlantModel::BeamAngle(_) => Err(AnalysisError::Singular {
+        _ => Err(AnalysisError::Singular {
             what: "describing function".into(),
-            message: "the loop through a band is analysed for the torque-driven plant he2007 (the beam angle is the band's input)".into(),
+            message: format!("the loop through a band is analysed for the torque-driven plant he2007 with state feedback, not for \"{}\"", rig.plant.family()),
         }
         .into()),
     }
@@ -563,10 +563,23 @@ pub fn analyse(sc: &crate::scenario::Scenario) -> Result<DfReport> {
             message: "the scenario has no state-feedback controller".into(),
         })?;
     let el = Element::from_band(band);
-    let m = loop_matrices(&sc.rig, &info.k, info.sample_time)?;
+    let ts = match (info.sample_time, info.k.is_empty()) {
+        (Some(ts), false) => ts,
+        _ => {
+            return Err(AnalysisError::Singular {
+                what: "describing function".into(),
+                message: format!(
+                    "the loop is analysed for a sampled linear state feedback, not for \"{}\"",
+                    info.kind
+                ),
+            }
+            .into())
+        }
+    };
+    let m = loop_matrices(&sc.rig, &info.k, ts)?;
     let inter = intersections(&el, |w| m.sampled(w));
     let cont = intersections(&el, |w| m.continuous(w, 0.0));
-    let half = intersections(&el, |w| m.continuous(w, 0.5 * info.sample_time));
+    let half = intersections(&el, |w| m.continuous(w, 0.5 * ts));
     let nyquist_omega: Vec<f64> = (0..400)
         .map(|i| 0.1 * (1000f64).powf(i as f64 / 399.0))
         .collect();

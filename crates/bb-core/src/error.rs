@@ -77,6 +77,17 @@ pub enum IntegrationError {
         /// `plant.x_limit` (m).
         limit: f64,
     },
+    /// The state left the domain where the controller's law is defined (the arcsin of the
+    /// I&I manifold, the decoupling term of the approximate linearisation).
+    #[error("t = {t:.6} s: {controller}: {message}")]
+    ControllerDomain {
+        /// Time (s).
+        t: f64,
+        /// Controller kind.
+        controller: String,
+        /// What left its range, with the values.
+        message: String,
+    },
 }
 
 /// A scenario, manifest or log that cannot be used as given.

@@ -55,6 +55,7 @@ pub mod describing_function;
 pub mod error;
 pub mod fit;
 pub mod integrate;
+pub mod laws;
 pub mod measured;
 pub mod plant;
 pub mod reproduce;

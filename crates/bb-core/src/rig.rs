@@ -11,7 +11,7 @@
 
 use crate::error::IntegrationError;
 use crate::integrate::{Guards, OdeSystem, State, NG_MAX};
-use crate::plant::{Equations, PlantModel};
+use crate::plant::{Equations, HauserEquations, PlantModel, YuEquations};
 use nalgebra::DMatrix;
 
 /// The band between the beam angle alpha and the angle theta the ball sees.
@@ -205,6 +205,8 @@ pub enum GuardKind {
     BallBreakMinus,
     /// |x| reaches the end of the beam (terminal).
     BeamEnd,
+    /// The state leaves the domain of the controller's law (terminal; evaluated by the drive).
+    ControllerDomain,
 }
 
 impl GuardKind {
@@ -226,6 +228,7 @@ impl GuardKind {
             GuardKind::BallBreakPlus => "coulomb_ball.break_plus",
             GuardKind::BallBreakMinus => "coulomb_ball.break_minus",
             GuardKind::BeamEnd => "plant.x_limit",
+            GuardKind::ControllerDomain => "controller.domain",
         }
     }
 }
@@ -270,6 +273,14 @@ impl Rig {
                 let m = p.m.unwrap_or(1.0);
                 a[(1, 1)] -= self.effects.viscous_ball
                     / (m * (1.0 + self.effects.rolling_inertia * p.inertia_ratio));
+            }
+            PlantModel::Hauser(p) => {
+                a[(1, 1)] -= self.effects.viscous_ball;
+                a[(3, 3)] -= self.effects.viscous_beam / (p.l * p.l);
+            }
+            PlantModel::Yu2009(p) => {
+                a[(1, 1)] -= self.effects.viscous_ball / (p.m * p.k4_rolling(self.effects.rolling_inertia));
+                a[(3, 3)] -= self.effects.viscous_beam / p.k1;
             }
         }
         let mut b = DMatrix::zeros(n, 1);
@@ -327,7 +338,7 @@ impl Rig {
             _ => (u_sat, 0.0),
         };
         let (alpha, ad) = match self.plant {
-            PlantModel::He2007(_) => (x[2], x[3]),
+            PlantModel::He2007(_) | PlantModel::Hauser(_) | PlantModel::Yu2009(_) => (x[2], x[3]),
             PlantModel::BeamAngle(_) => (u_app, lag_rate),
         };
         Kinematics {
@@ -396,22 +407,52 @@ impl Rig {
                 let mb = m * (1.0 + e.rolling_inertia * p.inertia_ratio);
                 (mb, m * p.g * theta.sin() - e.viscous_ball * x[1])
             }
+            PlantModel::Hauser(p) => {
+                let cent = match p.equations {
+                    HauserEquations::Full => x[0] * ad * ad,
+                    HauserEquations::Approximate => 0.0,
+                };
+                (1.0, cent - p.g * theta.sin() - e.viscous_ball * x[1])
+            }
+            PlantModel::Yu2009(p) => (
+                p.m * p.k4_rolling(e.rolling_inertia),
+                p.m * (x[0] * ad * ad - p.g * theta.sin()) - e.viscous_ball * x[1],
+            ),
         }
     }
 
-    /// Beam (he2007 only): (inertia, driving torque without dry friction).
+    /// Beam (not `beam_angle`): (inertia, driving torque without dry friction).
     #[inline]
     fn beam_drive(&self, x: &State, u_app: f64) -> (f64, f64) {
+        let visc = self.effects.viscous_beam * x[3];
         match self.plant {
-            PlantModel::He2007(p) => {
-                let visc = self.effects.viscous_beam * x[3];
-                match p.equations {
-                    Equations::Nonlinear => beam_drive_nonlinear(&p, x, u_app, visc),
-                    Equations::Linear => (p.j, p.b * u_app + p.m * p.g * x[0] - visc),
-                }
-            }
+            PlantModel::He2007(p) => match p.equations {
+                Equations::Nonlinear => beam_drive_nonlinear(&p, x, u_app, visc),
+                Equations::Linear => (p.j, p.b * u_app + p.m * p.g * x[0] - visc),
+            },
             PlantModel::BeamAngle(_) => (1.0, 0.0),
+            PlantModel::Hauser(p) => (
+                p.l * p.l + x[0] * x[0],
+                u_app - 2.0 * x[0] * x[1] * x[3] - p.g * x[0] * x[2].cos() - visc,
+            ),
+            PlantModel::Yu2009(p) => match p.equations {
+                YuEquations::Full => (
+                    p.m * x[0] * x[0] + p.k1,
+                    p.k2 * u_app
+                        - p.k3 * x[3]
+                        - 2.0 * p.m * x[0] * x[1] * x[3]
+                        - p.gravity_torque(x[0], x[2])
+                        - visc,
+                ),
+                YuEquations::Simplified => (p.k1, p.k2 * u_app - p.k3 * x[3] - visc),
+            },
         }
+    }
+
+    /// Whether the plant has a beam equation (every family but `beam_angle`).
+    #[inline]
+    fn has_beam(&self) -> bool {
+        !matches!(self.plant, PlantModel::BeamAngle(_))
     }
 
     /// Right-hand side in mode `m` with the held input `u_in` (after the delay).
@@ -428,7 +469,7 @@ impl Rig {
             (Some(f), s) => (fdrive - f * s.sign()) / mb,
             (None, _) => fdrive / mb,
         };
-        if let PlantModel::He2007(_) = self.plant {
+        if self.has_beam() {
             if let (Some(_), Friction::Stuck) = (self.effects.coulomb_ball, m.ball) {
                 dx[0] = 0.0;
             }
@@ -477,7 +518,7 @@ impl Rig {
                 push(GuardKind::OmegaEntry);
             }
         }
-        if self.effects.coulomb_beam.is_some() && matches!(self.plant, PlantModel::He2007(_)) {
+        if self.effects.coulomb_beam.is_some() && self.has_beam() {
             match m.beam {
                 Friction::Stuck => {
                     push(GuardKind::BeamBreakPlus);
@@ -521,7 +562,7 @@ impl Rig {
             },
             GuardKind::BeamBreakPlus | GuardKind::BallBreakPlus => 1,
             GuardKind::BeamBreakMinus | GuardKind::BallBreakMinus => -1,
-            GuardKind::BeamEnd => 1,
+            GuardKind::BeamEnd | GuardKind::ControllerDomain => 1,
         }
     }
 
@@ -570,6 +611,8 @@ impl Rig {
                 }
             }
             GuardKind::BeamEnd => x[0].abs() - self.plant.x_limit(),
+            // Evaluated by the drive (ModeSystem::guards).
+            GuardKind::ControllerDomain => -1.0,
         }
     }
 
@@ -586,8 +629,8 @@ impl Rig {
                 Friction::Stuck
             }
         };
-        let beam = match (self.plant, self.effects.coulomb_beam) {
-            (PlantModel::He2007(_), Some(_)) => fric(x[3]),
+        let beam = match self.effects.coulomb_beam {
+            Some(_) if self.has_beam() => fric(x[3]),
             _ => Friction::Absent,
         };
         let ball = match self.effects.coulomb_ball {
@@ -671,7 +714,7 @@ impl Rig {
                 }
             }
             // Beam friction.
-            if let (Some(tc), PlantModel::He2007(_)) = (self.effects.coulomb_beam, self.plant) {
+            if let (Some(tc), true) = (self.effects.coulomb_beam, self.has_beam()) {
                 let (_, t) = self.beam_drive(x, k.u_app);
                 let next = friction_next(m.beam, x[3], t, tc);
                 if next != m.beam {
@@ -770,6 +813,8 @@ impl Rig {
             }
             GuardKind::BallBreakPlus => m.ball = Friction::SlipPlus,
             GuardKind::BallBreakMinus => m.ball = Friction::SlipMinus,
+            // The loop turns a domain crossing into the law's own error before this point.
+            GuardKind::ControllerDomain => {}
             GuardKind::BeamEnd => {
                 return Err(IntegrationError::BallLeftBeam {
                     t,
@@ -825,31 +870,83 @@ fn friction_next(mode: Friction, v: f64, drive: f64, limit: f64) -> Friction {
     }
 }
 
-/// The rig frozen in one mode with one held input: what the integrator sees.
-pub struct ModeSystem<'a> {
+/// What drives the plant inside one integration segment: a held input (`f64`, the
+/// sampled-data loop) or a law evaluated on the state ([`crate::laws::LawDrive`]).
+pub trait Drive {
+    /// Input at `(t, x)`.
+    fn u(&self, t: f64, x: &State) -> f64;
+    /// Whether [`Drive::domain`] is a guard.
+    fn has_domain(&self) -> bool {
+        false
+    }
+    /// Domain guard of a law (rising through zero leaves the domain).
+    fn domain(&self, _x: &State) -> f64 {
+        -1.0
+    }
+}
+
+impl Drive for f64 {
+    #[inline(always)]
+    fn u(&self, _t: f64, _x: &State) -> f64 {
+        *self
+    }
+}
+
+impl Drive for crate::laws::LawDrive<'_> {
+    #[inline]
+    fn u(&self, t: f64, x: &State) -> f64 {
+        crate::laws::LawDrive::u(self, t, x)
+    }
+    fn has_domain(&self) -> bool {
+        self.law.has_domain()
+    }
+    #[inline]
+    fn domain(&self, x: &State) -> f64 {
+        self.law.domain(x)
+    }
+}
+
+/// The rig frozen in one mode with one drive: what the integrator sees.
+pub struct ModeSystem<'a, D: Drive = f64> {
     rig: &'a Rig,
     modes: Modes,
-    u_in: f64,
+    drive: D,
     kinds: [GuardKind; NG_MAX],
     dirs: [i8; NG_MAX],
     ng: usize,
+    /// Guards of the rig (the law's domain guard, if any, comes after them).
+    ng_rig: usize,
 }
 
-impl<'a> ModeSystem<'a> {
-    /// Freeze `rig` in `modes` with input `u_in`.
+impl<'a> ModeSystem<'a, f64> {
+    /// Freeze `rig` in `modes` with the held input `u_in`.
     pub fn new(rig: &'a Rig, modes: Modes, u_in: f64) -> Self {
-        let (kinds, ng) = rig.guard_kinds(&modes);
+        ModeSystem::with_drive(rig, modes, u_in)
+    }
+}
+
+impl<'a, D: Drive> ModeSystem<'a, D> {
+    /// Freeze `rig` in `modes` with `drive`.
+    pub fn with_drive(rig: &'a Rig, modes: Modes, drive: D) -> Self {
+        let (mut kinds, ng_rig) = rig.guard_kinds(&modes);
         let mut dirs = [0i8; NG_MAX];
-        for i in 0..ng {
+        for i in 0..ng_rig {
             dirs[i] = rig.direction(kinds[i], &modes);
+        }
+        let mut ng = ng_rig;
+        if drive.has_domain() {
+            kinds[ng] = GuardKind::ControllerDomain;
+            dirs[ng] = 1;
+            ng += 1;
         }
         ModeSystem {
             rig,
             modes,
-            u_in,
+            drive,
             kinds,
             dirs,
             ng,
+            ng_rig,
         }
     }
 
@@ -859,22 +956,25 @@ impl<'a> ModeSystem<'a> {
     }
 }
 
-impl OdeSystem for ModeSystem<'_> {
+impl<D: Drive> OdeSystem for ModeSystem<'_, D> {
     fn dim(&self) -> usize {
         self.rig.nx()
     }
     #[inline]
-    fn rhs(&self, _t: f64, x: &State) -> State {
-        self.rig.rhs(&self.modes, x, self.u_in)
+    fn rhs(&self, t: f64, x: &State) -> State {
+        self.rig.rhs(&self.modes, x, self.drive.u(t, x))
     }
     fn nguards(&self) -> usize {
         self.ng
     }
     #[inline]
-    fn guards(&self, _t: f64, x: &State, out: &mut Guards) {
-        let k = self.rig.kinematics(x, self.u_in);
-        for i in 0..self.ng {
+    fn guards(&self, t: f64, x: &State, out: &mut Guards) {
+        let k = self.rig.kinematics(x, self.drive.u(t, x));
+        for i in 0..self.ng_rig {
             out[i] = self.rig.guard_value_k(self.kinds[i], &self.modes, x, &k);
+        }
+        if self.ng > self.ng_rig {
+            out[self.ng_rig] = self.drive.domain(x);
         }
     }
     fn direction(&self, i: usize) -> i8 {

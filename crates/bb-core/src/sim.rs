@@ -9,12 +9,13 @@
 //! continues from the event time. The loop only records; the meaning of every event lives in
 //! [`crate::rig::Rig`].
 
-use crate::controller::{Controller, Measurement};
+use crate::controller::Measurement;
+use crate::laws::{reference_samples, LawDrive};
 use crate::error::{IntegrationError, Result};
 use crate::integrate::{
     Dense, Integrator, IntegratorModel, State, StepStats, StopReason, Workspace,
 };
-use crate::rig::{ModeSystem, Modes, Rig};
+use crate::rig::{GuardKind, ModeSystem, Modes, Rig};
 use crate::scenario::Scenario;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -68,6 +69,10 @@ pub struct SimResponse {
     pub commanded: Vec<f64>,
     /// Reference at each sample instant.
     pub sample_reference: Vec<f64>,
+    /// Names of the controller's own signals (`Hd`, `Vd` of IDA-PBC, ...).
+    pub signal_names: Vec<&'static str>,
+    /// The controller's signals at the log times, one vector per name.
+    pub signals: Vec<Vec<f64>>,
 }
 
 impl SimResponse {
@@ -118,6 +123,8 @@ struct RowCtx<'a> {
     u_cmd: f64,
     u_in: f64,
     r: f64,
+    /// A continuous law: the logged input is evaluated on the logged state.
+    law: Option<&'a LawDrive<'a>>,
 }
 
 impl Logger {
@@ -132,10 +139,22 @@ impl Logger {
         for i in 0..self.nx {
             self.out.states[i].push(x[i]);
         }
-        self.out.inputs.push(c.u_cmd);
-        self.out.applied.push(c.u_in);
+        let (u_cmd, u_in) = match c.law {
+            Some(d) => {
+                let u = d.u(t, x);
+                (u, u)
+            }
+            None => (c.u_cmd, c.u_in),
+        };
+        if let Some(law) = c.sc.controller.as_ref().and_then(|m| m.law()) {
+            for (j, v) in law.signals(x).into_iter().enumerate() {
+                self.out.signals[j].push(v);
+            }
+        }
+        self.out.inputs.push(u_cmd);
+        self.out.applied.push(u_in);
         self.out.reference.push(c.r);
-        self.out.theta.push(c.sc.rig.theta(&c.modes, x, c.u_in));
+        self.out.theta.push(c.sc.rig.theta(&c.modes, x, u_in));
         self.out.modes.push(c.modes.code());
         self.next += 1;
     }
@@ -208,12 +227,15 @@ pub(crate) struct IntervalState<'a> {
 
 /// Advance the rig over one sample interval `[tk, tk1)`: apply the delayed input switches
 /// that fall due, refresh the modes, integrate between boundaries, and handle every located
-/// event. `observe(ta, tb, dense, modes, u_in)` sees every accepted piece of solution.
+/// event. `observe(ta, tb, dense, modes, u_in)` sees every accepted piece of solution. With
+/// `law`, the input is the law evaluated on the state (a continuous-time controller) and
+/// `u_in` is not used.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run_interval<O, E>(
     rig: &Rig,
     integrator: &IntegratorModel,
     st: IntervalState,
+    law: Option<&LawDrive>,
     tk: f64,
     tk1: f64,
     max_events: usize,
@@ -243,7 +265,8 @@ where
                 break;
             }
         }
-        rig.refresh(modes, x, *u_in, &mut |name, from, to| {
+        let u_here = law.map_or(*u_in, |d| d.u(t, x));
+        rig.refresh(modes, x, u_here, &mut |name, from, to| {
             on_event(EventRecord {
                 t,
                 guard: name,
@@ -257,23 +280,45 @@ where
             Some(&(tsw, _)) if tsw < tk1 => tsw,
             _ => tk1,
         };
-        let sys = ModeSystem::new(rig, *modes, *u_in);
         let (m_now, u_now) = (*modes, *u_in);
-        let seg = integrator.advance(&sys, t, *x, t_stop, ws, stats, &mut |ta, tb, d| {
-            observe(ta, tb, d, m_now, u_now)
-        })?;
+        let mut obs = |ta: f64, tb: f64, d: &Dense| observe(ta, tb, d, m_now, u_now);
+        let (seg, kind_of) = match law {
+            None => {
+                let sys = ModeSystem::new(rig, *modes, *u_in);
+                let seg = integrator.advance(&sys, t, *x, t_stop, ws, stats, &mut obs)?;
+                let kind = match seg.reason {
+                    StopReason::Guard { index } => Some(sys.kind(index)),
+                    StopReason::Reached => None,
+                };
+                (seg, kind)
+            }
+            Some(d) => {
+                let sys = ModeSystem::with_drive(rig, *modes, *d);
+                let seg = integrator.advance(&sys, t, *x, t_stop, ws, stats, &mut obs)?;
+                let kind = match seg.reason {
+                    StopReason::Guard { index } => Some(sys.kind(index)),
+                    StopReason::Reached => None,
+                };
+                (seg, kind)
+            }
+        };
         t = seg.t;
         *x = seg.x;
-        match seg.reason {
-            StopReason::Reached => {
+        match kind_of {
+            None => {
                 if t_stop >= tk1 {
                     return Ok(());
                 }
             }
-            StopReason::Guard { index } => {
-                let kind = sys.kind(index);
+            Some(kind) => {
+                if kind == GuardKind::ControllerDomain {
+                    if let Some(d) = law {
+                        return Err(d.law.domain_error(t, x).into());
+                    }
+                }
                 let from = *modes;
-                rig.on_guard(kind, t, modes, x, *u_in)?;
+                let u_here = law.map_or(*u_in, |d| d.u(t, x));
+                rig.on_guard(kind, t, modes, x, u_here)?;
                 on_event(EventRecord {
                     t,
                     guard: kind.name(),
@@ -315,7 +360,17 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
     };
 
     let mut x = sc.initial;
-    let mut u_in = 0.0; // input at the plant before the first delayed command arrives
+    let cont_law = sc.controller.as_ref().and_then(|c| c.continuous_law());
+    if let Some(law) = cont_law {
+        if law.has_domain() && law.domain(&x) >= 0.0 {
+            return Err(law.domain_error(0.0, &x).into());
+        }
+    }
+    // Input at the plant before the first delayed command arrives.
+    let mut u_in = match cont_law {
+        Some(law) => law.u(&x, &reference_samples(&sc.reference, 0.0)),
+        None => 0.0,
+    };
     let mut modes = rig.initial_modes(&x, u_in);
     let npairs = rig.plant.position_velocity_pairs().len();
     let mut log = Logger {
@@ -326,6 +381,18 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
             state_names: rig.state_names(),
             states: vec![Vec::new(); nx],
             measured: vec![Vec::new(); npairs],
+            signal_names: sc
+                .controller
+                .as_ref()
+                .and_then(|c| c.law())
+                .map_or_else(Vec::new, |l| l.signal_names().to_vec()),
+            signals: vec![
+                Vec::new();
+                sc.controller
+                    .as_ref()
+                    .and_then(|c| c.law())
+                    .map_or(0, |l| l.signal_names().len())
+            ],
             ..SimResponse::default()
         },
     };
@@ -338,13 +405,19 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
     for k in 0..n_samples {
         let tk = k as f64 * ts;
         let tk1 = ((k + 1) as f64 * ts).min(t_end);
-        let r = sc.reference.value(tk);
+        let rs = reference_samples(&sc.reference, tk);
+        let r = rs[0];
         let y = measure(sc, &x, &mut rng);
         let u_cmd = match (controller.as_mut(), &sc.input) {
-            (Some(c), _) => c.update(tk, &Measurement { y, truth: x }, r),
+            (Some(c), _) => c.output(tk, &Measurement { y, truth: x }, &rs),
             (None, Some(sig)) => sig.value(tk),
             (None, None) => 0.0,
         };
+        let drive = cont_law.map(|law| LawDrive {
+            law,
+            reference: &sc.reference,
+            held: rs,
+        });
         log.out.sample_time.push(tk);
         for (j, &(p, _)) in rig.plant.position_velocity_pairs().iter().enumerate() {
             log.out.measured[j].push(y[p]);
@@ -364,6 +437,7 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
                 ws: &mut ws,
                 stats: &mut stats,
             },
+            drive.as_ref(),
             tk,
             tk1,
             opts.max_events_per_sample,
@@ -378,6 +452,7 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
                         u_cmd,
                         u_in: u,
                         r,
+                        law: drive.as_ref(),
                     },
                 )
             },
@@ -385,12 +460,18 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
         )?;
     }
     // The log point at t_end, if it lies on the log grid.
+    let end_drive = cont_law.map(|law| LawDrive {
+        law,
+        reference: &sc.reference,
+        held: reference_samples(&sc.reference, t_end),
+    });
     let ctx = RowCtx {
         sc,
         modes,
         u_cmd: log.out.commanded.last().copied().unwrap_or(0.0),
         u_in,
         r: sc.reference.value(t_end),
+        law: end_drive.as_ref(),
     };
     while log.next_t() <= t_end + Logger::TOL {
         let t = log.next_t();

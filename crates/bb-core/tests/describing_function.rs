@@ -121,7 +121,7 @@ fn test_loop_response_satisfies_harmonic_balance_at_the_intersection() {
     let g = loop_response(
         &sc.rig,
         &info.k,
-        info.sample_time,
+        info.sample_time.unwrap(),
         &[i.omega_rad_s],
         LoopModel::Sampled,
     )
@@ -133,7 +133,7 @@ fn test_loop_response_satisfies_harmonic_balance_at_the_intersection() {
     let gc = loop_response(
         &sc.rig,
         &info.k,
-        info.sample_time,
+        info.sample_time.unwrap(),
         &[i.omega_rad_s],
         LoopModel::ContinuousHalfDelay,
     )

@@ -17,10 +17,17 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     println!("plant: {:?}", sc.rig.plant);
     println!("effects: {:?}", sc.rig.effects);
     if let Some(c) = &sc.controller_info {
-        println!(
-            "controller: {} K = {:?}, Ts = {} s",
-            c.kind, c.k, c.sample_time
-        );
+        let ts = c
+            .sample_time
+            .map_or_else(|| "continuous-time".to_string(), |t| format!("Ts = {t} s"));
+        if c.k.is_empty() {
+            println!("controller: {} ({ts})", c.kind);
+        } else {
+            println!("controller: {} K = {:?}, {ts}", c.kind, c.k);
+        }
+        if let Some(law) = sc.controller.as_ref().and_then(|m| m.law()) {
+            println!("law: {law:?}");
+        }
         let poles: Vec<String> = c
             .closed_loop_poles_s
             .iter()

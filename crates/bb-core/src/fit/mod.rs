@@ -197,6 +197,8 @@ pub fn candidates(data: &MeasuredData, plant: &PlantModel) -> Vec<Candidate> {
     let (m, g) = match plant {
         PlantModel::He2007(p) => (p.m, p.g),
         PlantModel::BeamAngle(p) => (p.m.unwrap_or(1.0), p.g),
+        PlantModel::Hauser(p) => (1.0, p.g),
+        PlantModel::Yu2009(p) => (p.m, p.g),
     };
     let c = |name, params, acts| Candidate {
         kind: name,

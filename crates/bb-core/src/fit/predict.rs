@@ -46,7 +46,7 @@ fn band_memory_from_log(data: &MeasuredData, rig: &Rig, lag: Option<&[f64]>) -> 
     let band = rig.effects.band?;
     let n = data.t.len();
     let alpha: Vec<f64> = match rig.plant {
-        PlantModel::He2007(_) => {
+        PlantModel::He2007(_) | PlantModel::Hauser(_) | PlantModel::Yu2009(_) => {
             let o = data.outputs.iter().find(|o| o.name == "alpha")?;
             o.values
                 .iter()
@@ -95,6 +95,8 @@ impl<'a> WindowModel<'a> {
         match &mut rig.plant {
             PlantModel::He2007(p) => p.x_limit = f64::INFINITY,
             PlantModel::BeamAngle(p) => p.x_limit = f64::INFINITY,
+            PlantModel::Hauser(p) => p.x_limit = f64::INFINITY,
+            PlantModel::Yu2009(p) => p.x_limit = f64::INFINITY,
         }
         let per = data.window_len(horizon_s);
         let n = data.t.len();
@@ -254,7 +256,7 @@ impl<'a> WindowModel<'a> {
         let mut modes = rig.initial_modes(&x, u_in);
         if let Some(band) = rig.effects.band {
             let alpha0 = match rig.plant {
-                PlantModel::He2007(_) => x[2],
+                PlantModel::He2007(_) | PlantModel::Hauser(_) | PlantModel::Yu2009(_) => x[2],
                 PlantModel::BeamAngle(_) => match rig.lag_index() {
                     Some(i) => x[i],
                     None => u_in,
@@ -303,6 +305,7 @@ impl<'a> WindowModel<'a> {
                     ws: &mut ws,
                     stats: &mut stats,
                 },
+                None,
                 tk,
                 tk + ts,
                 10_000,

@@ -43,6 +43,71 @@ pub enum PlantSpec {
     He2007(He2007Spec),
     /// Beam angle as the input.
     BeamAngle(BeamAngleSpec),
+    /// Scaled Hauser model of Gordillo et al. 2002 eq. 2.1.
+    Hauser(HauserSpec),
+    /// Wen Yu 2009 rig with DC motor and lever arm.
+    Yu2009(Yu2009Spec),
+}
+
+/// `model = "hauser"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HauserSpec {
+    /// `"full"` (default, eq. 2.1) or `"approximate"` (eq. 4.27, no centrifugal term).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub equations: Option<String>,
+    /// Half-length of the bar (m).
+    #[serde(rename = "L")]
+    pub l: f64,
+    /// Gravity (m/s^2), default 9.8.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g: Option<f64>,
+    /// |q1| at which the run stops (m), default unbounded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_limit: Option<f64>,
+}
+
+/// `model = "yu2009"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Yu2009Spec {
+    /// `"full"` (default, eq. 11) or `"simplified"` (eq. 20).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub equations: Option<String>,
+    /// Ball mass (kg).
+    pub m: f64,
+    /// Beam mass (kg).
+    #[serde(rename = "M")]
+    pub mb: f64,
+    /// Beam length (m).
+    #[serde(rename = "L")]
+    pub l: f64,
+    /// Lever arm (m): alpha L = theta d.
+    pub d: f64,
+    /// Gravity (m/s^2), default 9.8.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g: Option<f64>,
+    /// Beam-side inertia k1 (kg m^2); or give `J_eq`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k1: Option<f64>,
+    /// Voltage-to-torque gain k2 (N m/V), default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k2: Option<f64>,
+    /// Damping k3 (N m s); or give `B_eq`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k3: Option<f64>,
+    /// Ball inertia factor k4, default 7/5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k4: Option<f64>,
+    /// Motor inertia of eq. 20 on the servo angle (V s^2/rad): k1 = k2 J_eq L / d.
+    #[serde(rename = "J_eq", default, skip_serializing_if = "Option::is_none")]
+    pub j_eq: Option<f64>,
+    /// Motor damping of eq. 20 on the servo angle (V s/rad): k3 = k2 B_eq L / d.
+    #[serde(rename = "B_eq", default, skip_serializing_if = "Option::is_none")]
+    pub b_eq: Option<f64>,
+    /// |r| at which the run stops (m), default unbounded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_limit: Option<f64>,
 }
 
 /// `model = "he2007"`.
@@ -206,6 +271,106 @@ pub enum ControllerSpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         velocity_source: Option<String>,
     },
+    /// Discrete LQR on the linear model.
+    Lqr {
+        /// State weight: the diagonal, or the full matrix as a list of rows.
+        #[serde(rename = "Q")]
+        q: MatrixSpec,
+        /// Input weight.
+        #[serde(rename = "R")]
+        r: f64,
+        /// Sample time (s).
+        sample_time: f64,
+        /// `"none"` (default) or `"gravity"`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        feedforward: Option<String>,
+        /// `"state"` (default), `"tachometer"` or `"first_difference"`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        velocity_source: Option<String>,
+    },
+    /// IDA-PBC, Gordillo et al. eqs. 2.7-2.10.
+    IdaPbc {
+        /// Potential-shaping gain.
+        kp: f64,
+        /// Damping-injection gain.
+        kv: f64,
+        /// Sample time (s); omit for the continuous-time law.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sample_time: Option<f64>,
+    },
+    /// I&I oscillator, Gordillo et al. section 4.
+    IiOscillator {
+        /// Squared amplitude of the orbit.
+        mu: f64,
+        /// Damping of the target oscillator.
+        ka: f64,
+        /// Gain on z1.
+        k1: f64,
+        /// Gain on z2.
+        k2: f64,
+        /// Frequency of the orbit (rad/s), default 1.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        omega_c: Option<f64>,
+        /// Sample time (s); omit for the continuous-time law.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sample_time: Option<f64>,
+    },
+    /// Wen Yu serial PD, eq. 8.
+    PdSerial(PdSpec),
+    /// Wen Yu parallel PD, eq. 9.
+    PdParallel(PdSpec),
+    /// Approximate input-output linearisation of Hauser et al. 1992.
+    HauserApprox {
+        /// Outer-loop gains [a0, a1, a2, a3] of s^4 + a3 s^3 + a2 s^2 + a1 s + a0.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        gains: Option<Vec<f64>>,
+        /// Or the four continuous poles of the outer loop (rad/s).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        poles: Option<Vec<PoleSpec>>,
+        /// Sample time (s); omit for the continuous-time law.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sample_time: Option<f64>,
+    },
+}
+
+/// Keys of `pd_serial` and `pd_parallel`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PdSpec {
+    /// Motor proportional gain.
+    pub kpm: f64,
+    /// Motor derivative gain.
+    pub kdm: f64,
+    /// Ball proportional gain.
+    pub kpb: f64,
+    /// Ball derivative gain.
+    pub kdb: f64,
+    /// `"none"` (default), `"gravity"` (eq. 19), `"full"` (eq. 15) or `"fixed"` (`pi_r r +
+    /// pi_cos cos alpha`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compensation: Option<String>,
+    /// V/m, with `compensation = "fixed"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pi_r: Option<f64>,
+    /// V, with `compensation = "fixed"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pi_cos: Option<f64>,
+    /// +1 (default): the ball loop as printed; -1: reversed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outer_sign: Option<f64>,
+    /// Sample time (s); omit for the continuous-time law.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_time: Option<f64>,
+}
+
+/// A square matrix: its diagonal, or its rows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum MatrixSpec {
+    /// Diagonal entries.
+    Diagonal(Vec<f64>),
+    /// Rows.
+    Rows(Vec<Vec<f64>>),
 }
 
 /// A signal (`[reference]` or `[input]`), tagged by `kind`.
@@ -265,7 +430,12 @@ pub enum SignalSpec {
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
     /// Initial state in the family's state order (default zeros).
-    pub state: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub state: Option<Vec<f64>>,
+    /// `hauser` only: `[q1, q2, p1, p2]` with the momenta `p1 = q1d`, `p2 = (L^2 + q1^2)
+    /// q2d` (Gordillo et al. give their initial states this way).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub momenta: Option<Vec<f64>>,
 }
 
 /// `[sim]`.

@@ -8,7 +8,9 @@ use crate::controller::{
 };
 use crate::error::{check_finite, check_nonnegative, check_positive, invalid, Error, Result};
 use crate::integrate::{Dopri5, IntegratorModel, Rk4, State, NX_MAX};
-use crate::plant::{BeamAngle, Equations, He2007, PlantModel};
+use crate::plant::{
+    BeamAngle, Equations, Hauser, HauserEquations, He2007, PlantModel, YuEquations, Yu2009,
+};
 use crate::rig::{Band, Effects, Rig};
 use crate::signal::Signal;
 use num_complex::Complex64;
@@ -53,8 +55,8 @@ pub struct ControllerInfo {
     pub closed_loop_poles_s: Vec<Complex64>,
     /// The design poles, when the gain was designed (rad/s).
     pub design_poles_s: Option<Vec<Complex64>>,
-    /// Sample time (s).
-    pub sample_time: f64,
+    /// Sample time (s); `None` for a continuous-time law.
+    pub sample_time: Option<f64>,
 }
 
 /// `[analysis] limit_cycle`.
@@ -165,6 +167,88 @@ pub(crate) fn resolve_plant(p: &PlantSpec) -> Result<PlantModel> {
                 x_limit,
             })
         }
+        PlantSpec::Hauser(s) => {
+            let equations = match s.equations.as_deref() {
+                None | Some("full") => HauserEquations::Full,
+                Some("approximate") => HauserEquations::Approximate,
+                Some(o) => {
+                    return Err(invalid(
+                        "plant.equations",
+                        format!("must be \"full\" or \"approximate\", got \"{o}\""),
+                    )
+                    .into())
+                }
+            };
+            PlantModel::Hauser(Hauser {
+                l: check_positive("plant.L", s.l)?,
+                g: opt_pos("plant.g", s.g, 9.8)?,
+                equations,
+                x_limit: opt_pos("plant.x_limit", s.x_limit, f64::INFINITY)?,
+            })
+        }
+        PlantSpec::Yu2009(s) => {
+            let equations = match s.equations.as_deref() {
+                None | Some("full") => YuEquations::Full,
+                Some("simplified") => YuEquations::Simplified,
+                Some(o) => {
+                    return Err(invalid(
+                        "plant.equations",
+                        format!("must be \"full\" or \"simplified\", got \"{o}\""),
+                    )
+                    .into())
+                }
+            };
+            let l = check_positive("plant.L", s.l)?;
+            let d = check_positive("plant.d", s.d)?;
+            let k2 = opt_pos("plant.k2", s.k2, 1.0)?;
+            let from_motor = |key: &str, k: Option<f64>, eq_key: &str, eq: Option<f64>| -> Result<f64> {
+                match (k, eq) {
+                    (Some(_), Some(_)) => Err(invalid(
+                        format!("plant.{eq_key}"),
+                        format!("give either {key} or {eq_key}, not both"),
+                    )
+                    .into()),
+                    (Some(k), None) => Ok(check_positive(&format!("plant.{key}"), k)?),
+                    (None, Some(e)) => Ok(k2 * check_positive(&format!("plant.{eq_key}"), e)? * l / d),
+                    (None, None) => Err(invalid(
+                        format!("plant.{key}"),
+                        format!("missing: give {key} (eq. 11) or {eq_key} (eq. 20)"),
+                    )
+                    .into()),
+                }
+            };
+            let k1 = from_motor("k1", s.k1, "J_eq", s.j_eq)?;
+            let k3 = match (s.k3, s.b_eq) {
+                (Some(k), None) => check_nonnegative("plant.k3", k)?,
+                _ => from_motor("k3", s.k3, "B_eq", s.b_eq)?,
+            };
+            PlantModel::Yu2009(Yu2009 {
+                m: check_positive("plant.m", s.m)?,
+                mb: check_nonnegative("plant.M", s.mb)?,
+                l,
+                d,
+                g: opt_pos("plant.g", s.g, 9.8)?,
+                k1,
+                k2,
+                k3,
+                k4: match s.k4 {
+                    Some(k) => {
+                        let k = check_positive("plant.k4", k)?;
+                        if k < 1.0 {
+                            return Err(invalid(
+                                "plant.k4",
+                                format!("must be >= 1 (1 + the ball's rotational inertia / m R^2), got {k}"),
+                            )
+                            .into());
+                        }
+                        k
+                    }
+                    None => 1.4,
+                },
+                equations,
+                x_limit: opt_pos("plant.x_limit", s.x_limit, f64::INFINITY)?,
+            })
+        }
     })
 }
 
@@ -259,6 +343,13 @@ pub fn resolve_effects(plant: &PlantModel, list: &[EffectSpec]) -> Result<Effect
                 }
                 e.angle_sensor_scale = s;
             }
+        }
+        if matches!(plant, PlantModel::Hauser(_)) && kind == "rolling_inertia" {
+            return Err(invalid(
+                format!("effect.{i}.kind"),
+                "\"rolling_inertia\" does not apply to plant model \"hauser\" (the scaled model has the ball's inertia folded into its time scale)",
+            )
+            .into());
         }
         if is_beam_angle {
             if matches!(kind, "viscous_beam" | "coulomb_beam" | "angle_sensor") {
@@ -446,7 +537,28 @@ impl Scenario {
                 }
                 (Some(c), None) => {
                     let (ctrl, info) = resolve_controller(c, &rig)?;
-                    let ts = info.sample_time;
+                    let ts = match info.sample_time {
+                        Some(ts) => ts,
+                        None => {
+                            if rig.effects.input_delay > 0.0 {
+                                return Err(invalid(
+                                    "controller.sample_time",
+                                    format!("missing: an input_delay ({} s) acts on a held input; give the {} law a sample_time", rig.effects.input_delay, info.kind),
+                                )
+                                .into());
+                            }
+                            match file.sim.log_dt {
+                                Some(dt) => check_positive("sim.log_dt", dt)?,
+                                None => {
+                                    return Err(invalid(
+                                        "sim.log_dt",
+                                        format!("missing: the continuous-time {} law has no sample time to log at", info.kind),
+                                    )
+                                    .into())
+                                }
+                            }
+                        }
+                    };
                     (Some(ctrl), Some(info), None, ts)
                 }
                 (None, Some(spec)) => {
@@ -480,9 +592,64 @@ impl Scenario {
             }
         };
 
+        if let Some(law) = controller.as_ref().and_then(|c| c.law()) {
+            if matches!(law, crate::laws::Law::IdaPbc(_) | crate::laws::Law::IiOscillator(_))
+                && reference != Signal::Constant(0.0)
+            {
+                return Err(invalid(
+                    "reference",
+                    format!("{} has no set-point (it regulates the origin or an orbit); remove [reference]", law.kind()),
+                )
+                .into());
+            }
+        }
+
         let mut initial = State::zeros();
-        if let Some(init) = &file.initial {
-            let n = init.state.len();
+        let init_state = match &file.initial {
+            None => None,
+            Some(InitialSpec {
+                state: Some(_),
+                momenta: Some(_),
+            }) => {
+                return Err(invalid(
+                    "initial.momenta",
+                    "give either initial.state or initial.momenta, not both",
+                )
+                .into())
+            }
+            Some(InitialSpec {
+                state: Some(st), ..
+            }) => Some(st.clone()),
+            Some(InitialSpec {
+                momenta: Some(mo), ..
+            }) => {
+                let PlantModel::Hauser(h) = plant else {
+                    return Err(invalid(
+                        "initial.momenta",
+                        format!("only for plant model \"hauser\" (Gordillo's momenta), not \"{}\"", plant.family()),
+                    )
+                    .into());
+                };
+                if mo.len() != 4 {
+                    return Err(invalid(
+                        "initial.momenta",
+                        format!("has {} entries, expected 4: [q1, q2, p1, p2]", mo.len()),
+                    )
+                    .into());
+                }
+                for (i, v) in mo.iter().enumerate() {
+                    check_finite(&format!("initial.momenta.{i}"), *v)?;
+                }
+                let d = h.l * h.l + mo[0] * mo[0];
+                Some(vec![mo[0], mo[2], mo[1], mo[3] / d])
+            }
+            Some(InitialSpec {
+                state: None,
+                momenta: None,
+            }) => None,
+        };
+        if let Some(state) = &init_state {
+            let n = state.len();
             if n != nx_plant && n != rig.nx() {
                 return Err(invalid(
                     "initial.state",
@@ -493,7 +660,7 @@ impl Scenario {
                 )
                 .into());
             }
-            for (i, v) in init.state.iter().enumerate() {
+            for (i, v) in state.iter().enumerate() {
                 initial[i] = check_finite(&format!("initial.state.{i}"), *v)?;
             }
             if initial[0].abs() >= plant.x_limit() {
@@ -638,10 +805,179 @@ impl Scenario {
     }
 }
 
+fn parse_poles(path: &str, p: &[PoleSpec], n: usize) -> Result<Vec<Complex64>> {
+    if p.len() != n {
+        return Err(invalid(path, format!("has {} poles, expected {n}", p.len())).into());
+    }
+    let mut s = Vec::with_capacity(n);
+    for (i, pole) in p.iter().enumerate() {
+        let c = match *pole {
+            PoleSpec::Real(re) => Complex64::new(re, 0.0),
+            PoleSpec::Complex([re, im]) => Complex64::new(re, im),
+        };
+        if !(c.re.is_finite() && c.im.is_finite()) {
+            return Err(invalid(format!("{path}.{i}"), format!("must be finite, got {c}")).into());
+        }
+        s.push(c);
+    }
+    Ok(s)
+}
+
+fn parse_feedforward(ff: Option<&str>, rig: &Rig) -> Result<(Feedforward, f64)> {
+    let ff = match ff {
+        None | Some("none") => Feedforward::None,
+        Some("gravity") => Feedforward::Gravity,
+        Some(o) => {
+            return Err(invalid(
+                "controller.feedforward",
+                format!("must be \"none\" or \"gravity\", got \"{o}\""),
+            )
+            .into())
+        }
+    };
+    let per_m = match (ff, rig.plant.gravity_feedforward(1.0)) {
+        (Feedforward::Gravity, None) => {
+            return Err(invalid(
+                "controller.feedforward",
+                format!("\"gravity\" has no linear feedforward for plant model \"{}\"", rig.plant.family()),
+            )
+            .into())
+        }
+        (Feedforward::Gravity, Some(v)) => v,
+        (Feedforward::None, _) => 0.0,
+    };
+    Ok((ff, per_m))
+}
+
+fn parse_velocity_source(v: Option<&str>) -> Result<VelocitySource> {
+    Ok(match v {
+        None | Some("state") => VelocitySource::State,
+        Some("tachometer") => VelocitySource::Tachometer,
+        Some("first_difference") => VelocitySource::FirstDifference,
+        Some(o) => {
+            return Err(invalid(
+                "controller.velocity_source",
+                format!("must be \"state\", \"tachometer\" or \"first_difference\", got \"{o}\""),
+            )
+            .into())
+        }
+    })
+}
+
+fn matrix(path: &str, m: &MatrixSpec, n: usize) -> Result<nalgebra::DMatrix<f64>> {
+    let mut out = nalgebra::DMatrix::zeros(n, n);
+    match m {
+        MatrixSpec::Diagonal(d) => {
+            if d.len() != n {
+                return Err(invalid(path, format!("has {} diagonal entries, expected {n}", d.len())).into());
+            }
+            for (i, v) in d.iter().enumerate() {
+                out[(i, i)] = check_nonnegative(&format!("{path}.{i}"), *v)?;
+            }
+        }
+        MatrixSpec::Rows(rows) => {
+            if rows.len() != n || rows.iter().any(|r| r.len() != n) {
+                return Err(invalid(path, format!("must be {n} rows of {n} entries")).into());
+            }
+            for (i, r) in rows.iter().enumerate() {
+                for (j, v) in r.iter().enumerate() {
+                    out[(i, j)] = check_finite(&format!("{path}.{i}.{j}"), *v)?;
+                }
+            }
+            if (&out - out.transpose()).norm() > 1e-12 * out.norm().max(1.0) {
+                return Err(invalid(path, "must be symmetric").into());
+            }
+            if out.clone().symmetric_eigenvalues().iter().any(|&e| e < -1e-12 * out.norm().max(1.0)) {
+                return Err(invalid(path, "must be positive semi-definite").into());
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn require_plant<'a, T>(kind: &str, plant: Option<T>, want: &str, rig: &'a Rig) -> Result<T> {
+    plant.ok_or_else(|| {
+        invalid(
+            "controller.kind",
+            format!("\"{kind}\" is designed for plant model \"{want}\", not \"{}\"", rig.plant.family()),
+        )
+        .into()
+    })
+}
+
+fn opt_sample_time(ts: Option<f64>) -> Result<Option<f64>> {
+    ts.map(|t| check_positive("controller.sample_time", t)).transpose().map_err(Into::into)
+}
+
+/// Eigenvalues of the Jacobian of the continuous closed loop at `x0` (central differences).
+fn law_poles(rig: &Rig, law: &crate::laws::Law, x0: &State, r: &crate::laws::RefSample) -> Vec<Complex64> {
+    let n = rig.plant.nx();
+    let modes = rig.initial_modes(x0, law.u(x0, r));
+    let f = |x: &State| rig.rhs(&modes, x, law.u(x, r));
+    let mut j = nalgebra::DMatrix::zeros(n, n);
+    for c in 0..n {
+        let h = 1e-6 * x0[c].abs().max(1.0);
+        let mut xp = *x0;
+        let mut xm = *x0;
+        xp[c] += h;
+        xm[c] -= h;
+        let d = (f(&xp) - f(&xm)) / (2.0 * h);
+        for row in 0..n {
+            j[(row, c)] = d[row];
+        }
+    }
+    let mut p: Vec<Complex64> = j.complex_eigenvalues().iter().copied().collect();
+    p.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
+    p
+}
+
 pub(crate) fn resolve_controller(
     c: &ControllerSpec,
     rig: &Rig,
 ) -> Result<(ControllerModel, ControllerInfo)> {
+    use crate::controller::LawController;
+    use crate::laws::{Compensation, HauserApprox, IdaPbc, IiOscillator, Law, Pd};
+    let n = rig.plant.nx();
+    let hauser = match rig.plant {
+        PlantModel::Hauser(h) => Some(h),
+        _ => None,
+    };
+    let yu = match rig.plant {
+        PlantModel::Yu2009(y) => Some(y),
+        _ => None,
+    };
+    let sampled = |kind: &str,
+                   gain: Vec<f64>,
+                   design: Option<Vec<Complex64>>,
+                   ts: f64,
+                   ff: Option<&str>,
+                   vs: Option<&str>|
+     -> Result<(ControllerModel, ControllerInfo)> {
+        let (a, b) = rig.plant.linear_model(rig.effects.rolling_inertia);
+        let (ad, bd) = c2d(&a, &b, ts);
+        let (ff, ff_per_m) = parse_feedforward(ff, rig)?;
+        let vs = parse_velocity_source(vs)?;
+        let info = ControllerInfo {
+            kind: kind.into(),
+            k: gain.clone(),
+            closed_loop_poles_s: closed_loop_poles_s(&ad, &bd, &gain, ts),
+            design_poles_s: design,
+            sample_time: Some(ts),
+        };
+        let sf = StateFeedback::new(gain, ts, ff, vs, ff_per_m, rig.plant.position_velocity_pairs().to_vec());
+        Ok((ControllerModel::StateFeedback(sf), info))
+    };
+    let law_model = |law: Law, ts: Option<f64>, design: Option<Vec<Complex64>>, x0: State, r0: f64| {
+        let rs = [r0, 0.0, 0.0, 0.0, 0.0];
+        let info = ControllerInfo {
+            kind: law.kind().into(),
+            k: Vec::new(),
+            closed_loop_poles_s: law_poles(rig, &law, &x0, &rs),
+            design_poles_s: design,
+            sample_time: ts,
+        };
+        Ok((ControllerModel::Law(LawController { law, sample_time: ts }), info))
+    };
     match c {
         ControllerSpec::StateFeedback {
             k,
@@ -651,7 +987,6 @@ pub(crate) fn resolve_controller(
             velocity_source,
         } => {
             let ts = check_positive("controller.sample_time", *sample_time)?;
-            let n = rig.plant.nx();
             let (a, b) = rig.plant.linear_model(rig.effects.rolling_inertia);
             let (ad, bd) = c2d(&a, &b, ts);
             let (gain, design_poles) = match (k, poles) {
@@ -681,28 +1016,7 @@ pub(crate) fn resolve_controller(
                     (k.clone(), None)
                 }
                 (None, Some(p)) => {
-                    if p.len() != n {
-                        return Err(invalid(
-                            "controller.poles",
-                            format!("has {} poles, the plant has {n} states", p.len()),
-                        )
-                        .into());
-                    }
-                    let mut s = Vec::with_capacity(n);
-                    for (i, pole) in p.iter().enumerate() {
-                        let c = match *pole {
-                            PoleSpec::Real(re) => Complex64::new(re, 0.0),
-                            PoleSpec::Complex([re, im]) => Complex64::new(re, im),
-                        };
-                        if !(c.re.is_finite() && c.im.is_finite()) {
-                            return Err(invalid(
-                                format!("controller.poles.{i}"),
-                                format!("must be finite, got {c}"),
-                            )
-                            .into());
-                        }
-                        s.push(c);
-                    }
+                    let s = parse_poles("controller.poles", p, n)?;
                     let z: Vec<Complex64> = s.iter().map(|si| (si * ts).exp()).collect();
                     let k = ackermann(&ad, &bd, &z).map_err(|e| match e {
                         Error::Analysis(a) => {
@@ -713,59 +1027,149 @@ pub(crate) fn resolve_controller(
                     (k, Some(s))
                 }
             };
-            let ff = match feedforward.as_deref() {
-                None | Some("none") => Feedforward::None,
-                Some("gravity") => Feedforward::Gravity,
-                Some(o) => {
+            sampled("state_feedback", gain, design_poles, ts, feedforward.as_deref(), velocity_source.as_deref())
+        }
+        ControllerSpec::Lqr {
+            q,
+            r,
+            sample_time,
+            feedforward,
+            velocity_source,
+        } => {
+            let ts = check_positive("controller.sample_time", *sample_time)?;
+            let qm = matrix("controller.Q", q, n)?;
+            let rm = nalgebra::DMatrix::from_element(1, 1, check_positive("controller.R", *r)?);
+            let (a, b) = rig.plant.linear_model(rig.effects.rolling_inertia);
+            let (ad, bd) = c2d(&a, &b, ts);
+            let (gain, _) = crate::controller::dlqr(&ad, &bd, &qm, &rm).map_err(|e| match e {
+                Error::Analysis(a) => Error::Scenario(invalid("controller.Q", a.to_string())),
+                other => other,
+            })?;
+            sampled("lqr", gain, None, ts, feedforward.as_deref(), velocity_source.as_deref())
+        }
+        ControllerSpec::IdaPbc { kp, kv, sample_time } => {
+            let h = require_plant("ida_pbc", hauser, "hauser", rig)?;
+            let law = Law::IdaPbc(IdaPbc {
+                kp: check_positive("controller.kp", *kp)?,
+                kv: check_positive("controller.kv", *kv)?,
+                l: h.l,
+                g: h.g,
+            });
+            law_model(law, opt_sample_time(*sample_time)?, None, State::zeros(), 0.0)
+        }
+        ControllerSpec::IiOscillator {
+            mu,
+            ka,
+            k1,
+            k2,
+            omega_c,
+            sample_time,
+        } => {
+            let h = require_plant("ii_oscillator", hauser, "hauser", rig)?;
+            let law = Law::IiOscillator(IiOscillator {
+                mu: check_positive("controller.mu", *mu)?,
+                ka: check_positive("controller.ka", *ka)?,
+                k1: check_positive("controller.k1", *k1)?,
+                k2: check_positive("controller.k2", *k2)?,
+                omega_c: opt_pos("controller.omega_c", *omega_c, 1.0)?,
+                l: h.l,
+                g: h.g,
+            });
+            law_model(law, opt_sample_time(*sample_time)?, None, State::zeros(), 0.0)
+        }
+        ControllerSpec::PdSerial(spec) | ControllerSpec::PdParallel(spec) => {
+            let serial = matches!(c, ControllerSpec::PdSerial(_));
+            let kind = if serial { "pd_serial" } else { "pd_parallel" };
+            let plant = require_plant(kind, yu, "yu2009", rig)?;
+            let compensation = match (spec.compensation.as_deref(), spec.pi_r, spec.pi_cos) {
+                (Some("fixed"), Some(pr), Some(pc)) => Compensation::Fixed {
+                    pi_r: check_finite("controller.pi_r", pr)?,
+                    pi_cos: check_finite("controller.pi_cos", pc)?,
+                },
+                (Some("fixed"), _, _) => {
+                    return Err(invalid("controller.pi_r", "compensation = \"fixed\" needs pi_r and pi_cos").into())
+                }
+                (_, Some(_), _) | (_, _, Some(_)) => {
+                    return Err(invalid("controller.pi_r", "pi_r and pi_cos are only used with compensation = \"fixed\"").into())
+                }
+                (None | Some("none"), ..) => Compensation::None,
+                (Some("gravity"), ..) => Compensation::Gravity,
+                (Some("full"), ..) => Compensation::Full,
+                (Some(o), ..) => {
                     return Err(invalid(
-                        "controller.feedforward",
-                        format!("must be \"none\" or \"gravity\", got \"{o}\""),
+                        "controller.compensation",
+                        format!("must be \"none\", \"gravity\", \"full\" or \"fixed\", got \"{o}\""),
                     )
                     .into())
                 }
             };
-            let ff_per_m = match (ff, rig.plant.gravity_feedforward(1.0)) {
-                (Feedforward::Gravity, None) => {
-                    return Err(invalid(
-                        "controller.feedforward",
-                        format!("\"gravity\" has no meaning for plant model \"{}\" (no torque holds the ball)", rig.plant.family()),
-                    )
-                    .into())
-                }
-                (Feedforward::Gravity, Some(v)) => v,
-                (Feedforward::None, _) => 0.0,
-            };
-            let vs = match velocity_source.as_deref() {
-                None | Some("state") => VelocitySource::State,
-                Some("tachometer") => VelocitySource::Tachometer,
-                Some("first_difference") => VelocitySource::FirstDifference,
-                Some(o) => {
-                    return Err(invalid(
-                        "controller.velocity_source",
-                        format!(
-                        "must be \"state\", \"tachometer\" or \"first_difference\", got \"{o}\""
-                    ),
-                    )
-                    .into())
+            let outer_sign = match spec.outer_sign {
+                None => 1.0,
+                Some(v) if v == 1.0 || v == -1.0 => v,
+                Some(v) => {
+                    return Err(invalid("controller.outer_sign", format!("must be 1 or -1, got {v}")).into())
                 }
             };
-            let poles_cl = closed_loop_poles_s(&ad, &bd, &gain, ts);
-            let info = ControllerInfo {
-                kind: "state_feedback".into(),
-                k: gain.clone(),
-                closed_loop_poles_s: poles_cl,
-                design_poles_s: design_poles,
-                sample_time: ts,
+            let law = Law::Pd(Pd {
+                serial,
+                kpm: check_nonnegative("controller.kpm", spec.kpm)?,
+                kdm: check_nonnegative("controller.kdm", spec.kdm)?,
+                kpb: check_nonnegative("controller.kpb", spec.kpb)?,
+                kdb: check_nonnegative("controller.kdb", spec.kdb)?,
+                outer_sign,
+                compensation,
+                plant,
+            });
+            // Poles of the simplified model about the set-point; the full model's equilibrium
+            // is offset by the uncompensated weight, so no poles are given for it.
+            let ts = opt_sample_time(spec.sample_time)?;
+            let r0 = 0.3;
+            let mut x0 = State::zeros();
+            x0[0] = r0;
+            let (m, mut info) = law_model(law, ts, None, x0, r0)?;
+            if plant.equations == YuEquations::Full {
+                info.closed_loop_poles_s.clear();
+            }
+            Ok((m, info))
+        }
+        ControllerSpec::HauserApprox {
+            gains,
+            poles,
+            sample_time,
+        } => {
+            let h = require_plant("hauser_approx", hauser, "hauser", rig)?;
+            let (a, design) = match (gains, poles) {
+                (Some(_), Some(_)) => {
+                    return Err(invalid("controller.poles", "give either gains or poles, not both").into())
+                }
+                (None, None) => {
+                    return Err(invalid("controller.gains", "missing: give gains = [a0, a1, a2, a3] or four poles").into())
+                }
+                (Some(g), None) => {
+                    if g.len() != 4 {
+                        return Err(invalid("controller.gains", format!("has {} entries, expected 4: [a0, a1, a2, a3]", g.len())).into());
+                    }
+                    let mut a = [0.0; 4];
+                    for (i, v) in g.iter().enumerate() {
+                        a[i] = check_positive(&format!("controller.gains.{i}"), *v)?;
+                    }
+                    (a, None)
+                }
+                (None, Some(p)) => {
+                    let s = parse_poles("controller.poles", p, 4)?;
+                    if let Some(i) = s.iter().position(|p| p.re >= 0.0) {
+                        return Err(invalid(format!("controller.poles.{i}"), format!("must have a negative real part, got {}", s[i])).into());
+                    }
+                    let c = crate::controller::poly_from_roots(&s).map_err(|e| match e {
+                        Error::Analysis(a) => Error::Scenario(invalid("controller.poles", a.to_string())),
+                        other => other,
+                    })?;
+                    // c = [1, c1, c2, c3, c4]: s^4 + c1 s^3 + c2 s^2 + c3 s + c4.
+                    ([c[4], c[3], c[2], c[1]], Some(s))
+                }
             };
-            let sf = StateFeedback::new(
-                gain,
-                ts,
-                ff,
-                vs,
-                ff_per_m,
-                rig.plant.position_velocity_pairs().to_vec(),
-            );
-            Ok((ControllerModel::StateFeedback(sf), info))
+            let law = Law::HauserApprox(HauserApprox { a, l: h.l, g: h.g });
+            law_model(law, opt_sample_time(*sample_time)?, design, State::zeros(), 0.0)
         }
     }
 }
