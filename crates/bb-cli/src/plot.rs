@@ -117,38 +117,46 @@ fn panel_x<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Plot a run as SVG text.
+/// Plot a run as SVG text: the ball position with its reference, the beam angle with the
+/// angle the ball sees, the input, the controller's own signals (Hd and Vd of IDA-PBC, z of
+/// the I&I oscillator, ...) and, when a limit cycle is measured, its phase portrait.
 pub fn trajectory_svg(sc: &Scenario, r: &SimResponse, s: &Summary) -> anyhow::Result<String> {
     let mut buf = String::new();
     let has_lc = s.limit_cycle.is_some();
-    let height = if has_lc { 1200 } else { 900 };
+    let has_sig = !r.signal_names.is_empty();
+    let n_panels = 3 + usize::from(has_lc) + usize::from(has_sig);
+    let height = 300 * n_panels as u32;
+    let names = &r.state_names;
     {
         let root = SVGBackend::with_string(&mut buf, (1000, height)).into_drawing_area();
         root.fill(&WHITE)
             .map_err(|e| anyhow::anyhow!(e.to_string()))?;
-        let n_panels = if has_lc { 4 } else { 3 };
         let areas = root.split_evenly((n_panels, 1));
         let xr = (0.0, sc.sim.t_end);
-        let x = r.state("x").unwrap_or(&[]);
+        let pos = names.first().copied().unwrap_or("x");
+        let ref_name = format!("{pos}_ref");
+        let mut ball: Vec<Series> = vec![(pos, &r.states[0], BLUE)];
+        if sc.controller.is_some() && r.reference.iter().any(|v| *v != 0.0) {
+            ball.push((ref_name.as_str(), &r.reference, RED));
+        }
         panel(
             &areas[0],
             &format!("{}: ball position", sc.name),
-            "x [m]",
+            pos,
             &r.time,
-            &[("x", x, BLUE), ("x_ref", &r.reference, RED)],
+            &ball,
             xr,
         )
         .map_err(anyhow::Error::msg)?;
-        match r.state("alpha") {
-            Some(alpha) => panel(
-                &areas[1],
-                "beam angle and the angle the ball sees",
-                "[rad]",
-                &r.time,
-                &[("alpha", alpha, BLUE), ("theta", &r.theta, GREEN)],
-                xr,
-            ),
-            None => panel(
+        match names.get(2) {
+            Some(angle) if names.len() >= 4 => {
+                let mut ser: Vec<Series> = vec![(angle, &r.states[2], BLUE)];
+                if sc.rig.effects.band.is_some() || sc.rig.effects.angle_offset != 0.0 {
+                    ser.push(("theta", &r.theta, GREEN));
+                }
+                panel(&areas[1], "beam angle and the angle the ball sees", "[rad]", &r.time, &ser, xr)
+            }
+            _ => panel(
                 &areas[1],
                 "angle the ball sees",
                 "theta [rad]",
@@ -158,23 +166,41 @@ pub fn trajectory_svg(sc: &Scenario, r: &SimResponse, s: &Summary) -> anyhow::Re
             ),
         }
         .map_err(anyhow::Error::msg)?;
+        let held = sc
+            .controller_info
+            .as_ref()
+            .is_none_or(|c| c.sample_time.is_some());
         panel(
             &areas[2],
-            "controller output (held)",
-            "u",
+            if held { "controller output (held)" } else { "controller output (continuous-time law)" },
+            sc.rig.plant.input_name(),
             &r.time,
-            &[("u", &r.inputs, BLACK)],
+            &[(sc.rig.plant.input_name(), &r.inputs, BLACK)],
             xr,
         )
         .map_err(anyhow::Error::msg)?;
+        if has_sig {
+            let colors = [BLUE, RED, GREEN, MAGENTA];
+            let ser: Vec<Series> = r
+                .signal_names
+                .iter()
+                .zip(&r.signals)
+                .enumerate()
+                .map(|(i, (n, v))| (*n, v.as_slice(), colors[i % colors.len()]))
+                .collect();
+            let kind = sc.controller_info.as_ref().map_or("", |c| c.kind.as_str());
+            panel(&areas[3], &format!("{kind}: the law's own signals"), "", &r.time, &ser, xr)
+                .map_err(anyhow::Error::msg)?;
+        }
+        let lc_area = 3 + usize::from(has_sig);
         if let (Some(lc), Some(opts)) = (&s.limit_cycle, &sc.limit_cycle) {
             let sig = &r.states[opts.index];
-            let rate_name = match opts.signal.as_str() {
-                "x" => "xd",
-                "alpha" => "ad",
+            // The rate of a position state is the next state (x -> xd, q1 -> q1d, ...).
+            let rate_name = match names.iter().position(|n| *n == opts.signal) {
+                Some(i) if i % 2 == 0 && i + 1 < names.len() => names[i + 1],
                 _ => "",
             };
-            let sub = areas[3].split_evenly((1, 2));
+            let sub = areas[lc_area].split_evenly((1, 2));
             let title = match (lc.frequency_rad_s, lc.detected) {
                 (Some(w), true) => format!(
                     "limit cycle of {}: {:.4} rad/s, p-p {:.5}",
@@ -497,6 +523,53 @@ pub fn sweep_map_svg(
             .draw()
             .map_err(|x| e(x.to_string()))?;
         root.present().map_err(|x| e(x.to_string()))?;
+    }
+    Ok(buf)
+}
+
+/// Several runs on shared axes, one panel per quantity.
+pub fn overlay_svg(o: &bb_core::reproduce::Overlay) -> anyhow::Result<String> {
+    let mut buf = String::new();
+    let n = o.panels.len().max(1);
+    {
+        let root = SVGBackend::with_string(&mut buf, (1000, 380 * n as u32)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow::anyhow!(e.to_string()))?;
+        let areas = root.split_evenly((n, 1));
+        let colors = [BLUE, RED, GREEN, MAGENTA, BLACK, CYAN];
+        for (area, (title, ylabel, curves)) in areas.iter().zip(&o.panels) {
+            let xr = range(curves.iter().flat_map(|c| c.1.iter().copied()));
+            let xr = (xr.0.max(0.0), xr.1);
+            let yr = range(curves.iter().flat_map(|c| c.2.iter().copied()));
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 16))
+                .margin(8)
+                .x_label_area_size(30)
+                .y_label_area_size(70)
+                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+                .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+            chart
+                .configure_mesh()
+                .x_desc("t [s]")
+                .y_desc(ylabel.as_str())
+                .draw()
+                .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+            for (i, (label, t, y)) in curves.iter().enumerate() {
+                let c = colors[i % colors.len()];
+                chart
+                    .draw_series(LineSeries::new(decimate(t, y, xr, 1500), c.stroke_width(1)))
+                    .map_err(|e| anyhow::anyhow!(e.to_string()))?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+        }
+        root.present().map_err(|e| anyhow::anyhow!(e.to_string()))?;
     }
     Ok(buf)
 }

@@ -60,8 +60,20 @@ pub struct Reproduction {
     pub figures: Vec<Figure>,
     /// The describing-function analyses (K_d1, K_d2) for Nyquist plots.
     pub nyquist: Vec<(String, crate::describing_function::DfReport)>,
+    /// Several runs on one plot (Fig. 5 of Gordillo, the Wen Yu PD variants).
+    pub overlays: Vec<Overlay>,
     /// Reference items not run, with the reason.
     pub skipped: Vec<(String, String)>,
+}
+
+/// Curves of several runs on shared axes.
+pub struct Overlay {
+    /// File stem of the plot.
+    pub name: String,
+    /// Caption.
+    pub caption: String,
+    /// Panels: (title, y label, curves (label, t, y)).
+    pub panels: Vec<(String, String, Vec<(String, Vec<f64>, Vec<f64>)>)>,
 }
 
 fn status(ok: bool) -> String {
@@ -440,22 +452,23 @@ pub fn reproduce(
         note: "a hardware record (Fig. 2b); nothing in the paper allows recomputing it".into(),
     });
 
+    let mut overlays = Vec::new();
+    gordillo_rows(&load, reference, progress, &mut rows, &mut figures, &mut overlays)?;
+    wenyu_rows(&load, reference, progress, &mut rows, &mut figures, &mut overlays)?;
+
+    // Every reference item with a reproduced value is a row; list any that is not.
     let mut skipped = Vec::new();
-    for family in ["gordillo2002", "wenyu"] {
+    for family in ["he2007", "gordillo2002", "wenyu"] {
         if let Some(obj) = reference[family].as_object() {
             for k in obj.keys().filter(|k| !k.starts_with('_')) {
-                if !get(reference, &format!("{family}.{k}"))["reproduced"].is_null() {
-                    skipped.push((
-                        format!("{family}.{k}"),
-                        format!(
-                            "plant family {} and its controllers are not implemented yet",
-                            if family == "wenyu" {
-                                "yu2009"
-                            } else {
-                                "hauser"
-                            }
-                        ),
-                    ));
+                let id = format!("{family}.{k}");
+                let nested = get(reference, &id).as_object().is_some_and(|o| {
+                    !o.contains_key("reproduced") && o.values().any(|v| v.get("reproduced").is_some())
+                });
+                let has = !get(reference, &id)["reproduced"].is_null();
+                let covered = rows.iter().any(|r| r.id == id || r.id.starts_with(&format!("{id}.")));
+                if (has || nested) && !covered {
+                    skipped.push((id, "no row for this item yet".to_string()));
                 }
             }
         }
@@ -463,6 +476,7 @@ pub fn reproduce(
     Ok(Reproduction {
         rows,
         figures,
+        overlays,
         nyquist,
         skipped,
     })
@@ -504,6 +518,9 @@ pub fn report_markdown(rep: &Reproduction) -> String {
     for f in &rep.figures {
         s.push_str(&format!("- `{}.svg`: {}\n", f.name, f.caption));
     }
+    for o in &rep.overlays {
+        s.push_str(&format!("- `{}.svg`: {}\n", o.name, o.caption));
+    }
     for (n, _) in &rep.nyquist {
         s.push_str(&format!(
             "- `fig5_nyquist_{}.svg`: describing-function analysis of {n} (-G(jw) and -1/N(A))\n",
@@ -511,4 +528,395 @@ pub fn report_markdown(rep: &Reproduction) -> String {
         ));
     }
     s
+}
+
+fn law_of(sc: &Scenario, run: &SimResponse) -> Value {
+    crate::analysis::law_summary(sc, run).unwrap_or(Value::Null)
+}
+
+fn f(v: &Value, k: &str) -> f64 {
+    v[k].as_f64().unwrap_or(f64::NAN)
+}
+
+fn sig(run: &SimResponse, name: &str) -> Vec<f64> {
+    run.signal_names
+        .iter()
+        .position(|n| *n == name)
+        .map(|i| run.signals[i].clone())
+        .unwrap_or_default()
+}
+
+/// Time after which the state norm stays below 1 % of its initial value (momenta
+/// coordinates, as the reference measures it).
+fn t_1pct(run: &SimResponse, l: f64) -> Option<f64> {
+    let n = run.time.len();
+    let norm = |k: usize| {
+        let (q1, q1d, q2, q2d) = (run.states[0][k], run.states[1][k], run.states[2][k], run.states[3][k]);
+        let p2 = (l * l + q1 * q1) * q2d;
+        (q1 * q1 + q2 * q2 + q1d * q1d + p2 * p2).sqrt()
+    };
+    let n0 = norm(0).max(1e-12);
+    let last = (0..n).rev().find(|&k| norm(k) > 0.01 * n0)?;
+    (last + 1 < n).then(|| run.time[last + 1])
+}
+
+type Load<'a> = dyn Fn(&str) -> Result<Scenario> + 'a;
+
+fn gordillo_rows(
+    load: &Load,
+    reference: &Value,
+    progress: &mut dyn FnMut(&str),
+    rows: &mut Vec<Row>,
+    figures: &mut Vec<Figure>,
+    overlays: &mut Vec<Overlay>,
+) -> Result<()> {
+    use crate::laws::Law;
+    let g = &reference["gordillo2002"];
+    let ida = |sc: &Scenario| match sc.controller.as_ref().and_then(|c| c.law()) {
+        Some(Law::IdaPbc(c)) => Some(*c),
+        _ => None,
+    };
+    // Hd(0) and the bound.
+    let c1 = load("gordillo2002_idapbc_case1.toml")?;
+    let c2 = load("gordillo2002_idapbc_case2.toml")?;
+    for (id, sc, what) in [
+        ("Hd0_case1", &c1, "Hd(0) at (q1, q2, p1, p2) = (8, 0, 1, 1)"),
+        ("Hd0_case2", &c2, "Hd(0) at (q1, q2, p1, p2) = (6, 0, 0.5, 1)"),
+    ] {
+        progress(&format!("gordillo2002.{id}"));
+        let c = ida(sc).ok_or_else(|| Error::Scenario(crate::error::invalid("controller.kind", "expected ida_pbc")))?;
+        let ours = c.hd(&sc.initial);
+        let paper = g[id]["paper"].as_f64().unwrap_or(f64::NAN);
+        rows.push(Row {
+            id: format!("gordillo2002.{id}"),
+            quantity: what.into(),
+            paper: json!(paper),
+            ours: json!(ours),
+            unit: "-".into(),
+            tolerance: "abs 5e-5 (4 printed digits)".into(),
+            status: status((ours - paper).abs() < 5e-5),
+            note: "eqs. 2.4, 2.7, 2.8 with kp = 1, L = 10, g = 9.8; the printed initial states are momenta (p2 = (L^2 + q1^2) q2d), given in the scenario as initial.momenta".into(),
+        });
+    }
+    progress("gordillo2002.bound_kp_g_over_8(2kp+g)");
+    {
+        let c = ida(&c1).ok_or_else(|| Error::Scenario(crate::error::invalid("controller.kind", "expected ida_pbc")))?;
+        let paper = g["bound_kp_g_over_8(2kp+g)"]["paper"].as_f64().unwrap_or(f64::NAN);
+        rows.push(Row {
+            id: "gordillo2002.bound_kp_g_over_8(2kp+g)".into(),
+            quantity: "Proposition 3.1 (ii) bound kp g / (8 (2 kp + g))".into(),
+            paper: json!(paper),
+            ours: json!(c.bound()),
+            unit: "-".into(),
+            tolerance: "abs 5e-5".into(),
+            status: status((c.bound() - paper).abs() < 5e-5),
+            note: "kp = 1, g = 9.8; Hd(0) below it guarantees |q1| < L for all t".into(),
+        });
+    }
+    // The two Fig. 6 runs.
+    for (id, sc, leaves, name) in [
+        ("sim_case1_leaves_bar", c1, true, "gordillo_fig6a_idapbc_case1"),
+        ("sim_case2_stays_on_bar", c2, false, "gordillo_fig6b_idapbc_case2"),
+    ] {
+        progress(&format!("gordillo2002.{id}"));
+        let run = simulate(&sc)?;
+        let s = summarize(&sc, &run);
+        let law = s.law.clone().unwrap_or(Value::Null);
+        let rref = &g[id]["reproduced"];
+        let ok = law["leaves_bar"] == leaves && law["Hd_non_increasing"] == true;
+        let qmax = f(&law, "max_abs_q1");
+        rows.push(Row {
+            id: format!("gordillo2002.{id}"),
+            quantity: "closed-loop run with kp = 1, kv = 50, L = 10: max |q1|, first |q1| >= L, Hd non-increasing".into(),
+            paper: g[id]["paper"].clone(),
+            ours: json!({ "max_abs_q1": qmax, "first_exit_time": law["first_exit_time"], "Hd0": law["Hd0"], "Hd_final": law["Hd_final"], "Hd_non_increasing": law["Hd_non_increasing"], "Hd_max_rise": law["Hd_max_rise"], "final_state": s.final_state }),
+            unit: "-, s".into(),
+            tolerance: if leaves { "|q1| reaches L; Hd non-increasing at every logged sample" } else { "|q1| < L throughout; Hd non-increasing at every logged sample" }.into(),
+            status: status(ok),
+            note: format!(
+                "dopri5 rtol 1e-10, logged every 0.02 s; the model has no bar end, so the run continues past |q1| = L and converges; reference (SciPy DOP853): max |q1| = {:.6} (ours differs by {:.1e})",
+                f(rref, "max_abs_q1"),
+                (qmax - f(rref, "max_abs_q1")).abs()
+            ),
+        });
+        figures.push(Figure {
+            name: name.into(),
+            caption: format!("Fig. 6: IDA-PBC from {}, q1, q2, the input and Hd, Vd along the run (Hd(0) = {:.4} {} the bound 0.1038)", if leaves { "(8, 0, 1, 1)" } else { "(6, 0, 0.5, 1)" }, f(&law, "Hd0"), if leaves { "above" } else { "below" }),
+            scenario: sc,
+            run,
+            summary: s,
+        });
+    }
+    // Fig. 5: from rest.
+    progress("gordillo2002.sim_from_rest_fig5_like");
+    {
+        let vert = load("gordillo2002_idapbc_vertical.toml")?;
+        let mut ours = serde_json::Map::new();
+        let mut curves_q1 = Vec::new();
+        let mut curves_hd = Vec::new();
+        let mut all_ok = true;
+        let mut t1 = Vec::new();
+        for kv in [1.0, 10.0, 50.0] {
+            let sc = vert.with_overrides(&[("controller.kv", toml::Value::Float(kv))])?;
+            let run = simulate(&sc)?;
+            let law = law_of(&sc, &run);
+            let tt = t_1pct(&run, 1.0);
+            all_ok &= law["Hd_non_increasing"] == true && law["Hd0_below_2g"] == true;
+            t1.push(tt.unwrap_or(f64::INFINITY));
+            ours.insert(format!("L=1, q=(0,pi/2) at rest, kv={kv}"), json!({ "Hd0": law["Hd0"], "Hd_non_increasing": law["Hd_non_increasing"], "max_abs_q1": law["max_abs_q1"], "t_1pct": tt, "final_state": run.final_state }));
+            curves_q1.push((format!("kv = {kv}"), run.time.clone(), run.states[0].clone()));
+            curves_hd.push((format!("kv = {kv}"), run.time.clone(), sig(&run, "Hd")));
+        }
+        let edge = load("gordillo2002_idapbc_edge.toml")?;
+        let run = simulate(&edge)?;
+        let s = summarize(&edge, &run);
+        let law = s.law.clone().unwrap_or(Value::Null);
+        let te = t_1pct(&run, 1.0);
+        all_ok &= law["Hd_non_increasing"] == true && te.is_some();
+        ours.insert("L=1, q=(L,0) at rest (ball at edge), kv=10".into(), json!({ "Hd0": law["Hd0"], "Hd_non_increasing": law["Hd_non_increasing"], "t_1pct": te, "final_state": s.final_state }));
+        figures.push(Figure {
+            name: "gordillo_fig5c_idapbc_ball_at_edge".into(),
+            caption: "Fig. 5 (third run): IDA-PBC from rest with the ball at the edge, L = 1, kv = 10".into(),
+            scenario: edge,
+            run,
+            summary: s,
+        });
+        let slower = t1[2] > t1[0];
+        let rref = &g["sim_from_rest_fig5_like"]["reproduced"];
+        rows.push(Row {
+            id: "gordillo2002.sim_from_rest_fig5_like".into(),
+            quantity: "runs from rest (Fig. 5): convergence, Hd monotone, time to 1 % of the initial norm".into(),
+            paper: g["sim_from_rest_fig5_like"]["paper"].clone(),
+            ours: Value::Object(ours),
+            unit: "-, s".into(),
+            tolerance: "qualitative: every run converges with Hd non-increasing, and kv = 50 is slower than kv = 1".into(),
+            status: status(all_ok && slower),
+            note: format!(
+                "L and kv of Fig. 5 are not given: L = 1 with kv = 1, 10, 50 (reference: 1 % times {:.1}, {:.1}, {:.1} s; ours {:.1}, {:.1}, {:.1} s); from the vertical bar the ball travels ~300 L because the model's bar is infinite",
+                f(&rref["L=1, q=(0,pi/2) at rest, kv=1"], "t_1pct"),
+                f(&rref["L=1, q=(0,pi/2) at rest, kv=10"], "t_1pct"),
+                f(&rref["L=1, q=(0,pi/2) at rest, kv=50"], "t_1pct"),
+                t1[0], t1[1], t1[2]
+            ),
+        });
+        overlays.push(Overlay {
+            name: "gordillo_fig5ab_idapbc_vertical_bar".into(),
+            caption: "Fig. 5 (first runs): IDA-PBC from rest with the bar vertical, L = 1, kv = 1, 10, 50: q1 and Hd".into(),
+            panels: vec![
+                ("ball position q1 from the vertical bar".into(), "q1".into(), curves_q1),
+                ("desired energy Hd (non-increasing)".into(), "Hd".into(), curves_hd),
+            ],
+        });
+    }
+    // I&I.
+    progress("gordillo2002.II_approx_model");
+    let ii = load("gordillo2002_ii_approx.toml")?;
+    {
+        let run = simulate(&ii)?;
+        let s = summarize(&ii, &run);
+        let lc = s.limit_cycle.clone().ok_or_else(|| Error::Scenario(crate::error::invalid("gordillo2002_ii_approx.toml", "needs [analysis] limit_cycle")))?;
+        let amp = 0.5 * lc.peak_to_peak;
+        let period = lc.period_s.unwrap_or(f64::NAN);
+        let (pa, pp) = (0.1f64.sqrt(), std::f64::consts::TAU);
+        let law = s.law.clone().unwrap_or(Value::Null);
+        rows.push(Row {
+            id: "gordillo2002.II_approx_model".into(),
+            quantity: "I&I oscillation on the approximate model (4.27): amplitude and period of x1".into(),
+            paper: g["II_approx_model"]["paper"].clone(),
+            ours: json!({ "amplitude_x1": amp, "period": period, "z_final": law["z_final"], "max_abs_asin_argument": law["max_abs_asin_argument"] }),
+            unit: "m (scaled), s".into(),
+            tolerance: "0.5 % on amplitude and period".into(),
+            status: status(rel(amp, pa) < 0.005 && rel(period, pp) < 0.005),
+            note: format!("mu = 0.1, ka = k1 = k2 = 1, omega_c = 1, g = 1 (as section 4), x(0) = [0.9, 0.1, 0, 0], measured on [140, 200] s; corrected partial linearisation u = 2 q1 q1d q2d + g q1 cos q2 + (L^2 + q1^2) v (the paper's is misprinted); relative errors {:.1e}, {:.1e}", rel(amp, pa), rel(period, pp)),
+        });
+        figures.push(Figure {
+            name: "gordillo_fig8_10_ii_oscillation".into(),
+            caption: "Figs. 8-10: I&I oscillator on (4.27): x1 = q1 and x2 = q1d settle on the orbit of amplitude sqrt(mu) (Fig. 9), z1, z2 -> 0 (Fig. 8), phase portrait (x1, x2) (Fig. 10)".into(),
+            scenario: ii.clone(),
+            run,
+            summary: s,
+        });
+    }
+    progress("gordillo2002.II_full_model_paper_x0");
+    {
+        let full = ii.with_overrides(&[("plant.equations", toml::Value::String("full".into()))])?;
+        let rref = &g["II_full_model_paper_x0"]["reproduced"];
+        let (ours, ok, note) = match simulate(&full) {
+            Err(Error::Integration(crate::error::IntegrationError::ControllerDomain { t, message, .. })) => {
+                let tr = f(rref, "t_fail");
+                (json!({ "failed": true, "t_fail": t, "message": message }), (t - tr).abs() < 1e-3, format!("the run stops with a domain error where |asin argument| reaches 1 - 1e-6; reference (solver failure): t = {tr:.4} s"))
+            }
+            Err(e) => return Err(e),
+            Ok(r) => (json!({ "failed": false, "final_state": r.final_state }), false, "expected the arcsin argument to reach 1".into()),
+        };
+        rows.push(Row {
+            id: "gordillo2002.II_full_model_paper_x0".into(),
+            quantity: "I&I on the full model (4.23)-(4.26) from the paper's x(0)".into(),
+            paper: g["II_full_model_paper_x0"]["paper"].clone(),
+            ours,
+            unit: "s".into(),
+            tolerance: "against the reference (the paper gives no number): stop time within 1e-3 s".into(),
+            status: status(ok),
+            note,
+        });
+    }
+    progress("gordillo2002.II_full_model_from_manifold");
+    {
+        let c = match ii.controller.as_ref().and_then(|c| c.law()) {
+            Some(Law::IiOscillator(c)) => *c,
+            _ => return Err(Error::Scenario(crate::error::invalid("controller.kind", "expected ii_oscillator"))),
+        };
+        let x0 = c.on_manifold(0.5, 0.0).ok_or_else(|| Error::Scenario(crate::error::invalid("initial.state", "no manifold point at x1 = 0.5")))?;
+        let init = toml::Value::Array((0..4).map(|i| toml::Value::Float(x0[i])).collect());
+        let full = ii.with_overrides(&[("plant.equations", toml::Value::String("full".into())), ("initial.state", init)])?;
+        let run = simulate(&full)?;
+        let lc = summarize(&full, &run).limit_cycle;
+        let (amp, period) = lc.as_ref().map_or((f64::NAN, f64::NAN), |l| (0.5 * l.peak_to_peak, l.period_s.unwrap_or(f64::NAN)));
+        let rref = &g["II_full_model_from_manifold"]["reproduced"]["x1"];
+        let (ra, rp) = (f(rref, "amplitude"), f(rref, "period"));
+        rows.push(Row {
+            id: "gordillo2002.II_full_model_from_manifold".into(),
+            quantity: "I&I on the full model from the manifold at x1 = 0.5: amplitude and period of x1".into(),
+            paper: g["II_full_model_from_manifold"]["paper"].clone(),
+            ours: json!({ "amplitude_x1": amp, "period": period, "x0": [x0[0], x0[1], x0[2], x0[3]] }),
+            unit: "m (scaled), s".into(),
+            tolerance: "against the reference (the paper gives no number): 1e-4".into(),
+            status: status((amp - ra).abs() < 1e-4 && (period - rp).abs() < 1e-3),
+            note: format!("the uncompensated centrifugal term shrinks the orbit: {:.1} % in amplitude, {:+.1} % in period against sqrt(mu) and 2 pi; reference {ra:.5}, {rp:.4}", 100.0 * (amp / 0.1f64.sqrt() - 1.0), 100.0 * (period / std::f64::consts::TAU - 1.0)),
+        });
+    }
+    Ok(())
+}
+
+fn wenyu_rows(
+    load: &Load,
+    reference: &Value,
+    progress: &mut dyn FnMut(&str),
+    rows: &mut Vec<Row>,
+    figures: &mut Vec<Figure>,
+    overlays: &mut Vec<Overlay>,
+) -> Result<()> {
+    use toml::Value as T;
+    let w = &reference["wenyu"];
+    let base = load("yu2009_pd_parallel.toml")?;
+    let simplified = base.with_overrides(&[("plant.equations", T::String("simplified".into()))])?;
+    // Linear stability of (20) + (21) under the three readings and both signs.
+    progress("wenyu.simplified_model_linear_stability");
+    {
+        let rref = &w["simplified_model_linear_stability"]["reproduced"];
+        let mut ours = serde_json::Map::new();
+        let mut worst: f64 = 0.0;
+        for (reading, d, gain) in [("literal", 0.6 / 16.0, 1.0), ("I1", 0.6 / 16.0, 16.0), ("I2", 0.6, 1.0)] {
+            for sign in [1i64, -1] {
+                for c2 in [0.45823, 0.58823] {
+                    let sc = simplified.with_overrides(&[
+                        ("plant.d", T::Float(d)),
+                        ("plant.B_eq", T::Float(c2)),
+                        ("controller.kpm", T::Float(5.8 * gain)),
+                        ("controller.kdm", T::Float(0.1 * gain)),
+                        ("controller.outer_sign", T::Integer(sign)),
+                    ])?;
+                    let poles = &sc.controller_info.as_ref().map(|c| c.closed_loop_poles_s.clone()).unwrap_or_default();
+                    let max_re = poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
+                    let key = format!("{reading}_outer{}_c2={c2:.5}", if sign > 0 { "+" } else { "-" });
+                    let r = f(&rref[&key], "max_real_part");
+                    worst = worst.max((max_re - r).abs());
+                    ours.insert(key, json!({ "stable": max_re < 0.0, "max_real_part": max_re }));
+                }
+            }
+        }
+        rows.push(Row {
+            id: "wenyu.simplified_model_linear_stability".into(),
+            quantity: "largest real part of the closed-loop poles of (20) + (21), per reading and outer sign".into(),
+            paper: w["simplified_model_linear_stability"]["paper"].clone(),
+            ours: Value::Object(ours),
+            unit: "rad/s".into(),
+            tolerance: "against the reference: 1e-3 on every largest real part".into(),
+            status: status(worst < 1e-3),
+            note: format!("Jacobian of the nonlinear closed loop at (r*, 0, 0, 0); literal = alpha = theta / 16 with the PD on alpha (d = L/16), I1 = the PD gains on theta = 16 alpha, I2 = the motor equation in alpha (d = L); the printed outer sign (+) is unstable in every reading and the literal scaling is unstable for both signs, so claim A holds only after reversing the ball loop and reading I1 or I2; worst difference from the reference {worst:.1e}"),
+        });
+    }
+    let pd = |sc: &Scenario| -> Result<(SimResponse, Value)> {
+        let run = simulate(sc)?;
+        let law = law_of(sc, &run);
+        Ok((run, law))
+    };
+    let mut curves = Vec::new();
+    progress("wenyu.claim_A_simplified_PD_works");
+    {
+        let (run, law) = pd(&simplified)?;
+        let rref = &w["claim_A_simplified_PD_works"]["reproduced"]["I2_simplified_normalPD"];
+        let ok = f(&law, "steady_error").abs() < 1e-3 && law["leaves_beam"] == false;
+        rows.push(Row {
+            id: "wenyu.claim_A_simplified_PD_works".into(),
+            quantity: "normal PD (21) on the simplified model (20): final r, overshoot, 2 % settling time".into(),
+            paper: w["claim_A_simplified_PD_works"]["paper"].clone(),
+            ours: json!({ "r_final": law["r_final"], "overshoot": law["overshoot"], "settling_time_2pct": law["settling_time_2pct"] }),
+            unit: "m, -, s".into(),
+            tolerance: "settles at r* = 0.3 within 1 mm".into(),
+            status: status(ok),
+            note: format!("only with the ball loop reversed (outer_sign = -1, P1) and the motor equation read in alpha (I2, P2); r(0) = 0.1, r* = 0.3 (not given); reference: overshoot {:.3}, settling {:.2} s", f(rref, "overshoot"), f(rref, "settling_time_2pct")),
+        });
+        curves.push(("simplified (20), plain PD".to_string(), run.time.clone(), run.states[0].clone()));
+    }
+    progress("wenyu.claim_B_full_normal_PD_fails");
+    {
+        let (run, law) = pd(&base)?;
+        let far = base.with_overrides(&[("reference.value", T::Float(0.55))])?;
+        let (_, law55) = pd(&far)?;
+        let e = f(&law, "steady_error");
+        let rref = &w["claim_B_full_normal_PD_fails"]["reproduced"]["I2"];
+        rows.push(Row {
+            id: "wenyu.claim_B_full_normal_PD_fails".into(),
+            quantity: "normal PD (21) on the complete model (11): steady error at r* = 0.3 (and r* = 0.55)".into(),
+            paper: w["claim_B_full_normal_PD_fails"]["paper"].clone(),
+            ours: json!({ "steady_error_r*=0.3": e, "r_final_r*=0.55": law55["r_final"], "leaves_beam_r*=0.55": law55["leaves_beam"] }),
+            unit: "m".into(),
+            tolerance: "'does not work' read as a steady error above 5 cm".into(),
+            status: status(e.abs() > 0.05),
+            note: format!("the loop stays stable but the beam's weight M g L/2 = 0.353 N m is not compensated: k2 2.2 (r - r*) = m g r + M g L/2 gives +7.85 cm; with r* = 0.55 the equilibrium lies beyond the beam end (0.6 m); reference {:.6} m", f(rref, "steady_error")),
+        });
+        curves.push(("complete (11), plain PD".to_string(), run.time.clone(), run.states[0].clone()));
+    }
+    progress("wenyu.claim_C_full_compensated_PD_works");
+    {
+        let fixed = base.with_overrides(&[
+            ("controller.compensation", T::String("fixed".into())),
+            ("controller.pi_r", T::Float(0.2)),
+            ("controller.pi_cos", T::Float(0.1)),
+        ])?;
+        let (run, law) = pd(&fixed)?;
+        let grav = base.with_overrides(&[("controller.compensation", T::String("gravity".into()))])?;
+        let (run_g, law_g) = pd(&grav)?;
+        let full = base.with_overrides(&[("controller.compensation", T::String("full".into()))])?;
+        let (_, law_f) = pd(&full)?;
+        let e = f(&law, "steady_error");
+        let rref = &w["claim_C_full_compensated_PD_works"]["reproduced"]["I2"];
+        rows.push(Row {
+            id: "wenyu.claim_C_full_compensated_PD_works".into(),
+            quantity: "PD (21) + pi on the complete model (11): steady error at r* = 0.3".into(),
+            paper: w["claim_C_full_compensated_PD_works"]["paper"].clone(),
+            ours: json!({ "printed_pi_0.2r+0.1cos": e, "gravity_eq19": law_g["steady_error"], "full_eq15": { "steady_error": law_f["steady_error"], "leaves_beam": law_f["leaves_beam"] } }),
+            unit: "m".into(),
+            tolerance: "steady error below 2 mm, stable".into(),
+            status: status(e.abs() < 2e-3 && law["leaves_beam"] == false),
+            note: format!("k2 = 1/0.3 (with k2 = 1 the printed pi under-compensates by ~3x); the exact gravity compensation (19) leaves {:.1e} m; eq. 15 as printed adds + a2 rd, which cancels the PD's ball damping - a2 rd of form (10), and that loop does not settle; reference for the printed pi: {:.6} m", f(&law_g, "steady_error"), f(rref, "steady_error")),
+        });
+        curves.push(("complete (11), pi = 0.2 r + 0.1 cos(alpha)".to_string(), run.time.clone(), run.states[0].clone()));
+        curves.push(("complete (11), gravity compensation (19)".to_string(), run_g.time.clone(), run_g.states[0].clone()));
+        let s = summarize(&fixed, &run);
+        figures.push(Figure {
+            name: "wenyu_pd_compensated".into(),
+            caption: "Wen Yu: parallel PD (21) with pi = 0.2 r + 0.1 cos(alpha) on the complete model (11): r, alpha, the voltage and pi".into(),
+            scenario: fixed,
+            run,
+            summary: s,
+        });
+    }
+    overlays.push(Overlay {
+        name: "wenyu_pd_variants".into(),
+        caption: "Wen Yu: ball position under the normal PD (21) on the simplified and the complete model, and with the two compensations (r* = 0.3 m)".into(),
+        panels: vec![("ball position r (set-point 0.3 m)".into(), "r [m]".into(), curves)],
+    });
+    Ok(())
 }

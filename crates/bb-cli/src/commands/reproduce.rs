@@ -66,6 +66,12 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             crate::plot::trajectory_svg(&f.scenario, &f.run, &f.summary)?.into_bytes(),
         ));
     }
+    for o in &rep.overlays {
+        files.push((
+            a.out.join(format!("{}.svg", o.name)),
+            crate::plot::overlay_svg(o)?.into_bytes(),
+        ));
+    }
     for (n, d) in &rep.nyquist {
         files.push((
             a.out.join(format!("fig5_nyquist_{}.svg", n.to_lowercase())),
