@@ -198,3 +198,18 @@ def test_sweep_as_dataframe():
     assert {"effect.0.a2", "lc_detected", "segment_1", "segment_2", "final_error"} <= set(df.columns)
     d = bbcore.sweep(sc, {"effect.0.a2": (0.006, 0.0072)}, samples=16, seed=2)
     np.testing.assert_array_equal(df["segment_2"].to_numpy(), d["segment_outcomes"][:, 1])
+
+
+def test_ida_pbc_energy_along_the_run_and_the_domain_error():
+    sc = bbcore.Scenario.load(SCEN / "gordillo2002_idapbc_case2.toml")
+    r = bbcore.simulate(sc)
+    assert r.state_names == ["q1", "q1d", "q2", "q2d"]
+    hd = r.law_signals["Hd"]
+    assert hd.shape == r.time.shape
+    assert abs(hd[0] - 0.0928) < 5e-5
+    assert np.all(np.diff(hd) <= 1e-12)
+    assert r.summary["law"]["Hd0_below_bound"] is True
+    ii = bbcore.Scenario.load(SCEN / "gordillo2002_ii_approx.toml").with_overrides(
+        {"plant.equations": "full"})
+    with pytest.raises(bbcore.IntegrationError, match="arcsin"):
+        bbcore.simulate(ii)

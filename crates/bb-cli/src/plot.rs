@@ -154,7 +154,14 @@ pub fn trajectory_svg(sc: &Scenario, r: &SimResponse, s: &Summary) -> anyhow::Re
                 if sc.rig.effects.band.is_some() || sc.rig.effects.angle_offset != 0.0 {
                     ser.push(("theta", &r.theta, GREEN));
                 }
-                panel(&areas[1], "beam angle and the angle the ball sees", "[rad]", &r.time, &ser, xr)
+                panel(
+                    &areas[1],
+                    "beam angle and the angle the ball sees",
+                    "[rad]",
+                    &r.time,
+                    &ser,
+                    xr,
+                )
             }
             _ => panel(
                 &areas[1],
@@ -172,7 +179,11 @@ pub fn trajectory_svg(sc: &Scenario, r: &SimResponse, s: &Summary) -> anyhow::Re
             .is_none_or(|c| c.sample_time.is_some());
         panel(
             &areas[2],
-            if held { "controller output (held)" } else { "controller output (continuous-time law)" },
+            if held {
+                "controller output (held)"
+            } else {
+                "controller output (continuous-time law)"
+            },
             sc.rig.plant.input_name(),
             &r.time,
             &[(sc.rig.plant.input_name(), &r.inputs, BLACK)],
@@ -189,8 +200,15 @@ pub fn trajectory_svg(sc: &Scenario, r: &SimResponse, s: &Summary) -> anyhow::Re
                 .map(|(i, (n, v))| (*n, v.as_slice(), colors[i % colors.len()]))
                 .collect();
             let kind = sc.controller_info.as_ref().map_or("", |c| c.kind.as_str());
-            panel(&areas[3], &format!("{kind}: the law's own signals"), "", &r.time, &ser, xr)
-                .map_err(anyhow::Error::msg)?;
+            panel(
+                &areas[3],
+                &format!("{kind}: the law's own signals"),
+                "",
+                &r.time,
+                &ser,
+                xr,
+            )
+            .map_err(anyhow::Error::msg)?;
         }
         let lc_area = 3 + usize::from(has_sig);
         if let (Some(lc), Some(opts)) = (&s.limit_cycle, &sc.limit_cycle) {
@@ -533,7 +551,8 @@ pub fn overlay_svg(o: &bb_core::reproduce::Overlay) -> anyhow::Result<String> {
     let n = o.panels.len().max(1);
     {
         let root = SVGBackend::with_string(&mut buf, (1000, 380 * n as u32)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow::anyhow!(e.to_string()))?;
+        root.fill(&WHITE)
+            .map_err(|e| anyhow::anyhow!(e.to_string()))?;
         let areas = root.split_evenly((n, 1));
         let colors = [BLUE, RED, GREEN, MAGENTA, BLACK, CYAN];
         for (area, (title, ylabel, curves)) in areas.iter().zip(&o.panels) {

@@ -294,13 +294,33 @@ fn test_reproduce_rows_match_where_the_reference_matches() {
             assert_eq!(r["status"], "differs", "{id}: {r}");
         }
     }
-    assert!(checked >= 4);
+    // The reference's match = true items: 2 gains, the K_d1 cycle, the DF, Hd(0) twice, the
+    // bound, the two Fig. 6 runs, I&I on (4.27), Wen Yu's claims A-C.
+    assert!(checked >= 13, "{checked}");
+    let ids: Vec<&str> = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["id"].as_str().unwrap())
+        .collect();
+    for fam in ["gordillo2002.", "wenyu."] {
+        assert!(
+            ids.iter().filter(|i| i.starts_with(fam)).count() >= 4,
+            "{fam}: {ids:?}"
+        );
+    }
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("not run:"));
     for f in [
         "REPORT.md",
         "fig5_nyquist_kd1.svg",
         "fig6_kd1_limit_cycle.svg",
         "fig7_kd1_deadzone_square.svg",
         "fig8_kd2_deadzone_square.svg",
+        "gordillo_fig5ab_idapbc_vertical_bar.svg",
+        "gordillo_fig6a_idapbc_case1.svg",
+        "gordillo_fig6b_idapbc_case2.svg",
+        "gordillo_fig8_10_ii_oscillation.svg",
+        "wenyu_pd_variants.svg",
     ] {
         assert!(dir.path().join(f).exists(), "{f} missing");
     }

@@ -251,10 +251,13 @@ pub fn law_summary(sc: &Scenario, r: &SimResponse) -> Option<serde_json::Value> 
                 .zip(hd)
                 .map(|(v, h)| v - h)
                 .fold(f64::NEG_INFINITY, f64::max);
-            let (imax, qmax) = q1
-                .iter()
-                .enumerate()
-                .fold((0, 0.0f64), |(i0, m), (i, v)| if v.abs() > m { (i, v.abs()) } else { (i0, m) });
+            let (imax, qmax) = q1.iter().enumerate().fold((0, 0.0f64), |(i0, m), (i, v)| {
+                if v.abs() > m {
+                    (i, v.abs())
+                } else {
+                    (i0, m)
+                }
+            });
             json!({
                 "Hd0": hd0,
                 "bound": c.bound(),
@@ -285,7 +288,11 @@ pub fn law_summary(sc: &Scenario, r: &SimResponse) -> Option<serde_json::Value> 
             let rf = *q1.last()?;
             let target = sc.reference.value(sc.sim.t_end);
             let (overshoot, settle) = step_metrics(t, q1, sc.initial[0], target);
-            let (lo, hi) = q1.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+            let (lo, hi) = q1
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                    (l.min(*v), h.max(*v))
+                });
             json!({
                 "r_final": rf,
                 "steady_error": rf - target,

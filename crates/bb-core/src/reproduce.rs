@@ -72,9 +72,12 @@ pub struct Overlay {
     pub name: String,
     /// Caption.
     pub caption: String,
-    /// Panels: (title, y label, curves (label, t, y)).
-    pub panels: Vec<(String, String, Vec<(String, Vec<f64>, Vec<f64>)>)>,
+    /// Panels: (title, y label, curves).
+    pub panels: Vec<(String, String, Vec<Curve>)>,
 }
+
+/// One curve of an [`Overlay`]: (label, t, y).
+pub type Curve = (String, Vec<f64>, Vec<f64>);
 
 fn status(ok: bool) -> String {
     if ok { "match" } else { "differs" }.to_string()
@@ -453,8 +456,22 @@ pub fn reproduce(
     });
 
     let mut overlays = Vec::new();
-    gordillo_rows(&load, reference, progress, &mut rows, &mut figures, &mut overlays)?;
-    wenyu_rows(&load, reference, progress, &mut rows, &mut figures, &mut overlays)?;
+    gordillo_rows(
+        &load,
+        reference,
+        progress,
+        &mut rows,
+        &mut figures,
+        &mut overlays,
+    )?;
+    wenyu_rows(
+        &load,
+        reference,
+        progress,
+        &mut rows,
+        &mut figures,
+        &mut overlays,
+    )?;
 
     // Every reference item with a reproduced value is a row; list any that is not.
     let mut skipped = Vec::new();
@@ -463,10 +480,13 @@ pub fn reproduce(
             for k in obj.keys().filter(|k| !k.starts_with('_')) {
                 let id = format!("{family}.{k}");
                 let nested = get(reference, &id).as_object().is_some_and(|o| {
-                    !o.contains_key("reproduced") && o.values().any(|v| v.get("reproduced").is_some())
+                    !o.contains_key("reproduced")
+                        && o.values().any(|v| v.get("reproduced").is_some())
                 });
                 let has = !get(reference, &id)["reproduced"].is_null();
-                let covered = rows.iter().any(|r| r.id == id || r.id.starts_with(&format!("{id}.")));
+                let covered = rows
+                    .iter()
+                    .any(|r| r.id == id || r.id.starts_with(&format!("{id}.")));
                 if (has || nested) && !covered {
                     skipped.push((id, "no row for this item yet".to_string()));
                 }
@@ -551,7 +571,12 @@ fn sig(run: &SimResponse, name: &str) -> Vec<f64> {
 fn t_1pct(run: &SimResponse, l: f64) -> Option<f64> {
     let n = run.time.len();
     let norm = |k: usize| {
-        let (q1, q1d, q2, q2d) = (run.states[0][k], run.states[1][k], run.states[2][k], run.states[3][k]);
+        let (q1, q1d, q2, q2d) = (
+            run.states[0][k],
+            run.states[1][k],
+            run.states[2][k],
+            run.states[3][k],
+        );
         let p2 = (l * l + q1 * q1) * q2d;
         (q1 * q1 + q2 * q2 + q1d * q1d + p2 * p2).sqrt()
     };
@@ -581,10 +606,16 @@ fn gordillo_rows(
     let c2 = load("gordillo2002_idapbc_case2.toml")?;
     for (id, sc, what) in [
         ("Hd0_case1", &c1, "Hd(0) at (q1, q2, p1, p2) = (8, 0, 1, 1)"),
-        ("Hd0_case2", &c2, "Hd(0) at (q1, q2, p1, p2) = (6, 0, 0.5, 1)"),
+        (
+            "Hd0_case2",
+            &c2,
+            "Hd(0) at (q1, q2, p1, p2) = (6, 0, 0.5, 1)",
+        ),
     ] {
         progress(&format!("gordillo2002.{id}"));
-        let c = ida(sc).ok_or_else(|| Error::Scenario(crate::error::invalid("controller.kind", "expected ida_pbc")))?;
+        let c = ida(sc).ok_or_else(|| {
+            Error::Scenario(crate::error::invalid("controller.kind", "expected ida_pbc"))
+        })?;
         let ours = c.hd(&sc.initial);
         let paper = g[id]["paper"].as_f64().unwrap_or(f64::NAN);
         rows.push(Row {
@@ -600,8 +631,12 @@ fn gordillo_rows(
     }
     progress("gordillo2002.bound_kp_g_over_8(2kp+g)");
     {
-        let c = ida(&c1).ok_or_else(|| Error::Scenario(crate::error::invalid("controller.kind", "expected ida_pbc")))?;
-        let paper = g["bound_kp_g_over_8(2kp+g)"]["paper"].as_f64().unwrap_or(f64::NAN);
+        let c = ida(&c1).ok_or_else(|| {
+            Error::Scenario(crate::error::invalid("controller.kind", "expected ida_pbc"))
+        })?;
+        let paper = g["bound_kp_g_over_8(2kp+g)"]["paper"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
         rows.push(Row {
             id: "gordillo2002.bound_kp_g_over_8(2kp+g)".into(),
             quantity: "Proposition 3.1 (ii) bound kp g / (8 (2 kp + g))".into(),
@@ -615,8 +650,18 @@ fn gordillo_rows(
     }
     // The two Fig. 6 runs.
     for (id, sc, leaves, name) in [
-        ("sim_case1_leaves_bar", c1, true, "gordillo_fig6a_idapbc_case1"),
-        ("sim_case2_stays_on_bar", c2, false, "gordillo_fig6b_idapbc_case2"),
+        (
+            "sim_case1_leaves_bar",
+            c1,
+            true,
+            "gordillo_fig6a_idapbc_case1",
+        ),
+        (
+            "sim_case2_stays_on_bar",
+            c2,
+            false,
+            "gordillo_fig6b_idapbc_case2",
+        ),
     ] {
         progress(&format!("gordillo2002.{id}"));
         let run = simulate(&sc)?;
@@ -664,7 +709,11 @@ fn gordillo_rows(
             all_ok &= law["Hd_non_increasing"] == true && law["Hd0_below_2g"] == true;
             t1.push(tt.unwrap_or(f64::INFINITY));
             ours.insert(format!("L=1, q=(0,pi/2) at rest, kv={kv}"), json!({ "Hd0": law["Hd0"], "Hd_non_increasing": law["Hd_non_increasing"], "max_abs_q1": law["max_abs_q1"], "t_1pct": tt, "final_state": run.final_state }));
-            curves_q1.push((format!("kv = {kv}"), run.time.clone(), run.states[0].clone()));
+            curves_q1.push((
+                format!("kv = {kv}"),
+                run.time.clone(),
+                run.states[0].clone(),
+            ));
             curves_hd.push((format!("kv = {kv}"), run.time.clone(), sig(&run, "Hd")));
         }
         let edge = load("gordillo2002_idapbc_edge.toml")?;
@@ -676,7 +725,9 @@ fn gordillo_rows(
         ours.insert("L=1, q=(L,0) at rest (ball at edge), kv=10".into(), json!({ "Hd0": law["Hd0"], "Hd_non_increasing": law["Hd_non_increasing"], "t_1pct": te, "final_state": s.final_state }));
         figures.push(Figure {
             name: "gordillo_fig5c_idapbc_ball_at_edge".into(),
-            caption: "Fig. 5 (third run): IDA-PBC from rest with the ball at the edge, L = 1, kv = 10".into(),
+            caption:
+                "Fig. 5 (third run): IDA-PBC from rest with the ball at the edge, L = 1, kv = 10"
+                    .into(),
             scenario: edge,
             run,
             summary: s,
@@ -714,7 +765,12 @@ fn gordillo_rows(
     {
         let run = simulate(&ii)?;
         let s = summarize(&ii, &run);
-        let lc = s.limit_cycle.clone().ok_or_else(|| Error::Scenario(crate::error::invalid("gordillo2002_ii_approx.toml", "needs [analysis] limit_cycle")))?;
+        let lc = s.limit_cycle.clone().ok_or_else(|| {
+            Error::Scenario(crate::error::invalid(
+                "gordillo2002_ii_approx.toml",
+                "needs [analysis] limit_cycle",
+            ))
+        })?;
         let amp = 0.5 * lc.peak_to_peak;
         let period = lc.period_s.unwrap_or(f64::NAN);
         let (pa, pp) = (0.1f64.sqrt(), std::f64::consts::TAU);
@@ -742,12 +798,20 @@ fn gordillo_rows(
         let full = ii.with_overrides(&[("plant.equations", toml::Value::String("full".into()))])?;
         let rref = &g["II_full_model_paper_x0"]["reproduced"];
         let (ours, ok, note) = match simulate(&full) {
-            Err(Error::Integration(crate::error::IntegrationError::ControllerDomain { t, message, .. })) => {
+            Err(Error::Integration(crate::error::IntegrationError::ControllerDomain {
+                t,
+                message,
+                ..
+            })) => {
                 let tr = f(rref, "t_fail");
                 (json!({ "failed": true, "t_fail": t, "message": message }), (t - tr).abs() < 1e-3, format!("the run stops with a domain error where |asin argument| reaches 1 - 1e-6; reference (solver failure): t = {tr:.4} s"))
             }
             Err(e) => return Err(e),
-            Ok(r) => (json!({ "failed": false, "final_state": r.final_state }), false, "expected the arcsin argument to reach 1".into()),
+            Ok(r) => (
+                json!({ "failed": false, "final_state": r.final_state }),
+                false,
+                "expected the arcsin argument to reach 1".into(),
+            ),
         };
         rows.push(Row {
             id: "gordillo2002.II_full_model_paper_x0".into(),
@@ -755,7 +819,8 @@ fn gordillo_rows(
             paper: g["II_full_model_paper_x0"]["paper"].clone(),
             ours,
             unit: "s".into(),
-            tolerance: "against the reference (the paper gives no number): stop time within 1e-3 s".into(),
+            tolerance: "against the reference (the paper gives no number): stop time within 1e-3 s"
+                .into(),
             status: status(ok),
             note,
         });
@@ -764,14 +829,29 @@ fn gordillo_rows(
     {
         let c = match ii.controller.as_ref().and_then(|c| c.law()) {
             Some(Law::IiOscillator(c)) => *c,
-            _ => return Err(Error::Scenario(crate::error::invalid("controller.kind", "expected ii_oscillator"))),
+            _ => {
+                return Err(Error::Scenario(crate::error::invalid(
+                    "controller.kind",
+                    "expected ii_oscillator",
+                )))
+            }
         };
-        let x0 = c.on_manifold(0.5, 0.0).ok_or_else(|| Error::Scenario(crate::error::invalid("initial.state", "no manifold point at x1 = 0.5")))?;
+        let x0 = c.on_manifold(0.5, 0.0).ok_or_else(|| {
+            Error::Scenario(crate::error::invalid(
+                "initial.state",
+                "no manifold point at x1 = 0.5",
+            ))
+        })?;
         let init = toml::Value::Array((0..4).map(|i| toml::Value::Float(x0[i])).collect());
-        let full = ii.with_overrides(&[("plant.equations", toml::Value::String("full".into())), ("initial.state", init)])?;
+        let full = ii.with_overrides(&[
+            ("plant.equations", toml::Value::String("full".into())),
+            ("initial.state", init),
+        ])?;
         let run = simulate(&full)?;
         let lc = summarize(&full, &run).limit_cycle;
-        let (amp, period) = lc.as_ref().map_or((f64::NAN, f64::NAN), |l| (0.5 * l.peak_to_peak, l.period_s.unwrap_or(f64::NAN)));
+        let (amp, period) = lc.as_ref().map_or((f64::NAN, f64::NAN), |l| {
+            (0.5 * l.peak_to_peak, l.period_s.unwrap_or(f64::NAN))
+        });
         let rref = &g["II_full_model_from_manifold"]["reproduced"]["x1"];
         let (ra, rp) = (f(rref, "amplitude"), f(rref, "period"));
         rows.push(Row {
@@ -806,7 +886,11 @@ fn wenyu_rows(
         let rref = &w["simplified_model_linear_stability"]["reproduced"];
         let mut ours = serde_json::Map::new();
         let mut worst: f64 = 0.0;
-        for (reading, d, gain) in [("literal", 0.6 / 16.0, 1.0), ("I1", 0.6 / 16.0, 16.0), ("I2", 0.6, 1.0)] {
+        for (reading, d, gain) in [
+            ("literal", 0.6 / 16.0, 1.0),
+            ("I1", 0.6 / 16.0, 16.0),
+            ("I2", 0.6, 1.0),
+        ] {
             for sign in [1i64, -1] {
                 for c2 in [0.45823, 0.58823] {
                     let sc = simplified.with_overrides(&[
@@ -816,12 +900,22 @@ fn wenyu_rows(
                         ("controller.kdm", T::Float(0.1 * gain)),
                         ("controller.outer_sign", T::Integer(sign)),
                     ])?;
-                    let poles = &sc.controller_info.as_ref().map(|c| c.closed_loop_poles_s.clone()).unwrap_or_default();
+                    let poles = &sc
+                        .controller_info
+                        .as_ref()
+                        .map(|c| c.closed_loop_poles_s.clone())
+                        .unwrap_or_default();
                     let max_re = poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
-                    let key = format!("{reading}_outer{}_c2={c2:.5}", if sign > 0 { "+" } else { "-" });
+                    let key = format!(
+                        "{reading}_outer{}_c2={c2:.5}",
+                        if sign > 0 { "+" } else { "-" }
+                    );
                     let r = f(&rref[&key], "max_real_part");
                     worst = worst.max((max_re - r).abs());
-                    ours.insert(key, json!({ "stable": max_re < 0.0, "max_real_part": max_re }));
+                    ours.insert(
+                        key,
+                        json!({ "stable": max_re < 0.0, "max_real_part": max_re }),
+                    );
                 }
             }
         }
@@ -857,7 +951,11 @@ fn wenyu_rows(
             status: status(ok),
             note: format!("only with the ball loop reversed (outer_sign = -1, P1) and the motor equation read in alpha (I2, P2); r(0) = 0.1, r* = 0.3 (not given); reference: overshoot {:.3}, settling {:.2} s", f(rref, "overshoot"), f(rref, "settling_time_2pct")),
         });
-        curves.push(("simplified (20), plain PD".to_string(), run.time.clone(), run.states[0].clone()));
+        curves.push((
+            "simplified (20), plain PD".to_string(),
+            run.time.clone(),
+            run.states[0].clone(),
+        ));
     }
     progress("wenyu.claim_B_full_normal_PD_fails");
     {
@@ -876,7 +974,11 @@ fn wenyu_rows(
             status: status(e.abs() > 0.05),
             note: format!("the loop stays stable but the beam's weight M g L/2 = 0.353 N m is not compensated: k2 2.2 (r - r*) = m g r + M g L/2 gives +7.85 cm; with r* = 0.55 the equilibrium lies beyond the beam end (0.6 m); reference {:.6} m", f(rref, "steady_error")),
         });
-        curves.push(("complete (11), plain PD".to_string(), run.time.clone(), run.states[0].clone()));
+        curves.push((
+            "complete (11), plain PD".to_string(),
+            run.time.clone(),
+            run.states[0].clone(),
+        ));
     }
     progress("wenyu.claim_C_full_compensated_PD_works");
     {
@@ -886,7 +988,8 @@ fn wenyu_rows(
             ("controller.pi_cos", T::Float(0.1)),
         ])?;
         let (run, law) = pd(&fixed)?;
-        let grav = base.with_overrides(&[("controller.compensation", T::String("gravity".into()))])?;
+        let grav =
+            base.with_overrides(&[("controller.compensation", T::String("gravity".into()))])?;
         let (run_g, law_g) = pd(&grav)?;
         let full = base.with_overrides(&[("controller.compensation", T::String("full".into()))])?;
         let (_, law_f) = pd(&full)?;
@@ -902,8 +1005,16 @@ fn wenyu_rows(
             status: status(e.abs() < 2e-3 && law["leaves_beam"] == false),
             note: format!("k2 = 1/0.3 (with k2 = 1 the printed pi under-compensates by ~3x); the exact gravity compensation (19) leaves {:.1e} m; eq. 15 as printed adds + a2 rd, which cancels the PD's ball damping - a2 rd of form (10), and that loop does not settle; reference for the printed pi: {:.6} m", f(&law_g, "steady_error"), f(rref, "steady_error")),
         });
-        curves.push(("complete (11), pi = 0.2 r + 0.1 cos(alpha)".to_string(), run.time.clone(), run.states[0].clone()));
-        curves.push(("complete (11), gravity compensation (19)".to_string(), run_g.time.clone(), run_g.states[0].clone()));
+        curves.push((
+            "complete (11), pi = 0.2 r + 0.1 cos(alpha)".to_string(),
+            run.time.clone(),
+            run.states[0].clone(),
+        ));
+        curves.push((
+            "complete (11), gravity compensation (19)".to_string(),
+            run_g.time.clone(),
+            run_g.states[0].clone(),
+        ));
         let s = summarize(&fixed, &run);
         figures.push(Figure {
             name: "wenyu_pd_compensated".into(),

@@ -279,7 +279,8 @@ impl Rig {
                 a[(3, 3)] -= self.effects.viscous_beam / (p.l * p.l);
             }
             PlantModel::Yu2009(p) => {
-                a[(1, 1)] -= self.effects.viscous_ball / (p.m * p.k4_rolling(self.effects.rolling_inertia));
+                a[(1, 1)] -=
+                    self.effects.viscous_ball / (p.m * p.k4_rolling(self.effects.rolling_inertia));
                 a[(3, 3)] -= self.effects.viscous_beam / p.k1;
             }
         }
@@ -970,8 +971,8 @@ impl<D: Drive> OdeSystem for ModeSystem<'_, D> {
     #[inline]
     fn guards(&self, t: f64, x: &State, out: &mut Guards) {
         let k = self.rig.kinematics(x, self.drive.u(t, x));
-        for i in 0..self.ng_rig {
-            out[i] = self.rig.guard_value_k(self.kinds[i], &self.modes, x, &k);
+        for (o, kind) in out.iter_mut().zip(&self.kinds[..self.ng_rig]) {
+            *o = self.rig.guard_value_k(*kind, &self.modes, x, &k);
         }
         if self.ng > self.ng_rig {
             out[self.ng_rig] = self.drive.domain(x);

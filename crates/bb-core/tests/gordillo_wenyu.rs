@@ -14,8 +14,12 @@ use std::path::Path;
 use toml::Value;
 
 fn load(name: &str) -> Scenario {
-    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name))
-        .unwrap()
+    Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios")
+            .join(name),
+    )
+    .unwrap()
 }
 
 fn law_field(sc: &Scenario) -> serde_json::Value {
@@ -29,7 +33,12 @@ fn set(sc: &Scenario, kv: &[(&str, Value)]) -> Scenario {
 
 #[test]
 fn ida_pbc_hd0_and_bound_from_the_paper() {
-    let c = IdaPbc { kp: 1.0, kv: 50.0, l: 10.0, g: 9.8 };
+    let c = IdaPbc {
+        kp: 1.0,
+        kv: 50.0,
+        l: 10.0,
+        g: 9.8,
+    };
     for (file, paper) in [
         ("gordillo2002_idapbc_case1.toml", 0.1837),
         ("gordillo2002_idapbc_case2.toml", 0.0928),
@@ -47,7 +56,12 @@ fn ida_pbc_energy_identity_hd_dot_equals_minus_kv_dhd_dp2_squared() {
     // Along the closed loop (2.1) + (2.9) + (2.10), dHd/dt = -kv (dHd/dp2)^2 exactly: a check
     // of the implemented law against its own Lyapunov function at scattered states.
     let sc = load("gordillo2002_idapbc_case1.toml");
-    let c = IdaPbc { kp: 1.0, kv: 50.0, l: 10.0, g: 9.8 };
+    let c = IdaPbc {
+        kp: 1.0,
+        kv: 50.0,
+        l: 10.0,
+        g: 9.8,
+    };
     let rig = sc.rig;
     let modes = rig.initial_modes(&State::zeros(), 0.0);
     let mut worst: f64 = 0.0;
@@ -101,10 +115,24 @@ fn ida_pbc_case1_leaves_the_bar_case2_stays_and_hd_never_rises() {
         // Hd non-increasing at every logged sample, Vd <= Hd (Fig. 5-6).
         let tol = 1e-12;
         for k in 1..hd.len() {
-            assert!(hd[k] <= hd[k - 1] + tol, "{file}: Hd rises at t = {}: {} -> {}", run.time[k], hd[k - 1], hd[k]);
-            assert!(vd[k] <= hd[k] + tol, "{file}: Vd > Hd at t = {}", run.time[k]);
+            assert!(
+                hd[k] <= hd[k - 1] + tol,
+                "{file}: Hd rises at t = {}: {} -> {}",
+                run.time[k],
+                hd[k - 1],
+                hd[k]
+            );
+            assert!(
+                vd[k] <= hd[k] + tol,
+                "{file}: Vd > Hd at t = {}",
+                run.time[k]
+            );
         }
-        println!("{file}: max |q1| = {qmax:.4}, Hd {:.5} -> {:.3e}", hd[0], hd[hd.len() - 1]);
+        println!(
+            "{file}: max |q1| = {qmax:.4}, Hd {:.5} -> {:.3e}",
+            hd[0],
+            hd[hd.len() - 1]
+        );
         assert_eq!(qmax >= 10.0, leaves, "{file}: max |q1| = {qmax}");
         // Reference (SciPy DOP853): 10.2107 and 6.8249; both converge.
         let want = if leaves { 10.210684 } else { 6.824931 };
@@ -125,8 +153,14 @@ fn ida_pbc_case1_leaves_the_bar_case2_stays_and_hd_never_rises() {
 fn ida_pbc_sampled_law_is_close_to_the_continuous_one() {
     let sc = load("gordillo2002_idapbc_case2.toml");
     let cont = law_field(&sc);
-    let sampled = law_field(&set(&sc, &[("controller.sample_time", Value::Float(0.001))]));
-    let (a, b) = (cont["max_abs_q1"].as_f64().unwrap(), sampled["max_abs_q1"].as_f64().unwrap());
+    let sampled = law_field(&set(
+        &sc,
+        &[("controller.sample_time", Value::Float(0.001))],
+    ));
+    let (a, b) = (
+        cont["max_abs_q1"].as_f64().unwrap(),
+        sampled["max_abs_q1"].as_f64().unwrap(),
+    );
     println!("max |q1|: continuous {a:.6}, sampled at 1 ms {b:.6}");
     assert!((a - b).abs() < 1e-2 && a != b);
 }
@@ -143,7 +177,7 @@ fn ii_oscillator_on_the_approximate_model_has_the_target_orbit() {
     assert!((amp - 0.1f64.sqrt()).abs() < 0.005 * 0.1f64.sqrt());
     assert!((period - std::f64::consts::TAU).abs() < 0.005 * std::f64::consts::TAU);
     // Much tighter than the 0.5 %: the reference gets 0.3162278 and 6.2831853.
-    assert!((amp - 0.316_227_8).abs() < 1e-5 && (period - 6.283_185_3).abs() < 1e-5);
+    assert!((amp - 0.316_227_8).abs() < 1e-5 && (period - std::f64::consts::TAU).abs() < 1e-5);
     // Off-manifold coordinates go to zero.
     let law = s.law.unwrap();
     for z in law["z_final"].as_array().unwrap() {
@@ -157,7 +191,15 @@ fn ii_oscillator_on_the_approximate_model_has_the_target_orbit() {
 fn ii_manifold_coordinates_obey_their_designed_dynamics() {
     // On (4.27) with the law, z1' = z2 and z2' = -k1 z1 - k2 z2 (eqs. 4.30-4.31).
     let sc = load("gordillo2002_ii_approx.toml");
-    let c = IiOscillator { mu: 0.1, ka: 1.0, k1: 1.0, k2: 1.0, omega_c: 1.0, l: 1.0, g: 1.0 };
+    let c = IiOscillator {
+        mu: 0.1,
+        ka: 1.0,
+        k1: 1.0,
+        k2: 1.0,
+        omega_c: 1.0,
+        l: 1.0,
+        g: 1.0,
+    };
     let modes = sc.rig.initial_modes(&State::zeros(), 0.0);
     let mut worst: f64 = 0.0;
     for i in 0..20 {
@@ -185,26 +227,48 @@ fn ii_manifold_coordinates_obey_their_designed_dynamics() {
 
 #[test]
 fn ii_oscillator_on_the_full_model_stops_where_the_arcsin_leaves_its_domain() {
-    let sc = set(&load("gordillo2002_ii_approx.toml"), &[("plant.equations", Value::String("full".into()))]);
+    let sc = set(
+        &load("gordillo2002_ii_approx.toml"),
+        &[("plant.equations", Value::String("full".into()))],
+    );
     match simulate(&sc) {
-        Err(Error::Integration(IntegrationError::ControllerDomain { t, controller, message })) => {
+        Err(Error::Integration(IntegrationError::ControllerDomain {
+            t,
+            controller,
+            message,
+        })) => {
             println!("{controller} at t = {t}: {message}");
             assert_eq!(controller, "ii_oscillator");
             // Reference: the argument reaches 1 at t = 0.1626 s.
             assert!((t - 0.1626).abs() < 1e-3, "{t}");
             assert!(message.contains("arcsin"));
         }
-        other => panic!("expected a domain error, got {:?}", other.map(|r| r.final_state)),
+        other => panic!(
+            "expected a domain error, got {:?}",
+            other.map(|r| r.final_state)
+        ),
     }
     // From a state on the manifold the full model keeps oscillating, on a smaller orbit
     // (reference: amplitude 0.28230, period 6.3472).
-    let c = IiOscillator { mu: 0.1, ka: 1.0, k1: 1.0, k2: 1.0, omega_c: 1.0, l: 1.0, g: 1.0 };
+    let c = IiOscillator {
+        mu: 0.1,
+        ka: 1.0,
+        k1: 1.0,
+        k2: 1.0,
+        omega_c: 1.0,
+        l: 1.0,
+        g: 1.0,
+    };
     let x0 = c.on_manifold(0.5, 0.0).unwrap();
     let init: Vec<Value> = (0..4).map(|i| Value::Float(x0[i])).collect();
     let sc = set(&sc, &[("initial.state", Value::Array(init))]);
     let run = simulate(&sc).unwrap();
     let lc = summarize(&sc, &run).limit_cycle.unwrap();
-    println!("full model from the manifold: amplitude {:.5}, period {:.4}", 0.5 * lc.peak_to_peak, lc.period_s.unwrap());
+    println!(
+        "full model from the manifold: amplitude {:.5}, period {:.4}",
+        0.5 * lc.peak_to_peak,
+        lc.period_s.unwrap()
+    );
     assert!((0.5 * lc.peak_to_peak - 0.28230).abs() < 1e-4);
     assert!((lc.period_s.unwrap() - 6.3472).abs() < 1e-3);
 }
@@ -225,19 +289,34 @@ fn wen_yu_plain_pd_leaves_an_offset_and_compensation_removes_it() {
     // Equilibrium of (11) with alpha = 0: k2 [2.2 (r - r*) + pi(r)] = m g r + M g L / 2.
     let (k2, g0, g1) = (1.0 / 0.3, 0.5 * 0.6 * 0.12 * 9.8, 0.06 * 9.8);
     let lin = |p0: f64, p1: f64| (k2 * 2.2 * 0.3 - k2 * p0 + g0) / (k2 * 2.2 + k2 * p1 - g1) - 0.3;
-    assert!((plain - 0.0785).abs() < 5e-4 && (plain - lin(0.0, 0.0)).abs() < 1e-6, "{plain}");
-    assert!((fixed + 0.0006).abs() < 1e-4 && (fixed - lin(0.1, 0.2)).abs() < 1e-6, "{fixed}");
+    assert!(
+        (plain - 0.0785).abs() < 5e-4 && (plain - lin(0.0, 0.0)).abs() < 1e-6,
+        "{plain}"
+    );
+    assert!(
+        (fixed + 0.0006).abs() < 1e-4 && (fixed - lin(0.1, 0.2)).abs() < 1e-6,
+        "{fixed}"
+    );
     assert!(gravity.abs() < 1e-6);
     // Eq. 15 as printed adds + a2 rd to U, which cancels the ball loop's damping term - a2 rd
     // of the unified form (10): the loop no longer settles.
-    let full_run = law_field(&set(&base, &[("controller.compensation", Value::String("full".into()))]));
+    let full_run = law_field(&set(
+        &base,
+        &[("controller.compensation", Value::String("full".into()))],
+    ));
     println!("eq. 15: {full_run}");
-    assert!(full.abs() > 0.01 && full_run["leaves_beam"] == true, "{full}");
+    assert!(
+        full.abs() > 0.01 && full_run["leaves_beam"] == true,
+        "{full}"
+    );
 }
 
 #[test]
 fn wen_yu_simplified_model_and_the_printed_sign() {
-    let base = set(&load("yu2009_pd_parallel.toml"), &[("plant.equations", Value::String("simplified".into()))]);
+    let base = set(
+        &load("yu2009_pd_parallel.toml"),
+        &[("plant.equations", Value::String("simplified".into()))],
+    );
     let law = law_field(&base);
     println!("simplified (20): {law}");
     assert!(law["steady_error"].as_f64().unwrap().abs() < 1e-6);
@@ -249,11 +328,21 @@ fn wen_yu_simplified_model_and_the_printed_sign() {
     assert!((poles[0].re + 0.3754).abs() < 1e-3, "{poles:?}");
     // The printed outer sign is positive feedback in the paper's coordinates.
     let printed = set(&base, &[("controller.outer_sign", Value::Integer(1))]);
-    let p = &printed.controller_info.as_ref().unwrap().closed_loop_poles_s;
+    let p = &printed
+        .controller_info
+        .as_ref()
+        .unwrap()
+        .closed_loop_poles_s;
     assert!(p[0].re > 0.0, "{p:?}");
     // And the literal scaling (alpha = theta / 16 with the PD on alpha) is unstable for either sign.
     for sign in [1, -1] {
-        let lit = set(&base, &[("plant.d", Value::Float(0.6 / 16.0)), ("controller.outer_sign", Value::Integer(sign))]);
+        let lit = set(
+            &base,
+            &[
+                ("plant.d", Value::Float(0.6 / 16.0)),
+                ("controller.outer_sign", Value::Integer(sign)),
+            ],
+        );
         let p = &lit.controller_info.as_ref().unwrap().closed_loop_poles_s;
         println!("literal reading, outer sign {sign}: slowest pole {}", p[0]);
         assert!(p[0].re > 0.0, "{p:?}");
@@ -264,23 +353,42 @@ fn wen_yu_simplified_model_and_the_printed_sign() {
 fn hauser_approximate_linearisation_places_the_design_poles_and_tracks() {
     let sc = load("hauser1992_approx_tracking.toml");
     let info = sc.controller_info.as_ref().unwrap();
-    for (p, want) in info.closed_loop_poles_s.iter().zip([-1.0, -2.0, -3.0, -4.0]) {
+    for (p, want) in info
+        .closed_loop_poles_s
+        .iter()
+        .zip([-1.0, -2.0, -3.0, -4.0])
+    {
         assert!((p.re - want).abs() < 1e-6 && p.im.abs() < 1e-6, "{p}");
     }
     let law = law_field(&sc);
     let e = law["max_abs_error_second_half"].as_f64().unwrap();
     // A faster, larger sine excites the neglected centrifugal term: the error grows.
-    let fast = law_field(&set(&sc, &[("reference.amplitude", Value::Float(2.0)), ("reference.frequency_rad_s", Value::Float(1.5))]));
+    let fast = law_field(&set(
+        &sc,
+        &[
+            ("reference.amplitude", Value::Float(2.0)),
+            ("reference.frequency_rad_s", Value::Float(1.5)),
+        ],
+    ));
     let ef = fast["max_abs_error_second_half"].as_f64().unwrap();
     println!("tracking error: 0.3 sin(0.5 t) {e:.2e} m, 2 sin(1.5 t) {ef:.2e} m");
     assert!(e < 1e-4 && ef > 100.0 * e, "{e} {ef}");
     // Driving the bar to vertical is outside the law's domain.
-    let far = set(&sc, &[("reference.amplitude", Value::Float(40.0)), ("reference.frequency_rad_s", Value::Float(2.0))]);
+    let far = set(
+        &sc,
+        &[
+            ("reference.amplitude", Value::Float(40.0)),
+            ("reference.frequency_rad_s", Value::Float(2.0)),
+        ],
+    );
     match simulate(&far) {
         Err(Error::Integration(IntegrationError::ControllerDomain { controller, .. })) => {
             assert_eq!(controller, "hauser_approx")
         }
-        other => panic!("expected a domain error, got {:?}", other.map(|r| r.final_state)),
+        other => panic!(
+            "expected a domain error, got {:?}",
+            other.map(|r| r.final_state)
+        ),
     }
 }
 
@@ -345,12 +453,19 @@ t_end = 20.0
     let run = simulate(&sc).unwrap();
     // Error feedback leaves the linear offset K1 x_ref / (K1 - m g / b).
     let want = k[0] * 0.1 / (k[0] - 0.27 * 9.8 / 0.49);
-    assert!((run.final_state[0] - want).abs() < 1e-6, "{} {want}", run.final_state[0]);
+    assert!(
+        (run.final_state[0] - want).abs() < 1e-6,
+        "{} {want}",
+        run.final_state[0]
+    );
 }
 
 #[test]
 fn law_errors_name_the_field() {
-    let he = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/he2007_kd1_backlash.toml")).unwrap();
+    let he = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/he2007_kd1_backlash.toml"),
+    )
+    .unwrap();
     let cases: Vec<(String, &str)> = vec![
         (he.replace("kind = \"state_feedback\"\nsample_time = 0.05\nK = [25.0418, 26.9373, 56.1205, 6.1019]", "kind = \"ida_pbc\"\nkp = 1.0\nkv = 1.0"), "controller.kind"),
         (std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/gordillo2002_idapbc_case1.toml")).unwrap().replace("log_dt = 0.02", ""), "sim.log_dt"),
@@ -361,8 +476,13 @@ fn law_errors_name_the_field() {
         (he.replace("[reference]", "[initial]\nmomenta = [0.0, 0.0, 0.0, 0.0]\n[reference]"), "initial.momenta"),
     ];
     for (text, field) in cases {
-        let e = Scenario::from_toml_str(&text, "case", None).unwrap_err().to_string();
+        let e = Scenario::from_toml_str(&text, "case", None)
+            .unwrap_err()
+            .to_string();
         println!("{e}");
-        assert!(e.starts_with(field), "expected an error on {field}, got: {e}");
+        assert!(
+            e.starts_with(field),
+            "expected an error on {field}, got: {e}"
+        );
     }
 }

@@ -171,6 +171,9 @@ struct PySimResult {
     summary: Py<PyAny>,
     #[pyo3(get)]
     state_names: Vec<String>,
+    /// The controller law's own signals at the log times (`Hd`, `Vd` of IDA-PBC, ...).
+    #[pyo3(get)]
+    law_signals: Py<PyAny>,
 }
 
 /// Simulate a scenario.
@@ -195,7 +198,12 @@ fn simulate(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyResult<PySimR
         d.set_item("to", e.to)?;
         events.append(d)?;
     }
+    let law_signals = PyDict::new(py);
+    for (n, v) in r.signal_names.iter().zip(&r.signals) {
+        law_signals.set_item(*n, v.clone().into_pyarray(py))?;
+    }
     Ok(PySimResult {
+        law_signals: law_signals.into_any().unbind(),
         time: r.time.into_pyarray(py).into_any().unbind(),
         states: states.into_any().unbind(),
         inputs: r.inputs.into_pyarray(py).into_any().unbind(),

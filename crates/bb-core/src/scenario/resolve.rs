@@ -9,7 +9,7 @@ use crate::controller::{
 use crate::error::{check_finite, check_nonnegative, check_positive, invalid, Error, Result};
 use crate::integrate::{Dopri5, IntegratorModel, Rk4, State, NX_MAX};
 use crate::plant::{
-    BeamAngle, Equations, Hauser, HauserEquations, He2007, PlantModel, YuEquations, Yu2009,
+    BeamAngle, Equations, Hauser, HauserEquations, He2007, PlantModel, Yu2009, YuEquations,
 };
 use crate::rig::{Band, Effects, Rig};
 use crate::signal::Signal;
@@ -201,22 +201,25 @@ pub(crate) fn resolve_plant(p: &PlantSpec) -> Result<PlantModel> {
             let l = check_positive("plant.L", s.l)?;
             let d = check_positive("plant.d", s.d)?;
             let k2 = opt_pos("plant.k2", s.k2, 1.0)?;
-            let from_motor = |key: &str, k: Option<f64>, eq_key: &str, eq: Option<f64>| -> Result<f64> {
-                match (k, eq) {
-                    (Some(_), Some(_)) => Err(invalid(
-                        format!("plant.{eq_key}"),
-                        format!("give either {key} or {eq_key}, not both"),
-                    )
-                    .into()),
-                    (Some(k), None) => Ok(check_positive(&format!("plant.{key}"), k)?),
-                    (None, Some(e)) => Ok(k2 * check_positive(&format!("plant.{eq_key}"), e)? * l / d),
-                    (None, None) => Err(invalid(
-                        format!("plant.{key}"),
-                        format!("missing: give {key} (eq. 11) or {eq_key} (eq. 20)"),
-                    )
-                    .into()),
-                }
-            };
+            let from_motor =
+                |key: &str, k: Option<f64>, eq_key: &str, eq: Option<f64>| -> Result<f64> {
+                    match (k, eq) {
+                        (Some(_), Some(_)) => Err(invalid(
+                            format!("plant.{eq_key}"),
+                            format!("give either {key} or {eq_key}, not both"),
+                        )
+                        .into()),
+                        (Some(k), None) => Ok(check_positive(&format!("plant.{key}"), k)?),
+                        (None, Some(e)) => {
+                            Ok(k2 * check_positive(&format!("plant.{eq_key}"), e)? * l / d)
+                        }
+                        (None, None) => Err(invalid(
+                            format!("plant.{key}"),
+                            format!("missing: give {key} (eq. 11) or {eq_key} (eq. 20)"),
+                        )
+                        .into()),
+                    }
+                };
             let k1 = from_motor("k1", s.k1, "J_eq", s.j_eq)?;
             let k3 = match (s.k3, s.b_eq) {
                 (Some(k), None) => check_nonnegative("plant.k3", k)?,
@@ -519,35 +522,37 @@ impl Scenario {
         let nx_plant = plant.nx();
 
         // Controller or open-loop input.
-        let (controller, controller_info, input, sample_time) =
-            match (&file.controller, &file.input) {
-                (Some(_), Some(_)) => {
-                    return Err(invalid(
-                        "input",
-                        "a scenario has either [controller] or [input], not both",
-                    )
-                    .into())
-                }
-                (None, None) => {
-                    return Err(invalid(
-                        "controller",
-                        "missing: give [controller] or an open-loop [input]",
-                    )
-                    .into())
-                }
-                (Some(c), None) => {
-                    let (ctrl, info) = resolve_controller(c, &rig)?;
-                    let ts = match info.sample_time {
-                        Some(ts) => ts,
-                        None => {
-                            if rig.effects.input_delay > 0.0 {
-                                return Err(invalid(
+        let (controller, controller_info, input, sample_time) = match (
+            &file.controller,
+            &file.input,
+        ) {
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    "input",
+                    "a scenario has either [controller] or [input], not both",
+                )
+                .into())
+            }
+            (None, None) => {
+                return Err(invalid(
+                    "controller",
+                    "missing: give [controller] or an open-loop [input]",
+                )
+                .into())
+            }
+            (Some(c), None) => {
+                let (ctrl, info) = resolve_controller(c, &rig)?;
+                let ts = match info.sample_time {
+                    Some(ts) => ts,
+                    None => {
+                        if rig.effects.input_delay > 0.0 {
+                            return Err(invalid(
                                     "controller.sample_time",
                                     format!("missing: an input_delay ({} s) acts on a held input; give the {} law a sample_time", rig.effects.input_delay, info.kind),
                                 )
                                 .into());
-                            }
-                            match file.sim.log_dt {
+                        }
+                        match file.sim.log_dt {
                                 Some(dt) => check_positive("sim.log_dt", dt)?,
                                 None => {
                                     return Err(invalid(
@@ -557,25 +562,25 @@ impl Scenario {
                                     .into())
                                 }
                             }
-                        }
-                    };
-                    (Some(ctrl), Some(info), None, ts)
-                }
-                (None, Some(spec)) => {
-                    let (sig, ts) = signal_from_spec(spec, "input", base_dir)?;
-                    let ts = match ts {
-                        Some(ts) => check_positive("input.sample_time", ts)?,
-                        None => {
-                            return Err(invalid(
-                                "input.sample_time",
-                                "missing: the open-loop input is held over sample_time",
-                            )
-                            .into())
-                        }
-                    };
-                    (None, None, Some(sig), ts)
-                }
-            };
+                    }
+                };
+                (Some(ctrl), Some(info), None, ts)
+            }
+            (None, Some(spec)) => {
+                let (sig, ts) = signal_from_spec(spec, "input", base_dir)?;
+                let ts = match ts {
+                    Some(ts) => check_positive("input.sample_time", ts)?,
+                    None => {
+                        return Err(invalid(
+                            "input.sample_time",
+                            "missing: the open-loop input is held over sample_time",
+                        )
+                        .into())
+                    }
+                };
+                (None, None, Some(sig), ts)
+            }
+        };
 
         let reference = match &file.reference {
             None => Signal::Constant(0.0),
@@ -593,8 +598,10 @@ impl Scenario {
         };
 
         if let Some(law) = controller.as_ref().and_then(|c| c.law()) {
-            if matches!(law, crate::laws::Law::IdaPbc(_) | crate::laws::Law::IiOscillator(_))
-                && reference != Signal::Constant(0.0)
+            if matches!(
+                law,
+                crate::laws::Law::IdaPbc(_) | crate::laws::Law::IiOscillator(_)
+            ) && reference != Signal::Constant(0.0)
             {
                 return Err(invalid(
                     "reference",
@@ -626,7 +633,10 @@ impl Scenario {
                 let PlantModel::Hauser(h) = plant else {
                     return Err(invalid(
                         "initial.momenta",
-                        format!("only for plant model \"hauser\" (Gordillo's momenta), not \"{}\"", plant.family()),
+                        format!(
+                            "only for plant model \"hauser\" (Gordillo's momenta), not \"{}\"",
+                            plant.family()
+                        ),
                     )
                     .into());
                 };
@@ -839,7 +849,10 @@ fn parse_feedforward(ff: Option<&str>, rig: &Rig) -> Result<(Feedforward, f64)> 
         (Feedforward::Gravity, None) => {
             return Err(invalid(
                 "controller.feedforward",
-                format!("\"gravity\" has no linear feedforward for plant model \"{}\"", rig.plant.family()),
+                format!(
+                    "\"gravity\" has no linear feedforward for plant model \"{}\"",
+                    rig.plant.family()
+                ),
             )
             .into())
         }
@@ -869,7 +882,11 @@ fn matrix(path: &str, m: &MatrixSpec, n: usize) -> Result<nalgebra::DMatrix<f64>
     match m {
         MatrixSpec::Diagonal(d) => {
             if d.len() != n {
-                return Err(invalid(path, format!("has {} diagonal entries, expected {n}", d.len())).into());
+                return Err(invalid(
+                    path,
+                    format!("has {} diagonal entries, expected {n}", d.len()),
+                )
+                .into());
             }
             for (i, v) in d.iter().enumerate() {
                 out[(i, i)] = check_nonnegative(&format!("{path}.{i}"), *v)?;
@@ -887,7 +904,12 @@ fn matrix(path: &str, m: &MatrixSpec, n: usize) -> Result<nalgebra::DMatrix<f64>
             if (&out - out.transpose()).norm() > 1e-12 * out.norm().max(1.0) {
                 return Err(invalid(path, "must be symmetric").into());
             }
-            if out.clone().symmetric_eigenvalues().iter().any(|&e| e < -1e-12 * out.norm().max(1.0)) {
+            if out
+                .clone()
+                .symmetric_eigenvalues()
+                .iter()
+                .any(|&e| e < -1e-12 * out.norm().max(1.0))
+            {
                 return Err(invalid(path, "must be positive semi-definite").into());
             }
         }
@@ -895,22 +917,32 @@ fn matrix(path: &str, m: &MatrixSpec, n: usize) -> Result<nalgebra::DMatrix<f64>
     Ok(out)
 }
 
-fn require_plant<'a, T>(kind: &str, plant: Option<T>, want: &str, rig: &'a Rig) -> Result<T> {
+fn require_plant<T>(kind: &str, plant: Option<T>, want: &str, rig: &Rig) -> Result<T> {
     plant.ok_or_else(|| {
         invalid(
             "controller.kind",
-            format!("\"{kind}\" is designed for plant model \"{want}\", not \"{}\"", rig.plant.family()),
+            format!(
+                "\"{kind}\" is designed for plant model \"{want}\", not \"{}\"",
+                rig.plant.family()
+            ),
         )
         .into()
     })
 }
 
 fn opt_sample_time(ts: Option<f64>) -> Result<Option<f64>> {
-    ts.map(|t| check_positive("controller.sample_time", t)).transpose().map_err(Into::into)
+    ts.map(|t| check_positive("controller.sample_time", t))
+        .transpose()
+        .map_err(Into::into)
 }
 
 /// Eigenvalues of the Jacobian of the continuous closed loop at `x0` (central differences).
-fn law_poles(rig: &Rig, law: &crate::laws::Law, x0: &State, r: &crate::laws::RefSample) -> Vec<Complex64> {
+fn law_poles(
+    rig: &Rig,
+    law: &crate::laws::Law,
+    x0: &State,
+    r: &crate::laws::RefSample,
+) -> Vec<Complex64> {
     let n = rig.plant.nx();
     let modes = rig.initial_modes(x0, law.u(x0, r));
     let f = |x: &State| rig.rhs(&modes, x, law.u(x, r));
@@ -964,20 +996,34 @@ pub(crate) fn resolve_controller(
             design_poles_s: design,
             sample_time: Some(ts),
         };
-        let sf = StateFeedback::new(gain, ts, ff, vs, ff_per_m, rig.plant.position_velocity_pairs().to_vec());
+        let sf = StateFeedback::new(
+            gain,
+            ts,
+            ff,
+            vs,
+            ff_per_m,
+            rig.plant.position_velocity_pairs().to_vec(),
+        );
         Ok((ControllerModel::StateFeedback(sf), info))
     };
-    let law_model = |law: Law, ts: Option<f64>, design: Option<Vec<Complex64>>, x0: State, r0: f64| {
-        let rs = [r0, 0.0, 0.0, 0.0, 0.0];
-        let info = ControllerInfo {
-            kind: law.kind().into(),
-            k: Vec::new(),
-            closed_loop_poles_s: law_poles(rig, &law, &x0, &rs),
-            design_poles_s: design,
-            sample_time: ts,
+    let law_model =
+        |law: Law, ts: Option<f64>, design: Option<Vec<Complex64>>, x0: State, r0: f64| {
+            let rs = [r0, 0.0, 0.0, 0.0, 0.0];
+            let info = ControllerInfo {
+                kind: law.kind().into(),
+                k: Vec::new(),
+                closed_loop_poles_s: law_poles(rig, &law, &x0, &rs),
+                design_poles_s: design,
+                sample_time: ts,
+            };
+            Ok((
+                ControllerModel::Law(LawController {
+                    law,
+                    sample_time: ts,
+                }),
+                info,
+            ))
         };
-        Ok((ControllerModel::Law(LawController { law, sample_time: ts }), info))
-    };
     match c {
         ControllerSpec::StateFeedback {
             k,
@@ -1027,7 +1073,14 @@ pub(crate) fn resolve_controller(
                     (k, Some(s))
                 }
             };
-            sampled("state_feedback", gain, design_poles, ts, feedforward.as_deref(), velocity_source.as_deref())
+            sampled(
+                "state_feedback",
+                gain,
+                design_poles,
+                ts,
+                feedforward.as_deref(),
+                velocity_source.as_deref(),
+            )
         }
         ControllerSpec::Lqr {
             q,
@@ -1045,9 +1098,20 @@ pub(crate) fn resolve_controller(
                 Error::Analysis(a) => Error::Scenario(invalid("controller.Q", a.to_string())),
                 other => other,
             })?;
-            sampled("lqr", gain, None, ts, feedforward.as_deref(), velocity_source.as_deref())
+            sampled(
+                "lqr",
+                gain,
+                None,
+                ts,
+                feedforward.as_deref(),
+                velocity_source.as_deref(),
+            )
         }
-        ControllerSpec::IdaPbc { kp, kv, sample_time } => {
+        ControllerSpec::IdaPbc {
+            kp,
+            kv,
+            sample_time,
+        } => {
             let h = require_plant("ida_pbc", hauser, "hauser", rig)?;
             let law = Law::IdaPbc(IdaPbc {
                 kp: check_positive("controller.kp", *kp)?,
@@ -1055,7 +1119,13 @@ pub(crate) fn resolve_controller(
                 l: h.l,
                 g: h.g,
             });
-            law_model(law, opt_sample_time(*sample_time)?, None, State::zeros(), 0.0)
+            law_model(
+                law,
+                opt_sample_time(*sample_time)?,
+                None,
+                State::zeros(),
+                0.0,
+            )
         }
         ControllerSpec::IiOscillator {
             mu,
@@ -1075,7 +1145,13 @@ pub(crate) fn resolve_controller(
                 l: h.l,
                 g: h.g,
             });
-            law_model(law, opt_sample_time(*sample_time)?, None, State::zeros(), 0.0)
+            law_model(
+                law,
+                opt_sample_time(*sample_time)?,
+                None,
+                State::zeros(),
+                0.0,
+            )
         }
         ControllerSpec::PdSerial(spec) | ControllerSpec::PdParallel(spec) => {
             let serial = matches!(c, ControllerSpec::PdSerial(_));
@@ -1087,10 +1163,18 @@ pub(crate) fn resolve_controller(
                     pi_cos: check_finite("controller.pi_cos", pc)?,
                 },
                 (Some("fixed"), _, _) => {
-                    return Err(invalid("controller.pi_r", "compensation = \"fixed\" needs pi_r and pi_cos").into())
+                    return Err(invalid(
+                        "controller.pi_r",
+                        "compensation = \"fixed\" needs pi_r and pi_cos",
+                    )
+                    .into())
                 }
                 (_, Some(_), _) | (_, _, Some(_)) => {
-                    return Err(invalid("controller.pi_r", "pi_r and pi_cos are only used with compensation = \"fixed\"").into())
+                    return Err(invalid(
+                        "controller.pi_r",
+                        "pi_r and pi_cos are only used with compensation = \"fixed\"",
+                    )
+                    .into())
                 }
                 (None | Some("none"), ..) => Compensation::None,
                 (Some("gravity"), ..) => Compensation::Gravity,
@@ -1098,7 +1182,9 @@ pub(crate) fn resolve_controller(
                 (Some(o), ..) => {
                     return Err(invalid(
                         "controller.compensation",
-                        format!("must be \"none\", \"gravity\", \"full\" or \"fixed\", got \"{o}\""),
+                        format!(
+                            "must be \"none\", \"gravity\", \"full\" or \"fixed\", got \"{o}\""
+                        ),
                     )
                     .into())
                 }
@@ -1107,7 +1193,11 @@ pub(crate) fn resolve_controller(
                 None => 1.0,
                 Some(v) if v == 1.0 || v == -1.0 => v,
                 Some(v) => {
-                    return Err(invalid("controller.outer_sign", format!("must be 1 or -1, got {v}")).into())
+                    return Err(invalid(
+                        "controller.outer_sign",
+                        format!("must be 1 or -1, got {v}"),
+                    )
+                    .into())
                 }
             };
             let law = Law::Pd(Pd {
@@ -1140,14 +1230,24 @@ pub(crate) fn resolve_controller(
             let h = require_plant("hauser_approx", hauser, "hauser", rig)?;
             let (a, design) = match (gains, poles) {
                 (Some(_), Some(_)) => {
-                    return Err(invalid("controller.poles", "give either gains or poles, not both").into())
+                    return Err(
+                        invalid("controller.poles", "give either gains or poles, not both").into(),
+                    )
                 }
                 (None, None) => {
-                    return Err(invalid("controller.gains", "missing: give gains = [a0, a1, a2, a3] or four poles").into())
+                    return Err(invalid(
+                        "controller.gains",
+                        "missing: give gains = [a0, a1, a2, a3] or four poles",
+                    )
+                    .into())
                 }
                 (Some(g), None) => {
                     if g.len() != 4 {
-                        return Err(invalid("controller.gains", format!("has {} entries, expected 4: [a0, a1, a2, a3]", g.len())).into());
+                        return Err(invalid(
+                            "controller.gains",
+                            format!("has {} entries, expected 4: [a0, a1, a2, a3]", g.len()),
+                        )
+                        .into());
                     }
                     let mut a = [0.0; 4];
                     for (i, v) in g.iter().enumerate() {
@@ -1158,10 +1258,16 @@ pub(crate) fn resolve_controller(
                 (None, Some(p)) => {
                     let s = parse_poles("controller.poles", p, 4)?;
                     if let Some(i) = s.iter().position(|p| p.re >= 0.0) {
-                        return Err(invalid(format!("controller.poles.{i}"), format!("must have a negative real part, got {}", s[i])).into());
+                        return Err(invalid(
+                            format!("controller.poles.{i}"),
+                            format!("must have a negative real part, got {}", s[i]),
+                        )
+                        .into());
                     }
                     let c = crate::controller::poly_from_roots(&s).map_err(|e| match e {
-                        Error::Analysis(a) => Error::Scenario(invalid("controller.poles", a.to_string())),
+                        Error::Analysis(a) => {
+                            Error::Scenario(invalid("controller.poles", a.to_string()))
+                        }
                         other => other,
                     })?;
                     // c = [1, c1, c2, c3, c4]: s^4 + c1 s^3 + c2 s^2 + c3 s + c4.
@@ -1169,7 +1275,13 @@ pub(crate) fn resolve_controller(
                 }
             };
             let law = Law::HauserApprox(HauserApprox { a, l: h.l, g: h.g });
-            law_model(law, opt_sample_time(*sample_time)?, design, State::zeros(), 0.0)
+            law_model(
+                law,
+                opt_sample_time(*sample_time)?,
+                design,
+                State::zeros(),
+                0.0,
+            )
         }
     }
 }
