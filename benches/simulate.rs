@@ -55,15 +55,8 @@ fn bench_sweep(c: &mut Criterion) {
     use bb_core::sweep::{sweep, Draw, Plan, SweepOptions, SweepParam};
     use std::ops::ControlFlow;
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../scenarios/he2007_kd1_deadzone_square.toml");
-    let sc = Scenario::load(&p)
-        .expect("shipped scenario")
-        .with_overrides(&[
-            ("sim.rtol", toml::Value::Float(1e-8)),
-            ("sim.atol", toml::Value::Float(1e-10)),
-            ("sim.log_dt", toml::Value::Float(0.05)),
-        ])
-        .expect("valid overrides");
+        .join("../scenarios/he2007_kd1_deadzone_square_sweep.toml");
+    let sc = Scenario::load(&p).expect("shipped scenario");
     let params = vec![
         SweepParam {
             path: "effect.0.a2".into(),
@@ -105,6 +98,32 @@ fn bench_sweep(c: &mut Criterion) {
             })
         });
     }
+    g.finish();
+    // The figure: a 10,000-sample a2 sweep of the square-wave scenario on 2 cores.
+    let a2 = vec![params[0].clone()];
+    let mut g = c.benchmark_group("sweep_a2_square_80s");
+    g.sample_size(10);
+    g.bench_function("10000_samples_2_threads", |b| {
+        b.iter(|| {
+            let mut n = 0;
+            sweep(
+                &sc,
+                &a2,
+                Plan::Random { samples: 10_000 },
+                SweepOptions {
+                    threads: Some(2),
+                    ..SweepOptions::default()
+                },
+                |r| {
+                    n += r.len();
+                    Ok(())
+                },
+                |_, _| ControlFlow::Continue(()),
+            )
+            .unwrap();
+            black_box(n)
+        })
+    });
     g.finish();
 }
 

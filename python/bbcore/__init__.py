@@ -32,6 +32,7 @@ def sweep(
     threads: int | None = None,
     start: int | None = None,
     stop: int | None = None,
+    keep_trajectories: bool = False,
     as_frame: bool = False,
 ) -> Any:
     """Sweep scenario parameters by dotted path (see ``bbcore._bbcore.sweep``).
@@ -40,14 +41,15 @@ def sweep(
     DataFrame with one column per parameter and metric (``segment_1`` ... for the outcome of
     each half period), which needs pandas.
     """
-    out = _sweep(scenario, params, samples=samples, seed=seed, threads=threads, start=start, stop=stop)
+    out = _sweep(scenario, params, samples=samples, seed=seed, threads=threads, start=start,
+                 stop=stop, keep_trajectories=keep_trajectories)
     if not as_frame:
         return out
     try:
         import pandas as pd
     except ImportError as e:  # pragma: no cover - depends on the environment
         raise ImportError("as_frame=True needs pandas (pip install pandas)") from e
-    cols = {k: v for k, v in out.items() if k != "segment_outcomes"}
+    cols = {k: v for k, v in out.items() if k not in ("segment_outcomes", "trajectories")}
     seg = out["segment_outcomes"]
     for j in range(seg.shape[1]):
         cols[f"segment_{j + 1}"] = seg[:, j]

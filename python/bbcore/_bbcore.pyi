@@ -74,8 +74,12 @@ def sweep(
     threads: int | None = None,
     start: int | None = None,
     stop: int | None = None,
+    keep_trajectories: bool = False,
 ) -> dict[str, Any]:
     """Sweep parameters by dotted path; a dict of numpy arrays, one row per sample.
+
+    With ``keep_trajectories=True`` the dict also has ``"trajectories"``: per sample a dict
+    with ``time`` and ``states`` (n_states x n_t), or None where the sample failed.
 
     ``start``/``stop`` run only those samples of the plan (the same rows as in the whole
     sweep): the unit of work of :func:`bbcore.distributed.sweep`.

@@ -213,3 +213,18 @@ def test_ida_pbc_energy_along_the_run_and_the_domain_error():
         {"plant.equations": "full"})
     with pytest.raises(bbcore.IntegrationError, match="arcsin"):
         bbcore.simulate(ii)
+
+
+def test_sweep_keeps_trajectories_only_when_asked():
+    sc = bbcore.Scenario.load(SCEN / "he2007_kd1_deadzone_square_sweep.toml").with_overrides(
+        {"sim.t_end": 10.0})
+    lean = bbcore.sweep(sc, {"effect.0.a2": (0.006, 0.007)}, samples=3, seed=1)
+    assert "trajectories" not in lean
+    full = bbcore.sweep(sc, {"effect.0.a2": (0.006, 0.007)}, samples=3, seed=1,
+                        keep_trajectories=True)
+    assert len(full["trajectories"]) == 3
+    one = bbcore.simulate(sc.with_overrides({"effect.0.a2": float(full["effect.0.a2"][0])}))
+    tr = full["trajectories"][0]
+    assert tr["states"].shape == one.states.shape
+    assert np.array_equal(tr["states"], one.states) and np.array_equal(tr["time"], one.time)
+    assert np.array_equal(lean["lc_peak_to_peak"], full["lc_peak_to_peak"])

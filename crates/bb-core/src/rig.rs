@@ -408,17 +408,8 @@ impl Rig {
                 let mb = m * (1.0 + e.rolling_inertia * p.inertia_ratio);
                 (mb, m * p.g * theta.sin() - e.viscous_ball * x[1])
             }
-            PlantModel::Hauser(p) => {
-                let cent = match p.equations {
-                    HauserEquations::Full => x[0] * ad * ad,
-                    HauserEquations::Approximate => 0.0,
-                };
-                (1.0, cent - p.g * theta.sin() - e.viscous_ball * x[1])
-            }
-            PlantModel::Yu2009(p) => (
-                p.m * p.k4_rolling(e.rolling_inertia),
-                p.m * (x[0] * ad * ad - p.g * theta.sin()) - e.viscous_ball * x[1],
-            ),
+            PlantModel::Hauser(p) => ball_drive_hauser(&p, x, theta, ad, e.viscous_ball),
+            PlantModel::Yu2009(p) => ball_drive_yu(&p, x, theta, ad, e),
         }
     }
 
@@ -432,21 +423,8 @@ impl Rig {
                 Equations::Linear => (p.j, p.b * u_app + p.m * p.g * x[0] - visc),
             },
             PlantModel::BeamAngle(_) => (1.0, 0.0),
-            PlantModel::Hauser(p) => (
-                p.l * p.l + x[0] * x[0],
-                u_app - 2.0 * x[0] * x[1] * x[3] - p.g * x[0] * x[2].cos() - visc,
-            ),
-            PlantModel::Yu2009(p) => match p.equations {
-                YuEquations::Full => (
-                    p.m * x[0] * x[0] + p.k1,
-                    p.k2 * u_app
-                        - p.k3 * x[3]
-                        - 2.0 * p.m * x[0] * x[1] * x[3]
-                        - p.gravity_torque(x[0], x[2])
-                        - visc,
-                ),
-                YuEquations::Simplified => (p.k1, p.k2 * u_app - p.k3 * x[3] - visc),
-            },
+            PlantModel::Hauser(p) => beam_drive_hauser(&p, x, u_app, visc),
+            PlantModel::Yu2009(p) => beam_drive_yu(&p, x, u_app, visc),
         }
     }
 
@@ -844,6 +822,58 @@ fn beam_drive_nonlinear(p: &crate::plant::He2007, x: &State, u_app: f64, visc: f
     )
 }
 
+#[inline(never)]
+fn ball_drive_hauser(
+    p: &crate::plant::Hauser,
+    x: &State,
+    theta: f64,
+    ad: f64,
+    c: f64,
+) -> (f64, f64) {
+    let cent = match p.equations {
+        HauserEquations::Full => x[0] * ad * ad,
+        HauserEquations::Approximate => 0.0,
+    };
+    (1.0, cent - p.g * theta.sin() - c * x[1])
+}
+
+#[inline(never)]
+fn ball_drive_yu(
+    p: &crate::plant::Yu2009,
+    x: &State,
+    theta: f64,
+    ad: f64,
+    e: &Effects,
+) -> (f64, f64) {
+    (
+        p.m * p.k4_rolling(e.rolling_inertia),
+        p.m * (x[0] * ad * ad - p.g * theta.sin()) - e.viscous_ball * x[1],
+    )
+}
+
+#[inline(never)]
+fn beam_drive_hauser(p: &crate::plant::Hauser, x: &State, u_app: f64, visc: f64) -> (f64, f64) {
+    (
+        p.l * p.l + x[0] * x[0],
+        u_app - 2.0 * x[0] * x[1] * x[3] - p.g * x[0] * x[2].cos() - visc,
+    )
+}
+
+#[inline(never)]
+fn beam_drive_yu(p: &crate::plant::Yu2009, x: &State, u_app: f64, visc: f64) -> (f64, f64) {
+    match p.equations {
+        YuEquations::Full => (
+            p.m * x[0] * x[0] + p.k1,
+            p.k2 * u_app
+                - p.k3 * x[3]
+                - 2.0 * p.m * x[0] * x[1] * x[3]
+                - p.gravity_torque(x[0], x[2])
+                - visc,
+        ),
+        YuEquations::Simplified => (p.k1, p.k2 * u_app - p.k3 * x[3] - visc),
+    }
+}
+
 /// Friction mode consistent with velocity `v` and driving force `drive` (threshold `limit`).
 /// At zero velocity a sliding mode that the force still sustains is kept (the break-away
 /// event lands exactly on the threshold), otherwise the strict stick/slip test decides.
@@ -980,5 +1010,84 @@ impl<D: Drive> OdeSystem for ModeSystem<'_, D> {
     }
     fn direction(&self, i: usize) -> i8 {
         self.dirs[i]
+    }
+    fn guards_exclude_box(&self, lo: &State, hi: &State) -> bool {
+        self.ng == self.ng_rig
+            && self.kinds[..self.ng].iter().all(|&k| {
+                self.rig
+                    .guard_range(k, &self.modes, lo, hi)
+                    .is_some_and(|(a, b)| a > 0.0 || b < 0.0)
+            })
+    }
+}
+
+/// Range of |v| for v in [lo, hi].
+fn abs_range(lo: f64, hi: f64) -> (f64, f64) {
+    if lo <= 0.0 && hi >= 0.0 {
+        (0.0, (-lo).max(hi))
+    } else {
+        (lo.abs().min(hi.abs()), lo.abs().max(hi.abs()))
+    }
+}
+
+impl Rig {
+    /// Range of guard `kind` over the state box `[lo, hi]`, for the guards that are simple
+    /// functions of the beam angle, the rates and the position (interval arithmetic); `None`
+    /// where it is not computed (friction break-away torques, the beam-angle family).
+    fn guard_range(
+        &self,
+        kind: GuardKind,
+        m: &Modes,
+        lo: &State,
+        hi: &State,
+    ) -> Option<(f64, f64)> {
+        if matches!(self.plant, PlantModel::BeamAngle(_)) {
+            return None;
+        }
+        let a1 = self.effects.band.map_or(0.0, |b| b.a1());
+        let (al, ah, dl, dh) = (lo[2], hi[2], lo[3], hi[3]);
+        Some(match kind {
+            GuardKind::BandContactPlus => (al - m.memory - a1, ah - m.memory - a1),
+            GuardKind::BandContactMinus => (al - m.memory + a1, ah - m.memory + a1),
+            GuardKind::BandReleasePlus | GuardKind::BandReleaseMinus | GuardKind::BeamStop => {
+                (dl, dh)
+            }
+            GuardKind::OmegaEntry | GuardKind::OmegaExit => match self.effects.band {
+                Some(Band::BacklashDeadzone {
+                    a2,
+                    dalpha,
+                    dalphadot,
+                    ..
+                }) => {
+                    let (ra, rb) = abs_range(dl, dh);
+                    let (sa, sb) = abs_range(al, ah);
+                    let r = (ra - dalphadot, rb - dalphadot);
+                    let s = (sa - (a2 + dalpha), sb - (a2 + dalpha));
+                    (r.0.max(s.0), r.1.max(s.1))
+                }
+                _ => return None,
+            },
+            GuardKind::DeadzoneKinkUpper | GuardKind::DeadzoneKinkLower => {
+                let a2 = match self.effects.band {
+                    Some(Band::BacklashDeadzone { a2, .. }) => a2,
+                    _ => return None,
+                };
+                if kind == GuardKind::DeadzoneKinkUpper {
+                    (al - a2, ah - a2)
+                } else {
+                    (al + a2, ah + a2)
+                }
+            }
+            GuardKind::BallStop => (lo[1], hi[1]),
+            GuardKind::BeamEnd => {
+                let (a, b) = abs_range(lo[0], hi[0]);
+                (a - self.plant.x_limit(), b - self.plant.x_limit())
+            }
+            GuardKind::BeamBreakPlus
+            | GuardKind::BeamBreakMinus
+            | GuardKind::BallBreakPlus
+            | GuardKind::BallBreakMinus
+            | GuardKind::ControllerDomain => return None,
+        })
     }
 }

@@ -75,6 +75,9 @@ pub struct SweepOptions {
     /// Run only the samples `[start, end)` of the plan (a distributed worker's share); the
     /// rows are the same as in the whole sweep.
     pub range: Option<(usize, usize)>,
+    /// Keep each sample's logged states ([`SweepRow::trajectory`]); off by default, so a
+    /// sweep holds only its metrics.
+    pub keep_trajectories: bool,
 }
 
 impl Default for SweepOptions {
@@ -84,8 +87,18 @@ impl Default for SweepOptions {
             threads: None,
             chunk: 256,
             range: None,
+            keep_trajectories: false,
         }
     }
+}
+
+/// The logged states of one sample, kept when [`SweepOptions::keep_trajectories`] is set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// Log times (s).
+    pub time: Vec<f64>,
+    /// States at the log times, one vector per state.
+    pub states: Vec<Vec<f64>>,
 }
 
 /// Metrics of one sample (the limit-cycle classifier of [`crate::analysis`]).
@@ -107,6 +120,8 @@ pub struct SweepRow {
     pub final_error: f64,
     /// The error, when this sample's scenario failed (invalid value or failed run).
     pub error: Option<String>,
+    /// The run's logged states, when asked for.
+    pub trajectory: Option<Trajectory>,
 }
 
 /// Number of samples of a plan.
@@ -234,6 +249,7 @@ pub fn run_sample(
     params: &[SweepParam],
     index: usize,
     values: Vec<f64>,
+    keep_trajectory: bool,
 ) -> SweepRow {
     let overrides: Vec<(&str, toml::Value)> = params
         .iter()
@@ -249,6 +265,7 @@ pub fn run_sample(
         segment_outcomes: Vec::new(),
         final_error: f64::NAN,
         error: None,
+        trajectory: None,
     };
     let sc = match base.with_overrides(&overrides) {
         Ok(s) => s,
@@ -290,6 +307,12 @@ pub fn run_sample(
             .collect();
     }
     row.final_error = (r.final_state[0] - sc.reference.value(sc.sim.t_end)).abs();
+    if keep_trajectory {
+        row.trajectory = Some(Trajectory {
+            time: r.time,
+            states: r.states,
+        });
+    }
     row
 }
 
@@ -341,6 +364,7 @@ where
                 params,
                 i,
                 sample_values(params, plan, opts.seed, i, &lhs_perm),
+                opts.keep_trajectories,
             )
         };
         #[cfg(feature = "parallel")]

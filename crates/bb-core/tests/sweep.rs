@@ -27,6 +27,7 @@ fn collect(
             threads: Some(threads),
             chunk,
             range: None,
+            keep_trajectories: false,
         },
         |r| {
             rows.extend_from_slice(r);

@@ -293,7 +293,7 @@ fn describing_function(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyRe
 /// (`samples` draws), a list or array gives values (their grid when no `samples`).
 /// Returns a dict of numpy arrays (FORMATS.md section 11).
 #[pyfunction]
-#[pyo3(signature = (scenario, params, *, samples=None, seed=0, threads=None, start=None, stop=None))]
+#[pyo3(signature = (scenario, params, *, samples=None, seed=0, threads=None, start=None, stop=None, keep_trajectories=false))]
 #[allow(clippy::too_many_arguments)]
 fn sweep<'py>(
     py: Python<'py>,
@@ -304,6 +304,7 @@ fn sweep<'py>(
     threads: Option<usize>,
     start: Option<usize>,
     stop: Option<usize>,
+    keep_trajectories: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let range = match (start, stop) {
         (None, None) => None,
@@ -343,6 +344,7 @@ fn sweep<'py>(
                 threads,
                 chunk: 256,
                 range,
+                keep_trajectories,
             },
             |r| {
                 rows.extend_from_slice(r);
@@ -361,6 +363,25 @@ fn sweep<'py>(
     })?;
     py.check_signals()?;
     let out = PyDict::new(py);
+    if keep_trajectories {
+        let list = PyList::empty(py);
+        for r in &rows {
+            match &r.trajectory {
+                Some(tr) => {
+                    let d = PyDict::new(py);
+                    d.set_item("time", tr.time.clone().into_pyarray(py))?;
+                    d.set_item(
+                        "states",
+                        PyArray2::from_vec2(py, &tr.states)
+                            .map_err(|e| PyValueError::new_err(e.to_string()))?,
+                    )?;
+                    list.append(d)?;
+                }
+                None => list.append(py.None())?,
+            }
+        }
+        out.set_item("trajectories", list)?;
+    }
     for (d, p) in ps.iter().enumerate() {
         let v: Vec<f64> = rows.iter().map(|r| r.values[d]).collect();
         out.set_item(&p.path, v.into_pyarray(py))?;

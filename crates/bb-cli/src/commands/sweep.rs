@@ -192,6 +192,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             threads: a.threads,
             chunk: 256,
             range: None,
+            keep_trajectories: false,
         },
         |rows| {
             for r in rows {

@@ -109,6 +109,14 @@ pub(crate) fn find_event<S: OdeSystem>(
             }
         }
     }
+    // A step whose dense output stays in a box where no guard can vanish has no crossing:
+    // only the end values are needed (the interior sub-samples would find nothing).
+    if let Some((lo, hi)) = dense.bounds() {
+        if sys.guards_exclude_box(&lo, &hi) {
+            sys.guards(tb, xb, gb);
+            return None;
+        }
+    }
     for j in 1..=GUARD_SUBSAMPLES {
         let (tj, xj) = if j == GUARD_SUBSAMPLES {
             (tb, *xb)

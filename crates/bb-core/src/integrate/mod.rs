@@ -55,6 +55,12 @@ pub trait OdeSystem {
     fn direction(&self, _i: usize) -> i8 {
         0
     }
+    /// Whether no guard can be zero anywhere in the box `lo <= x <= hi` (componentwise).
+    /// `false` (the default) when the system cannot tell; a `true` must be certain, since
+    /// the event search then skips the interior of a step whose dense output stays in the box.
+    fn guards_exclude_box(&self, _lo: &State, _hi: &State) -> bool {
+        false
+    }
 }
 
 /// Dense output of one accepted step.
@@ -87,6 +93,21 @@ pub enum Dense {
 }
 
 impl Dense {
+    /// Componentwise bounds `(lo, hi)` of the dense output over the whole step, when cheap
+    /// and rigorous. For Dormand-Prince, `y(s) = r0 + s r1 + s (1 - s) (r2 + s (r3 + (1 - s)
+    /// r4))` with `s` in [0, 1]: the last term is at most `(|r2| + |r3| + |r4|) / 4` in size,
+    /// and `r0 + s r1` lies between the step's end values.
+    pub fn bounds(&self) -> Option<(State, State)> {
+        match *self {
+            Dense::Hermite { .. } => None,
+            Dense::Dopri { ref r, .. } => {
+                let y1 = r[0] + r[1];
+                let dev = (r[2].abs() + r[3].abs() + r[4].abs()) * 0.25;
+                Some((r[0].inf(&y1) - dev, r[0].sup(&y1) + dev))
+            }
+        }
+    }
+
     /// State at time `t` inside the step.
     pub fn eval(&self, t: f64) -> State {
         match *self {
