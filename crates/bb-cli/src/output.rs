@@ -13,7 +13,12 @@ pub fn trajectory_csv(r: &SimResponse) -> String {
         s.push(',');
         s.push_str(n);
     }
-    s.push_str(",theta,mode\n");
+    s.push_str(",theta,mode");
+    for n in &r.signal_names {
+        s.push(',');
+        s.push_str(n);
+    }
+    s.push('\n');
     for i in 0..r.time.len() {
         let _ = write!(
             s,
@@ -23,7 +28,11 @@ pub fn trajectory_csv(r: &SimResponse) -> String {
         for st in &r.states {
             let _ = write!(s, ",{}", st[i]);
         }
-        let _ = writeln!(s, ",{},{}", r.theta[i], r.modes[i]);
+        let _ = write!(s, ",{},{}", r.theta[i], r.modes[i]);
+        for sig in &r.signals {
+            let _ = write!(s, ",{}", sig[i]);
+        }
+        s.push('\n');
     }
     s
 }

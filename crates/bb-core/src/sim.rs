@@ -373,26 +373,35 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
     };
     let mut modes = rig.initial_modes(&x, u_in);
     let npairs = rig.plant.position_velocity_pairs().len();
+    // Every log vector is allocated once at its final size.
+    let n_log = (t_end / opts.log_dt + 1e-9).floor() as usize + 1;
+    let n_smp = ((t_end / ts) - 1e-9).ceil().max(1.0) as usize;
+    let v_log = || Vec::with_capacity(n_log);
+    let v_smp = || Vec::with_capacity(n_smp);
+    let law_names = sc
+        .controller
+        .as_ref()
+        .and_then(|c| c.law())
+        .map_or_else(Vec::new, |l| l.signal_names().to_vec());
     let mut log = Logger {
         log_dt: opts.log_dt,
         next: 0,
         nx,
         out: SimResponse {
             state_names: rig.state_names(),
-            states: vec![Vec::new(); nx],
-            measured: vec![Vec::new(); npairs],
-            signal_names: sc
-                .controller
-                .as_ref()
-                .and_then(|c| c.law())
-                .map_or_else(Vec::new, |l| l.signal_names().to_vec()),
-            signals: vec![
-                Vec::new();
-                sc.controller
-                    .as_ref()
-                    .and_then(|c| c.law())
-                    .map_or(0, |l| l.signal_names().len())
-            ],
+            time: v_log(),
+            states: (0..nx).map(|_| v_log()).collect(),
+            inputs: v_log(),
+            applied: v_log(),
+            reference: v_log(),
+            theta: v_log(),
+            modes: Vec::with_capacity(n_log),
+            sample_time: v_smp(),
+            measured: (0..npairs).map(|_| v_smp()).collect(),
+            commanded: v_smp(),
+            sample_reference: v_smp(),
+            signals: law_names.iter().map(|_| v_log()).collect(),
+            signal_names: law_names,
             ..SimResponse::default()
         },
     };

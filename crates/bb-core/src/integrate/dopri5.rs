@@ -158,7 +158,8 @@ impl Integrator for Dopri5 {
             _ => self.initial_step(sys, t, &x, &k1, t1 - t0, stats),
         };
         h = h.min(self.h_max);
-        let mut err_old: f64 = 1e-4;
+        // ln of the previous accepted error (Hairer's facold, at least 1e-4).
+        let mut ln_err_old: f64 = 1e-4f64.ln();
         let mut rejected_last = false;
         loop {
             let span = t1 - t;
@@ -207,15 +208,17 @@ impl Integrator for Dopri5 {
                 ];
                 let dense = Dense::Dopri { t0: t, h: hs, r };
                 // PI step-size proposal for the next step.
+                // err^(0.2 - 0.75 beta) / err_old^beta with one ln and one exp (two powf
+                // calls were 7 % of a run).
                 let beta = 0.04;
-                let fac11 = err.max(1e-16).powf(0.2 - beta * 0.75);
-                let mut fac = fac11 / err_old.powf(beta);
+                let ln_err = err.max(1e-16).ln();
+                let mut fac = ((0.2 - beta * 0.75) * ln_err - beta * ln_err_old).exp();
                 fac = (fac / 0.9).clamp(1.0 / 10.0, 1.0 / 0.2);
                 let mut h_new = hs / fac;
                 if rejected_last {
                     h_new = h_new.min(hs);
                 }
-                err_old = err.max(1e-4);
+                ln_err_old = ln_err.max(1e-4f64.ln());
                 rejected_last = false;
                 h_new = h_new.min(self.h_max);
                 if let Some(ev) = find_event(sys, &dense, t, tn, &y1, &ga, &mut gb) {
