@@ -51,9 +51,35 @@ fn bench_kd1_backlash(c: &mut Criterion) {
     g.finish();
 }
 
+/// Run `samples` random samples of `params` on `threads` threads; the number of rows.
+fn run_sweep(
+    sc: &Scenario,
+    params: &[bb_core::sweep::SweepParam],
+    samples: usize,
+    threads: usize,
+) -> usize {
+    use bb_core::sweep::{sweep, Plan, SweepOptions};
+    let mut n = 0;
+    sweep(
+        sc,
+        params,
+        Plan::Random { samples },
+        SweepOptions {
+            threads: Some(threads),
+            ..SweepOptions::default()
+        },
+        |r| {
+            n += r.len();
+            Ok(())
+        },
+        |_, _| std::ops::ControlFlow::Continue(()),
+    )
+    .unwrap();
+    n
+}
+
 fn bench_sweep(c: &mut Criterion) {
-    use bb_core::sweep::{sweep, Draw, Plan, SweepOptions, SweepParam};
-    use std::ops::ControlFlow;
+    use bb_core::sweep::{Draw, SweepParam};
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../scenarios/he2007_kd1_deadzone_square_sweep.toml");
     let sc = Scenario::load(&p).expect("shipped scenario");
@@ -77,25 +103,7 @@ fn bench_sweep(c: &mut Criterion) {
     g.sample_size(10);
     for threads in [1usize, 2] {
         g.bench_function(format!("1000_samples_{threads}_threads"), |b| {
-            b.iter(|| {
-                let mut n = 0;
-                sweep(
-                    &sc,
-                    &params,
-                    Plan::Random { samples: 1000 },
-                    SweepOptions {
-                        threads: Some(threads),
-                        ..SweepOptions::default()
-                    },
-                    |r| {
-                        n += r.len();
-                        Ok(())
-                    },
-                    |_, _| ControlFlow::Continue(()),
-                )
-                .unwrap();
-                black_box(n)
-            })
+            b.iter(|| black_box(run_sweep(&sc, &params, 1000, threads)))
         });
     }
     g.finish();
@@ -104,25 +112,7 @@ fn bench_sweep(c: &mut Criterion) {
     let mut g = c.benchmark_group("sweep_a2_square_80s");
     g.sample_size(10);
     g.bench_function("10000_samples_2_threads", |b| {
-        b.iter(|| {
-            let mut n = 0;
-            sweep(
-                &sc,
-                &a2,
-                Plan::Random { samples: 10_000 },
-                SweepOptions {
-                    threads: Some(2),
-                    ..SweepOptions::default()
-                },
-                |r| {
-                    n += r.len();
-                    Ok(())
-                },
-                |_, _| ControlFlow::Continue(()),
-            )
-            .unwrap();
-            black_box(n)
-        })
+        b.iter(|| black_box(run_sweep(&sc, &a2, 10_000, 2)))
     });
     g.finish();
 }

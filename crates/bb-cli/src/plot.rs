@@ -80,9 +80,24 @@ fn panel_x<DB: DrawingBackend>(
     series: &[Series],
     xr: (f64, f64),
 ) -> Result<(), String> {
-    let yr = range(series.iter().flat_map(|(_, y, _)| {
+    let curves: Vec<Curve> = series.iter().map(|(n, y, c)| (*n, t, *y, *c)).collect();
+    panel_curves(area, title, xlabel, ylabel, &curves, xr)
+}
+
+/// A curve with its own time axis: (label, t, y, colour).
+type Curve<'a> = (&'a str, &'a [f64], &'a [f64], RGBColor);
+
+fn panel_curves<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    curves: &[Curve],
+    xr: (f64, f64),
+) -> Result<(), String> {
+    let yr = range(curves.iter().flat_map(|(_, t, y, _)| {
         y.iter()
-            .zip(t)
+            .zip(t.iter())
             .filter(|(_, &ti)| ti >= xr.0 && ti <= xr.1)
             .map(|(v, _)| *v)
     }));
@@ -99,7 +114,7 @@ fn panel_x<DB: DrawingBackend>(
         .y_desc(ylabel)
         .draw()
         .map_err(|e| e.to_string())?;
-    for (name, y, color) in series {
+    for (name, t, y, color) in curves {
         let c = *color;
         chart
             .draw_series(LineSeries::new(decimate(t, y, xr, 1500), c.stroke_width(1)))
@@ -557,36 +572,20 @@ pub fn overlay_svg(o: &bb_core::reproduce::Overlay) -> anyhow::Result<String> {
         let colors = [BLUE, RED, GREEN, MAGENTA, BLACK, CYAN];
         for (area, (title, ylabel, curves)) in areas.iter().zip(&o.panels) {
             let xr = range(curves.iter().flat_map(|c| c.1.iter().copied()));
-            let xr = (xr.0.max(0.0), xr.1);
-            let yr = range(curves.iter().flat_map(|c| c.2.iter().copied()));
-            let mut chart = ChartBuilder::on(area)
-                .caption(title, ("sans-serif", 16))
-                .margin(8)
-                .x_label_area_size(30)
-                .y_label_area_size(70)
-                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-                .map_err(|e| anyhow::anyhow!(e.to_string()))?;
-            chart
-                .configure_mesh()
-                .x_desc("t [s]")
-                .y_desc(ylabel.as_str())
-                .draw()
-                .map_err(|e| anyhow::anyhow!(e.to_string()))?;
-            for (i, (label, t, y)) in curves.iter().enumerate() {
-                let c = colors[i % colors.len()];
-                chart
-                    .draw_series(LineSeries::new(decimate(t, y, xr, 1500), c.stroke_width(1)))
-                    .map_err(|e| anyhow::anyhow!(e.to_string()))?
-                    .label(label.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
-            }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+            let curves: Vec<Curve> = curves
+                .iter()
+                .enumerate()
+                .map(|(i, (l, t, y))| {
+                    (
+                        l.as_str(),
+                        t.as_slice(),
+                        y.as_slice(),
+                        colors[i % colors.len()],
+                    )
+                })
+                .collect();
+            panel_curves(area, title, "t [s]", ylabel, &curves, (xr.0.max(0.0), xr.1))
+                .map_err(anyhow::Error::msg)?;
         }
         root.present().map_err(|e| anyhow::anyhow!(e.to_string()))?;
     }

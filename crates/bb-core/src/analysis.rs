@@ -179,10 +179,7 @@ pub struct Summary {
 }
 
 fn signal<'a>(r: &'a SimResponse, name: &str) -> &'a [f64] {
-    r.signal_names
-        .iter()
-        .position(|n| *n == name)
-        .map_or(&[][..], |i| r.signals[i].as_slice())
+    r.signal(name).unwrap_or(&[])
 }
 
 /// First time |y| reaches `level` (linear interpolation between log samples).

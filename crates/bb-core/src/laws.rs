@@ -417,18 +417,19 @@ impl Law {
         }
     }
 
-    /// Values of [`Law::signal_names`] at state `x`.
-    pub fn signals(&self, x: &State) -> Vec<f64> {
+    /// Values of [`Law::signal_names`] at state `x`: the first `n` entries of the array
+    /// (no allocation: this runs at every log point).
+    pub fn signals(&self, x: &State) -> ([f64; 3], usize) {
         match self {
-            Law::IdaPbc(c) => vec![c.hd(x), c.vd(x)],
+            Law::IdaPbc(c) => ([c.hd(x), c.vd(x), 0.0], 2),
             Law::IiOscillator(c) => {
                 let (z1, z2, _) = c.phi_v(x);
-                vec![z1, z2, c.asin_argument(x)]
+                ([z1, z2, c.asin_argument(x)], 3)
             }
-            Law::Pd(c) => vec![c.pi(x)],
+            Law::Pd(c) => ([c.pi(x), 0.0, 0.0], 1),
             Law::HauserApprox(c) => {
                 let xi = c.xi(x);
-                vec![xi[2], xi[3]]
+                ([xi[2], xi[3], 0.0], 2)
             }
         }
     }

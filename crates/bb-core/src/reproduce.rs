@@ -558,14 +558,6 @@ fn f(v: &Value, k: &str) -> f64 {
     v[k].as_f64().unwrap_or(f64::NAN)
 }
 
-fn sig(run: &SimResponse, name: &str) -> Vec<f64> {
-    run.signal_names
-        .iter()
-        .position(|n| *n == name)
-        .map(|i| run.signals[i].clone())
-        .unwrap_or_default()
-}
-
 /// Time after which the state norm stays below 1 % of its initial value (momenta
 /// coordinates, as the reference measures it).
 fn t_1pct(run: &SimResponse, l: f64) -> Option<f64> {
@@ -714,7 +706,11 @@ fn gordillo_rows(
                 run.time.clone(),
                 run.states[0].clone(),
             ));
-            curves_hd.push((format!("kv = {kv}"), run.time.clone(), sig(&run, "Hd")));
+            curves_hd.push((
+                format!("kv = {kv}"),
+                run.time.clone(),
+                run.signal("Hd").unwrap_or(&[]).to_vec(),
+            ));
         }
         let edge = load("gordillo2002_idapbc_edge.toml")?;
         let run = simulate(&edge)?;

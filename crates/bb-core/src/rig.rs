@@ -1000,9 +1000,13 @@ impl<D: Drive> OdeSystem for ModeSystem<'_, D> {
     }
     #[inline]
     fn guards(&self, t: f64, x: &State, out: &mut Guards) {
-        let k = self.rig.kinematics(x, self.drive.u(t, x));
-        for (o, kind) in out.iter_mut().zip(&self.kinds[..self.ng_rig]) {
-            *o = self.rig.guard_value_k(*kind, &self.modes, x, &k);
+        // The input (a whole law evaluation for a continuous controller) only when a rig
+        // guard needs the kinematics.
+        if self.ng_rig > 0 {
+            let k = self.rig.kinematics(x, self.drive.u(t, x));
+            for (o, kind) in out.iter_mut().zip(&self.kinds[..self.ng_rig]) {
+                *o = self.rig.guard_value_k(*kind, &self.modes, x, &k);
+            }
         }
         if self.ng > self.ng_rig {
             out[self.ng_rig] = self.drive.domain(x);

@@ -108,6 +108,14 @@ impl SimResponse {
             .position(|n| *n == name)
             .map(|i| self.states[i].as_slice())
     }
+
+    /// A controller law's signal (`Hd`, `z1`, ...) by name.
+    pub fn signal(&self, name: &str) -> Option<&[f64]> {
+        self.signal_names
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| self.signals[i].as_slice())
+    }
 }
 
 struct Logger {
@@ -147,8 +155,9 @@ impl Logger {
             None => (c.u_cmd, c.u_in),
         };
         if let Some(law) = c.sc.controller.as_ref().and_then(|m| m.law()) {
-            for (j, v) in law.signals(x).into_iter().enumerate() {
-                self.out.signals[j].push(v);
+            let (vals, n) = law.signals(x);
+            for (sig, v) in self.out.signals.iter_mut().zip(&vals[..n]) {
+                sig.push(*v);
             }
         }
         self.out.inputs.push(u_cmd);

@@ -10,16 +10,13 @@ use bb_core::laws::{IdaPbc, IiOscillator};
 use bb_core::scenario::Scenario;
 use bb_core::sim::simulate;
 use nalgebra::DMatrix;
-use std::path::Path;
 use toml::Value;
 
-fn load(name: &str) -> Scenario {
-    Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../scenarios")
-            .join(name),
-    )
-    .unwrap()
+mod common;
+use common::{load, scenario_path, HE_PLANT_LINEAR};
+
+fn scenario_text(name: &str) -> String {
+    std::fs::read_to_string(scenario_path(name)).unwrap()
 }
 
 fn law_field(sc: &Scenario) -> serde_json::Value {
@@ -109,8 +106,8 @@ fn ida_pbc_case1_leaves_the_bar_case2_stays_and_hd_never_rises() {
         let run = simulate(&sc).unwrap();
         let q1 = run.state("q1").unwrap();
         let qmax = q1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let hd = &run.signals[run.signal_names.iter().position(|n| *n == "Hd").unwrap()];
-        let vd = &run.signals[run.signal_names.iter().position(|n| *n == "Vd").unwrap()];
+        let hd = run.signal("Hd").unwrap();
+        let vd = run.signal("Vd").unwrap();
         assert_eq!(hd.len(), run.time.len());
         // Hd non-increasing at every logged sample, Vd <= Hd (Fig. 5-6).
         let tol = 1e-12;
@@ -409,18 +406,8 @@ fn dlqr_matches_the_scalar_closed_form_and_solves_the_riccati_equation() {
     assert!((p[(0, 0)] - pc).abs() < 1e-10 * pc, "{} {pc}", p[(0, 0)]);
     assert!((k[0] - a * b * pc / (r + b * b * pc)).abs() < 1e-10);
     // The He Zhen plant: DARE residual and a stable loop.
-    let sc = Scenario::from_toml_str(
-        r#"
-[plant]
-model = "he2007"
-equations = "linear"
-m = 0.27
-r = 0.02
-Ib = 4.32e-5
-Iw = 0.1402
-g = 9.8
-J = 0.1402
-input_gain = 0.49
+    let text = HE_PLANT_LINEAR.to_string()
+        + r#"
 [controller]
 kind = "lqr"
 Q = [100.0, 1.0, 10.0, 0.1]
@@ -431,11 +418,8 @@ kind = "constant"
 value = 0.1
 [sim]
 t_end = 20.0
-"#,
-        "lqr",
-        None,
-    )
-    .unwrap();
+"#;
+    let sc = Scenario::from_toml_str(&text, "lqr", None).unwrap();
     let (am, bm) = sc.rig.plant.linear_model(1.0);
     let (ad, bd) = c2d(&am, &bm, 0.05);
     let qm = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![100.0, 1.0, 10.0, 0.1]));
@@ -462,17 +446,14 @@ t_end = 20.0
 
 #[test]
 fn law_errors_name_the_field() {
-    let he = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/he2007_kd1_backlash.toml"),
-    )
-    .unwrap();
+    let he = scenario_text("he2007_kd1_backlash.toml");
     let cases: Vec<(String, &str)> = vec![
         (he.replace("kind = \"state_feedback\"\nsample_time = 0.05\nK = [25.0418, 26.9373, 56.1205, 6.1019]", "kind = \"ida_pbc\"\nkp = 1.0\nkv = 1.0"), "controller.kind"),
-        (std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/gordillo2002_idapbc_case1.toml")).unwrap().replace("log_dt = 0.02", ""), "sim.log_dt"),
-        (std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/gordillo2002_idapbc_case1.toml")).unwrap() + "[reference]\nkind = \"constant\"\nvalue = 1.0\n", "reference"),
-        (std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/gordillo2002_idapbc_case1.toml")).unwrap().replace("kv = 50.0", "kv = -1.0"), "controller.kv"),
-        (std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/yu2009_pd_parallel.toml")).unwrap().replace("J_eq = 0.01176", ""), "plant.k1"),
-        (std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/yu2009_pd_parallel.toml")).unwrap().replace("outer_sign = -1", "outer_sign = 2"), "controller.outer_sign"),
+        (scenario_text("gordillo2002_idapbc_case1.toml").replace("log_dt = 0.02", ""), "sim.log_dt"),
+        (scenario_text("gordillo2002_idapbc_case1.toml") + "[reference]\nkind = \"constant\"\nvalue = 1.0\n", "reference"),
+        (scenario_text("gordillo2002_idapbc_case1.toml").replace("kv = 50.0", "kv = -1.0"), "controller.kv"),
+        (scenario_text("yu2009_pd_parallel.toml").replace("J_eq = 0.01176", ""), "plant.k1"),
+        (scenario_text("yu2009_pd_parallel.toml").replace("outer_sign = -1", "outer_sign = 2"), "controller.outer_sign"),
         (he.replace("[reference]", "[initial]\nmomenta = [0.0, 0.0, 0.0, 0.0]\n[reference]"), "initial.momenta"),
     ];
     for (text, field) in cases {
