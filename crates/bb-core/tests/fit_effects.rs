@@ -290,28 +290,24 @@ effect_test!(
     [("a1", 0.006)],
     24
 );
-/// Known limitation: the capture region of `backlash_deadzone` (|ad| < 2e-3 rad/s) lies below
-/// the rate resolution of this rig's angle sensor (quantum 4.9e-4 rad over 0.05 s, about
-/// 1e-2 rad/s), so whether the ball starts a window captured cannot be told from the data and
-/// a2 is not identified; the play a1 is. The loop must find a band with the right a1.
-#[test]
-fn test_self_made_backlash_deadzone_play_is_recovered() {
-    let dir = tempfile_dir("backlash_deadzone", 25);
-    let manifest = make_log(
-        &dir,
-        "[[effect]]\nkind = \"backlash_deadzone\"\na1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
-        25,
-    );
-    let report = run_fit(&manifest);
-    let first = &report["effects"][0];
-    eprintln!("self-made backlash_deadzone: {first}");
-    assert!(
-        first["kind"] == "backlash" || first["kind"] == "backlash_deadzone",
-        "{first}"
-    );
-    let a1 = first["params"]["a1"].as_f64().unwrap();
-    assert!((a1 / 0.006 - 1.0).abs() < 0.25, "a1 = {a1}");
-}
+// The capture region of `backlash_deadzone` (|ad| < 2e-3 rad/s) lies below the rate
+// resolution of this rig's angle sensor by differences (a quantum of 4.9e-4 rad over 0.05 s
+// is 1e-2 rad/s): the band history is rebuilt along the model's beam track instead. Two
+// magnitudes of the deadzone: one captured at 6 % of the samples, one at 21 %.
+effect_test!(
+    test_self_made_backlash_deadzone,
+    "backlash_deadzone",
+    "a1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
+    [("a1", 0.006), ("a2", 0.004)],
+    25
+);
+effect_test!(
+    test_self_made_backlash_deadzone_wide,
+    "backlash_deadzone",
+    "a1 = 0.006\na2 = 0.0055\ndalpha = 1e-4\ndalphadot = 0.002\n",
+    [("a1", 0.006), ("a2", 0.0055)],
+    29
+);
 effect_test!(
     test_self_made_input_delay,
     "input_delay",

@@ -22,7 +22,8 @@ use crate::rig::Rig;
 use crate::scenario::file::{EffectSpec, PlantSpec};
 use crate::scenario::resolve::{effect_kind, resolve_effects};
 use lm::{golden_section, levenberg_marquardt, LmOptions};
-use predict::{WindowFit, WindowModel};
+use predict::{BeamTrack, WindowFit, WindowModel};
+use std::sync::{Arc, Mutex};
 use serde::Serialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -42,6 +43,10 @@ pub struct ParamSpec {
     pub grid: Vec<f64>,
     /// The value at which the effect does nothing.
     pub neutral: f64,
+    /// A dense scan over which the parameter is searched, the others held, before its
+    /// golden section (empty: none). For costs with plateaus and narrow minima, which a
+    /// bracket from the coarse grid can miss.
+    pub scan: Vec<f64>,
 }
 
 /// A catalogue effect that the search may add.
@@ -183,6 +188,7 @@ fn par(
         scale,
         grid,
         neutral,
+        scan: Vec::new(),
     }
 }
 
@@ -262,7 +268,12 @@ pub fn candidates(data: &MeasuredData, plant: &PlantModel) -> Vec<Candidate> {
         "backlash_deadzone",
         vec![
             par("a1", 1e-6, 0.05, 1e-3, logspace(5e-4, 0.02, 5), 0.0),
-            par("a2", 0.0, 0.05, 1e-3, vec![0.001, 0.003, 0.006], 0.0),
+            // The deadzone acts only where the beam comes to rest inside it: the cost in a2
+            // is flat between the resting angles, with narrow steps, so it is scanned.
+            ParamSpec {
+                scan: logspace(3e-4, 0.03, 28),
+                ..par("a2", 0.0, 0.05, 1e-3, vec![0.001, 0.003, 0.006], 0.0)
+            },
         ],
         "reversals of the beam angle, and capture near rest (dalpha = 1e-4 rad, dalphadot = 2e-3 rad/s held)",
     ));
@@ -383,6 +394,8 @@ pub struct Evaluator<'a> {
     pub horizon_s: f64,
     /// Effects every model has (the manifest's declared ones).
     pub declared: Vec<EffectSpec>,
+    /// Beam tracks already computed, by plant and play half-width.
+    tracks: Mutex<Vec<(PlantSpec, u64, Arc<BeamTrack>)>>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -399,6 +412,7 @@ impl<'a> Evaluator<'a> {
             plant_spec,
             horizon_s,
             declared: data.file.effect.clone(),
+            tracks: Mutex::new(Vec::new()),
         }
     }
 
@@ -414,6 +428,7 @@ impl<'a> Evaluator<'a> {
             plant_spec,
             horizon_s,
             declared: effects,
+            tracks: Mutex::new(Vec::new()),
         }
     }
 
@@ -449,7 +464,8 @@ impl<'a> Evaluator<'a> {
         warm: Option<&[WindowFit]>,
     ) -> Result<Evaluation> {
         let rig = self.rig_with(plant_spec, added)?;
-        let wm = WindowModel::new(self.data, rig, self.horizon_s);
+        let track = self.track(plant_spec, &rig)?;
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
         let work = |(w, &k0): (usize, &usize)| wm.fit_window(k0, warm.and_then(|c| c.get(w)));
         #[cfg(feature = "parallel")]
         let per: Vec<WindowFit> = {
@@ -466,6 +482,35 @@ impl<'a> Evaluator<'a> {
         Ok(Evaluation { r, inner: per, rss })
     }
 
+    /// The beam track behind a band's memory (see [`BeamTrack`]). It is
+    /// computed with the declared effects only and the band's play, so that every model
+    /// with the same plant and play sees the same band history: an effect added beside the
+    /// band is judged on what it does, not on a changed smoothing of the angle.
+    pub fn track(&self, plant_spec: &PlantSpec, rig: &Rig) -> Result<Option<Arc<BeamTrack>>> {
+        let Some(a1) = rig.effects.band.map(|b| b.a1()) else {
+            return Ok(None);
+        };
+        let key = a1.to_bits();
+        {
+            let cache = self.tracks.lock().expect("track cache");
+            if let Some((_, _, t)) = cache.iter().find(|(p, k, _)| *k == key && p == plant_spec) {
+                return Ok(Some(t.clone()));
+            }
+        }
+        let mut base = self.rig_with(plant_spec, &[])?;
+        base.effects.band = rig.effects.band;
+        let Some(t) = BeamTrack::of(self.data, &base, self.horizon_s) else {
+            return Ok(None);
+        };
+        let t = Arc::new(t);
+        let mut cache = self.tracks.lock().expect("track cache");
+        if cache.len() >= 64 {
+            cache.remove(0);
+        }
+        cache.push((plant_spec.clone(), key, t.clone()));
+        Ok(Some(t))
+    }
+
     /// Number of free initial-state parameters of a model over all windows.
     pub fn n_inner_total_with(
         &self,
@@ -473,7 +518,7 @@ impl<'a> Evaluator<'a> {
         added: &[EffectSpec],
     ) -> Result<usize> {
         let rig = self.rig_with(plant_spec, added)?;
-        let wm = WindowModel::new(self.data, rig, self.horizon_s);
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, None);
         Ok(wm.n_inner() * wm.starts.len())
     }
 
@@ -602,6 +647,21 @@ impl Search<'_, '_> {
             .evaluate_with(&self.plant(members)?, &self.specs(members), warm)
     }
 
+    /// `eval` with every window replaced by its cold-start fit where that is better.
+    fn polish(&self, members: &[(usize, Vec<f64>)], eval: Evaluation) -> Result<Evaluation> {
+        let cold = self.evaluate(members, None)?;
+        let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
+        let inner: Vec<WindowFit> = eval
+            .inner
+            .into_iter()
+            .zip(cold.inner)
+            .map(|(w, c)| if cost(&c) < cost(&w) { c } else { w })
+            .collect();
+        let r: Vec<f64> = inner.iter().flat_map(|f| f.r.iter().copied()).collect();
+        let rss = r.iter().map(|v| v * v).sum();
+        Ok(Evaluation { r, inner, rss })
+    }
+
     fn n_inner(&self, members: &[(usize, Vec<f64>)]) -> Result<usize> {
         self.ev
             .n_inner_total_with(&self.plant(members)?, &self.specs(members))
@@ -647,52 +707,77 @@ impl Search<'_, '_> {
         }
         let (_, g0, mut e0) = best.expect("non-empty grid");
         members[last].1 = g0.clone();
-        // One parameter: golden section between the grid neighbours (robust for the
-        // non-smooth costs of bands, delays and dry friction), then LM below.
-        if cand.params.len() == 1 {
-            let ps = &cand.params[0];
-            let mut pts = ps.grid.clone();
-            pts.sort_by(f64::total_cmp);
-            let i = pts.iter().position(|v| *v == g0[0]).unwrap_or(0);
-            let a = if i == 0 {
-                ps.lo
-                    .max(pts[0] - (pts.get(1).copied().unwrap_or(ps.hi) - pts[0]))
-            } else {
-                pts[i - 1]
-            };
-            let b = if i + 1 == pts.len() {
-                ps.hi
-                    .min(pts[i] + (pts[i] - pts.get(i.wrapping_sub(1)).copied().unwrap_or(ps.lo)))
-            } else {
-                pts[i + 1]
-            };
-            let (a, b) = (a.max(ps.lo), b.min(ps.hi));
-            let warm_g = e0.inner.clone();
-            let mut failed = None;
-            let (xb, _) = golden_section(
-                |v| {
-                    members[last].1 = vec![v];
-                    match self.evaluate(&members, Some(&warm_g)) {
-                        Ok(e) => e.rss,
-                        Err(err) => {
-                            failed = Some(err);
-                            f64::INFINITY
+        // Golden sections between the grid neighbours of each new parameter in turn, the
+        // others held (robust for the non-smooth costs of bands, delays and dry friction),
+        // then LM below. Two passes when there are several parameters, the second on
+        // brackets half as wide.
+        let passes = if cand.params.len() == 1 { 1 } else { 2 };
+        for pass in 0..passes {
+            for (j, ps) in cand.params.iter().enumerate() {
+                let mut pts = &ps.grid;
+                if pass == 0 && !ps.scan.is_empty() {
+                    let warm_s = e0.inner.clone();
+                    let mut best_x = members[last].1[j];
+                    for &x in &ps.scan {
+                        members[last].1[j] = x;
+                        let e = self.evaluate(&members, Some(&warm_s))?;
+                        if e.rss < e0.rss {
+                            e0 = e;
+                            best_x = x;
                         }
                     }
-                },
-                a,
-                b,
-                12,
-            );
-            if let Some(err) = failed {
-                return Err(err);
-            }
-            members[last].1 = vec![xb];
-            let e = self.evaluate(&members, Some(&warm_g))?;
-            if e.rss < e0.rss {
-                e0 = e;
-            } else {
-                members[last].1 = g0.clone();
+                    members[last].1[j] = best_x;
+                    pts = &ps.scan;
+                }
+                let v = members[last].1[j];
+                let below = pts.iter().copied().filter(|g| *g < v).fold(f64::NAN, f64::max);
+                let above = pts.iter().copied().filter(|g| *g > v).fold(f64::NAN, f64::min);
+                let spread = if above.is_finite() && below.is_finite() {
+                    above - below
+                } else if above.is_finite() {
+                    above - v
+                } else if below.is_finite() {
+                    v - below
+                } else {
+                    ps.scale
+                };
+                let mut a = if below.is_finite() { below } else { v - spread };
+                let mut b = if above.is_finite() { above } else { v + spread };
+                if pass > 0 {
+                    a = v - 0.5 * (v - a);
+                    b = v + 0.5 * (b - v);
+                }
+                let (a, b) = (a.max(ps.lo), b.min(ps.hi));
+                if b <= a {
+                    continue;
+                }
+                let warm_g = e0.inner.clone();
+                let mut failed = None;
+                let (xb, _) = golden_section(
+                    |x| {
+                        members[last].1[j] = x;
+                        match self.evaluate(&members, Some(&warm_g)) {
+                            Ok(e) => e.rss,
+                            Err(err) => {
+                                failed = Some(err);
+                                f64::INFINITY
+                            }
+                        }
+                    },
+                    a,
+                    b,
+                    12,
+                );
+                if let Some(err) = failed {
+                    return Err(err);
+                }
+                members[last].1[j] = xb;
+                let e = self.evaluate(&members, Some(&warm_g))?;
+                if e.rss < e0.rss {
+                    e0 = e;
+                } else {
+                    members[last].1[j] = v;
+                }
             }
         }
         // LM over the free parameters (the new member's, or all of them when joint).
@@ -752,6 +837,12 @@ impl Search<'_, '_> {
             }
             (e0, m)
         };
+        // The windows' initial states were warm-started along the optimiser's path; with a
+        // band the window cost has several minima (captured or not) and a warm start can
+        // hold a worse one. The score is the minimum over initial states, so the windows are
+        // fitted again from their cold start and the better fit of each is kept: models are
+        // compared at their best windows, not at their paths'.
+        let eval = self.polish(&members, eval)?;
         // 95 % intervals: covariance s^2 (J^T J)^-1 of the free parameters.
         let mut half_width = vec![f64::NAN; members.iter().map(|(_, p)| p.len()).sum()];
         if let Some(j) = &res.jacobian {
@@ -1091,7 +1182,11 @@ pub fn fit_with_series(
                 .copied()
                 .unwrap_or(f64::NAN);
             if hw.is_finite() {
-                ci95.insert(ps.name.into(), json!([p[j] - hw, p[j] + hw]));
+                // Within the parameter's bounds (a2 >= 0, a delay >= 0, ...).
+                ci95.insert(
+                    ps.name.into(),
+                    json!([(p[j] - hw).max(ps.lo), (p[j] + hw).min(ps.hi)]),
+                );
             } else {
                 ci95.insert(ps.name.into(), Value::Null);
             }
@@ -1132,7 +1227,7 @@ pub fn fit_with_series(
     let report = json!({
         "manifest": data.manifest.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         "horizon_s": horizon,
-        "initial_state_method": "per window: all plant states (and the backlash memory) fitted by least squares to the window's samples, starting from the measured positions and velocities of a local quadratic fit; actuator-lag state from the logged input",
+        "initial_state_method": "per window: all plant states fitted by least squares to the window's samples, starting from the measured positions and velocities of a local quadratic fit; band memory from the band's rules over the beam's history (a beam track from window fits of the model with the plain play when the beam angle is a state; alternative histories where a capture is uncertain, the best kept); actuator-lag state from the logged input",
         "weights": data.outputs.iter().map(|o| (o.name.clone(), o.sigma)).collect::<BTreeMap<_, _>>(),
         "before": before,
         "plant_parameters": if plant_params.is_empty() { Value::Null } else { Value::Object(plant_params) },

@@ -2,10 +2,12 @@
 //!
 //! The log is cut into consecutive windows of `horizon_s`. In each window the model starts
 //! from a state fitted to the window's own data (the initial state is a free parameter of the
-//! window: measured positions as the starting guess, velocities from a local quadratic fit,
-//! and the backlash memory inside its band) and is simulated open loop with the logged input
-//! under zero-order hold. The actuator-lag state at a window start is not free: it follows
-//! exactly from the logged input before the window (exact ZOH discretisation of the lag).
+//! window: measured positions as the starting guess, velocities from a local quadratic fit)
+//! and is simulated open loop with the logged input under zero-order hold. Effect states at
+//! a window start follow from the log where they can: the actuator-lag state exactly from
+//! the logged input before the window (exact ZOH discretisation of the lag), the band memory
+//! from the band's rules run over the beam's history ([`BeamTrack`]); only a band whose input
+//! is not observed gets a free memory.
 
 use super::lm::{levenberg_marquardt, LmOptions};
 use crate::integrate::{Dopri5, IntegratorModel, State, StepStats, Workspace};
@@ -34,13 +36,19 @@ pub struct WindowModel<'a> {
     lag: Option<Vec<f64>>,
     /// Band memory at every sample, from the play operator run over the observed band input.
     memory: Option<Vec<f64>>,
+    /// Other band histories the data cannot rule out: Omega's rate bound moved down and up
+    /// by twice the track's rate uncertainty (captures the rate estimate cannot confirm,
+    /// or cannot exclude). A window whose start memory differs in one of them is fitted
+    /// from each, and keeps the best.
+    memory_alt: Vec<Vec<f64>>,
 }
 
-/// The band memory along the log when the band's input is observed: the measured beam angle
-/// (he2007) or the commanded angle (beam_angle, through the lag when there is one). The play
-/// operator (and Omega's deadzone, with the rate from a central difference) run over that
-/// history gives the band state at every window start, so it is data, not a free parameter;
-/// sensor noise far below the band width does not move the play.
+/// The band memory along the log from the observed band input itself: the measured beam
+/// angle (he2007, hauser, yu2009) or the commanded angle (beam_angle, through the lag when
+/// there is one). The play operator (and Omega's deadzone, with the rate from a central
+/// difference) run over that history gives the band state at every window start. For the
+/// families whose beam angle is a state this is the fallback and the track's own starting
+/// point; [`BeamTrack::band_memory`] replaces it.
 fn band_memory_from_log(data: &MeasuredData, rig: &Rig, lag: Option<&[f64]>) -> Option<Vec<f64>> {
     use crate::rig::{deadzone, Band};
     let band = rig.effects.band?;
@@ -89,9 +97,193 @@ fn band_memory_from_log(data: &MeasuredData, rig: &Rig, lag: Option<&[f64]>) -> 
     Some(out)
 }
 
+/// Sub-samples per sample interval at which the band's rules are applied along a track.
+const TRACK_SUBSAMPLES: usize = 16;
+
+/// The beam angle and its rate at every sample, as predicted by window fits of a model with
+/// the plain play: a model-based smoother of the measured angle. The rate of the quantised
+/// angle by differences is too coarse for Omega's rate bound (a quantum of 4.9e-4 rad over
+/// 0.05 s is 1e-2 rad/s, against a bound of 2e-3 rad/s); the model, which knows the torque,
+/// gives the rate to a few 1e-4 rad/s.
+#[derive(Debug, Clone)]
+pub struct BeamTrack {
+    /// Beam angle (rad).
+    pub alpha: Vec<f64>,
+    /// Beam rate (rad/s).
+    pub ad: Vec<f64>,
+    /// Standard uncertainty of the rate (rad/s): from the disagreement of the two sets of
+    /// windows at the samples both cover, `rms(ad_a - ad_b) / sqrt(2)`.
+    pub ad_sigma: f64,
+}
+
+impl BeamTrack {
+    /// The track of `rig`'s beam on `data`, when the rig has a band and the beam angle is a
+    /// state (he2007, hauser, yu2009); `None` otherwise.
+    pub fn of(data: &MeasuredData, rig: &Rig, horizon_s: f64) -> Option<BeamTrack> {
+        use crate::rig::Band;
+        let a1 = rig.effects.band?.a1();
+        if matches!(rig.plant, PlantModel::BeamAngle(_)) {
+            return None;
+        }
+        let mut play = *rig;
+        play.effects.band = Some(Band::Backlash { a1 });
+        // The play's memory here comes from the measured angle: the track is what replaces it.
+        let mut wm = WindowModel::with_track(data, play, horizon_s, None);
+        let n = data.t.len();
+        let per = wm.per;
+        // Two sets of windows, the second shifted by half a window: every sample is taken
+        // from the window in which it lies nearest the middle, where a fitted trajectory is
+        // most accurate (its rate at a window's edge is an extrapolation).
+        let mut starts = wm.starts.clone();
+        starts.extend(
+            (0..)
+                .map(|w| per / 2 + w * per)
+                .take_while(|s| s + per <= n),
+        );
+        wm.starts = starts;
+        let work = |&k0: &usize| -> Vec<State> {
+            let f = wm.fit_window(k0, None);
+            wm.states_from(k0, &f.p, BandStart::History)
+                .unwrap_or_default()
+        };
+        #[cfg(feature = "parallel")]
+        let per_window: Vec<Vec<State>> = {
+            use rayon::prelude::*;
+            wm.starts.par_iter().map(work).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let per_window: Vec<Vec<State>> = wm.starts.iter().map(work).collect();
+        let measured = data.outputs.iter().find(|o| o.name == "alpha")?;
+        let scale = rig.effects.angle_sensor_scale;
+        // Samples no window covers (the tail, a failed window) keep the measured angle and
+        // a rate by differences.
+        let mut alpha: Vec<f64> = measured.values.iter().map(|v| v / scale).collect();
+        let mut ad: Vec<f64> = (0..n)
+            .map(|k| {
+                let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+                if b > a {
+                    (alpha[b] - alpha[a]) / ((b - a) as f64 * data.ts)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mid = (per as f64 - 1.0) / 2.0;
+        let mut off_centre = vec![f64::INFINITY; n];
+        let mut first: Vec<Option<f64>> = vec![None; n];
+        let (mut sq, mut count) = (0.0, 0usize);
+        for (w, &k0) in wm.starts.iter().enumerate() {
+            for (i, x) in per_window[w].iter().enumerate() {
+                match first[k0 + i] {
+                    None => first[k0 + i] = Some(x[3]),
+                    Some(v) => {
+                        sq += (v - x[3]).powi(2);
+                        count += 1;
+                    }
+                }
+                let d = (i as f64 - mid).abs();
+                if d < off_centre[k0 + i] {
+                    off_centre[k0 + i] = d;
+                    alpha[k0 + i] = x[2];
+                    ad[k0 + i] = x[3];
+                }
+            }
+        }
+        let ad_sigma = if count > 0 {
+            (sq / count as f64 / 2.0).sqrt()
+        } else {
+            0.0
+        };
+        Some(BeamTrack {
+            alpha,
+            ad,
+            ad_sigma,
+        })
+    }
+
+    /// The band memory at every sample: He Zhen's rules (play of `a1` outside Omega, the
+    /// deadzone inside, theta = dz(alpha) on leaving) applied along the track, between
+    /// samples on the cubic Hermite interpolant of (alpha, ad).
+    pub fn band_memory(&self, band: crate::rig::Band, ts: f64) -> Vec<f64> {
+        self.band_memory_with(band, ts, 0.0)
+    }
+
+    /// [`BeamTrack::band_memory`] with Omega's rate bound moved by `shift` (rad/s).
+    pub fn band_memory_with(&self, band: crate::rig::Band, ts: f64, shift: f64) -> Vec<f64> {
+        use crate::rig::{deadzone, Band};
+        let n = self.alpha.len();
+        let a1 = band.a1();
+        let (a2, dalpha, dalphadot) = match band {
+            Band::BacklashDeadzone {
+                a2,
+                dalpha,
+                dalphadot,
+                ..
+            } => (a2, dalpha, (dalphadot + shift).max(0.0)),
+            Band::Backlash { .. } => (0.0, f64::NEG_INFINITY, f64::NEG_INFINITY),
+        };
+        let mut out = Vec::with_capacity(n);
+        let mut m = self.alpha.first().copied().unwrap_or(0.0);
+        let mut inside = false;
+        let mut prev_ad = self.ad.first().copied().unwrap_or(0.0);
+        let step = |a: f64, v: f64, prev_v: f64, m: &mut f64, inside: &mut bool| {
+            // A rate that changes sign between two sub-samples passed through zero.
+            let slow = v.abs() < dalphadot || (v * prev_v < 0.0);
+            let now_inside = slow && a.abs() < a2 + dalpha;
+            if now_inside {
+                *inside = true;
+                *m = deadzone(a, a2);
+            } else {
+                if *inside {
+                    *m = deadzone(a, a2);
+                    *inside = false;
+                }
+                *m = m.clamp(a - a1, a + a1);
+            }
+        };
+        for k in 0..n {
+            if k > 0 {
+                let (p0, p1) = (self.alpha[k - 1], self.alpha[k]);
+                let (m0, m1) = (self.ad[k - 1] * ts, self.ad[k] * ts);
+                for j in 1..=TRACK_SUBSAMPLES {
+                    let s = j as f64 / TRACK_SUBSAMPLES as f64;
+                    let (s2, s3) = (s * s, s * s * s);
+                    let a = (2.0 * s3 - 3.0 * s2 + 1.0) * p0
+                        + (s3 - 2.0 * s2 + s) * m0
+                        + (-2.0 * s3 + 3.0 * s2) * p1
+                        + (s3 - s2) * m1;
+                    let v = ((6.0 * s2 - 6.0 * s) * p0
+                        + (3.0 * s2 - 4.0 * s + 1.0) * m0
+                        + (-6.0 * s2 + 6.0 * s) * p1
+                        + (3.0 * s2 - 2.0 * s) * m1)
+                        / ts;
+                    step(a, v, prev_ad, &mut m, &mut inside);
+                    prev_ad = v;
+                }
+            } else {
+                step(self.alpha[0], self.ad[0], self.ad[0], &mut m, &mut inside);
+            }
+            out.push(m);
+        }
+        out
+    }
+}
+
 impl<'a> WindowModel<'a> {
     /// Model `rig` on `data` with windows of `horizon_s`.
-    pub fn new(data: &'a MeasuredData, mut rig: Rig, horizon_s: f64) -> Self {
+    pub fn new(data: &'a MeasuredData, rig: Rig, horizon_s: f64) -> Self {
+        let track = BeamTrack::of(data, &rig, horizon_s);
+        Self::with_track(data, rig, horizon_s, track.as_ref())
+    }
+
+    /// [`WindowModel::new`] with the band memory rebuilt along a given beam track (for a
+    /// `backlash_deadzone` band) instead of from the measured angle.
+    pub fn with_track(
+        data: &'a MeasuredData,
+        mut rig: Rig,
+        horizon_s: f64,
+        track: Option<&BeamTrack>,
+    ) -> Self {
         match &mut rig.plant {
             PlantModel::He2007(p) => p.x_limit = f64::INFINITY,
             PlantModel::BeamAngle(p) => p.x_limit = f64::INFINITY,
@@ -118,7 +310,7 @@ impl<'a> WindowModel<'a> {
             let d = (rig.effects.input_delay / data.ts).round() as usize;
             let mut s = vec![0.0; n];
             for k in 1..n {
-                let mut u = if k - 1 >= d {
+                let mut u = if k > d {
                     data.u[k - 1 - d]
                 } else {
                     data.u[0]
@@ -130,7 +322,21 @@ impl<'a> WindowModel<'a> {
             }
             s
         });
-        let memory = band_memory_from_log(data, &rig, lag.as_deref());
+        let (memory, memory_alt) = match (track, rig.effects.band) {
+            (Some(t), Some(band)) if t.alpha.len() == n => {
+                let d = 2.0 * t.ad_sigma;
+                let alt = if d > 0.0 && matches!(band, crate::rig::Band::BacklashDeadzone { .. }) {
+                    vec![
+                        t.band_memory_with(band, data.ts, -d),
+                        t.band_memory_with(band, data.ts, d),
+                    ]
+                } else {
+                    vec![]
+                };
+                (Some(t.band_memory(band, data.ts)), alt)
+            }
+            _ => (band_memory_from_log(data, &rig, lag.as_deref()), vec![]),
+        };
         WindowModel {
             data,
             rig,
@@ -139,7 +345,13 @@ impl<'a> WindowModel<'a> {
             integ,
             lag,
             memory,
+            memory_alt,
         }
+    }
+
+    /// The band memory at every sample rebuilt from the log, when the band's input is observed.
+    pub fn band_memory(&self) -> Option<&[f64]> {
+        self.memory.as_deref()
     }
 
     /// Number of free initial-state parameters per window: the plant states, plus the band
@@ -222,6 +434,31 @@ impl<'a> WindowModel<'a> {
 
     /// [`WindowModel::predict`] with an explicit choice of the band state at the start.
     pub fn predict_from(&self, k0: usize, p: &[f64], start: BandStart) -> Option<Vec<f64>> {
+        let no = self.data.outputs.len();
+        let mut out = Vec::with_capacity(self.per * no);
+        self.simulate_window(k0, p, start, &mut |x| {
+            for o in 0..no {
+                out.push(self.state_to_measured(o, x));
+            }
+        })?;
+        Some(out)
+    }
+
+    /// The model state at every sample of window `k0` from initial parameters `p`.
+    pub fn states_from(&self, k0: usize, p: &[f64], start: BandStart) -> Option<Vec<State>> {
+        let mut out = Vec::with_capacity(self.per);
+        self.simulate_window(k0, p, start, &mut |x| out.push(*x))?;
+        Some(out)
+    }
+
+    /// Simulate window `k0` from `p`, calling `at_sample` with the state at every sample.
+    fn simulate_window(
+        &self,
+        k0: usize,
+        p: &[f64],
+        start: BandStart,
+        at_sample: &mut dyn FnMut(&State),
+    ) -> Option<()> {
         let rig = &self.rig;
         let ts = self.data.ts;
         let nxp = rig.plant.nx();
@@ -271,6 +508,10 @@ impl<'a> WindowModel<'a> {
                         modes.memory = crate::rig::deadzone(alpha0, a2);
                     }
                 }
+                (BandStart::Alternative(i), _) => {
+                    modes.band = BandMode::Hold;
+                    modes.memory = self.memory_alt[i][k0];
+                }
                 _ => {
                     modes.band = BandMode::Hold;
                     modes.memory = match &self.memory {
@@ -282,13 +523,9 @@ impl<'a> WindowModel<'a> {
         }
         let mut ws = Workspace::default();
         let mut stats = StepStats::default();
-        let no = self.data.outputs.len();
-        let mut out = Vec::with_capacity(self.per * no);
         for i in 0..self.per {
             let k = k0 + i;
-            for o in 0..no {
-                out.push(self.state_to_measured(o, &x));
-            }
+            at_sample(&x);
             if i + 1 == self.per {
                 break;
             }
@@ -316,7 +553,7 @@ impl<'a> WindowModel<'a> {
                 return None;
             }
         }
-        Some(out)
+        Some(())
     }
 
     /// Weighted residuals `(y - yhat) / sigma` of window `k0`.
@@ -351,18 +588,41 @@ impl<'a> WindowModel<'a> {
             self.rig.effects.band,
             Some(crate::rig::Band::BacklashDeadzone { .. })
         ) {
-            // Whether the ball starts captured is a discrete choice that the fitted initial
-            // rate (against a threshold of 2e-3 rad/s) cannot settle: fit both, keep the better.
-            let a = self.fit_window_from(k0, warm, BandStart::History);
-            let b = self.fit_window_from(k0, warm, BandStart::Deadzone);
-            let ca: f64 = a.r.iter().map(|v| v * v).sum();
-            let cb: f64 = b.r.iter().map(|v| v * v).sum();
-            return if cb < ca { b } else { a };
+            // A capture that the beam track can neither confirm nor exclude is a discrete
+            // choice: the alternative histories whose memory differs at this start are
+            // fitted too, and the best fit is kept. Without a track (the band's input is the
+            // commanded angle), whether the ball starts captured is that choice.
+            let mut best = self.fit_window_from(k0, warm, BandStart::History);
+            let mut starts: Vec<BandStart> = if self.memory_alt.is_empty() {
+                vec![BandStart::Deadzone]
+            } else {
+                vec![]
+            };
+            if let Some(m) = &self.memory {
+                for (i, alt) in self.memory_alt.iter().enumerate() {
+                    if (alt[k0] - m[k0]).abs() > 1e-12
+                        && !self.memory_alt[..i]
+                            .iter()
+                            .any(|o| (o[k0] - alt[k0]).abs() <= 1e-12)
+                    {
+                        starts.push(BandStart::Alternative(i));
+                    }
+                }
+            }
+            let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
+            for st in starts {
+                let f = self.fit_window_from(k0, warm, st);
+                if cost(&f) < cost(&best) {
+                    best = f;
+                }
+            }
+            return best;
         }
         self.fit_window_from(k0, warm, BandStart::History)
     }
 
-    fn fit_window_from(
+    /// Fit the initial state of window `k0` from one band start.
+    pub fn fit_window_from(
         &self,
         k0: usize,
         warm: Option<&WindowFit>,
@@ -479,6 +739,8 @@ pub enum BandStart {
     History,
     /// Captured by the deadzone: theta = dz(alpha) (`backlash_deadzone` only).
     Deadzone,
+    /// The memory of one of the alternative band histories (`backlash_deadzone` only).
+    Alternative(usize),
 }
 
 /// A window's fitted initial state, its residuals, and the Jacobian used.
