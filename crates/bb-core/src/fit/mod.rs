@@ -23,10 +23,10 @@ use crate::scenario::file::{EffectSpec, PlantSpec};
 use crate::scenario::resolve::{effect_kind, resolve_effects};
 use lm::{golden_section, levenberg_marquardt, LmOptions};
 use predict::{BeamTrack, WindowFit, WindowModel};
-use std::sync::{Arc, Mutex};
 use serde::Serialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
 
 /// One free parameter of a candidate effect.
 #[derive(Debug, Clone)]
@@ -384,6 +384,18 @@ pub struct Evaluation {
     pub rss: f64,
 }
 
+/// A beam track and the window fits behind it.
+struct CachedTrack {
+    plant: PlantSpec,
+    key: u64,
+    a1: f64,
+    track: Arc<BeamTrack>,
+    fits: Arc<Vec<WindowFit>>,
+}
+
+/// Ratio between the play widths of neighbouring beam tracks.
+const TRACK_PLAY_STEP: f64 = 1.03;
+
 /// Evaluates models made of the declared rig plus added effects.
 pub struct Evaluator<'a> {
     /// The data.
@@ -395,7 +407,7 @@ pub struct Evaluator<'a> {
     /// Effects every model has (the manifest's declared ones).
     pub declared: Vec<EffectSpec>,
     /// Beam tracks already computed, by plant and play half-width.
-    tracks: Mutex<Vec<(PlantSpec, u64, Arc<BeamTrack>)>>,
+    tracks: Mutex<Vec<CachedTrack>>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -490,16 +502,40 @@ impl<'a> Evaluator<'a> {
         let Some(a1) = rig.effects.band.map(|b| b.a1()) else {
             return Ok(None);
         };
-        let key = a1.to_bits();
-        {
+        // The play only steers the smoother (through the ball's weight on the beam), so
+        // widths within 3 % share a track: the optimiser's nearby trial widths reuse it.
+        let (key, a1) = if a1 > 0.0 {
+            let b = (a1.ln() / TRACK_PLAY_STEP.ln()).round();
+            (b.to_bits(), TRACK_PLAY_STEP.powf(b))
+        } else {
+            (a1.to_bits(), a1)
+        };
+        // The window fits of the cached track with the nearest play warm-start this one.
+        let warm = {
             let cache = self.tracks.lock().expect("track cache");
-            if let Some((_, _, t)) = cache.iter().find(|(p, k, _)| *k == key && p == plant_spec) {
-                return Ok(Some(t.clone()));
+            if let Some(c) = cache
+                .iter()
+                .find(|c| c.key == key && c.plant == *plant_spec)
+            {
+                return Ok(Some(c.track.clone()));
             }
-        }
+            cache
+                .iter()
+                .filter(|c| c.plant == *plant_spec)
+                .min_by(|x, y| {
+                    let d = |c: &&CachedTrack| (c.a1.ln() - a1.ln()).abs();
+                    d(x).total_cmp(&d(y))
+                })
+                .map(|c| c.fits.clone())
+        };
         let mut base = self.rig_with(plant_spec, &[])?;
-        base.effects.band = rig.effects.band;
-        let Some(t) = BeamTrack::of(self.data, &base, self.horizon_s) else {
+        base.effects.band = Some(crate::rig::Band::Backlash { a1 });
+        let Some((t, fits)) = BeamTrack::of_warm(
+            self.data,
+            &base,
+            self.horizon_s,
+            warm.as_deref().map(|v| v.as_slice()),
+        ) else {
             return Ok(None);
         };
         let t = Arc::new(t);
@@ -507,7 +543,13 @@ impl<'a> Evaluator<'a> {
         if cache.len() >= 64 {
             cache.remove(0);
         }
-        cache.push((plant_spec.clone(), key, t.clone()));
+        cache.push(CachedTrack {
+            plant: plant_spec.clone(),
+            key,
+            a1,
+            track: t.clone(),
+            fits: Arc::new(fits),
+        });
         Ok(Some(t))
     }
 
@@ -730,8 +772,16 @@ impl Search<'_, '_> {
                     pts = &ps.scan;
                 }
                 let v = members[last].1[j];
-                let below = pts.iter().copied().filter(|g| *g < v).fold(f64::NAN, f64::max);
-                let above = pts.iter().copied().filter(|g| *g > v).fold(f64::NAN, f64::min);
+                let below = pts
+                    .iter()
+                    .copied()
+                    .filter(|g| *g < v)
+                    .fold(f64::NAN, f64::max);
+                let above = pts
+                    .iter()
+                    .copied()
+                    .filter(|g| *g > v)
+                    .fold(f64::NAN, f64::min);
                 let spread = if above.is_finite() && below.is_finite() {
                     above - below
                 } else if above.is_finite() {

@@ -120,6 +120,17 @@ impl BeamTrack {
     /// The track of `rig`'s beam on `data`, when the rig has a band and the beam angle is a
     /// state (he2007, hauser, yu2009); `None` otherwise.
     pub fn of(data: &MeasuredData, rig: &Rig, horizon_s: f64) -> Option<BeamTrack> {
+        Self::of_warm(data, rig, horizon_s, None).map(|(t, _)| t)
+    }
+
+    /// [`BeamTrack::of`], with the window fits warm-started from those of a track of a
+    /// nearby rig (as returned here), and returning its own.
+    pub fn of_warm(
+        data: &MeasuredData,
+        rig: &Rig,
+        horizon_s: f64,
+        warm: Option<&[WindowFit]>,
+    ) -> Option<(BeamTrack, Vec<WindowFit>)> {
         use crate::rig::Band;
         let a1 = rig.effects.band?.a1();
         if matches!(rig.plant, PlantModel::BeamAngle(_)) {
@@ -141,18 +152,22 @@ impl BeamTrack {
                 .take_while(|s| s + per <= n),
         );
         wm.starts = starts;
-        let work = |&k0: &usize| -> Vec<State> {
-            let f = wm.fit_window(k0, None);
-            wm.states_from(k0, &f.p, BandStart::History)
-                .unwrap_or_default()
+        let warm = warm.filter(|w| w.len() == wm.starts.len());
+        let work = |(w, &k0): (usize, &usize)| -> (Vec<State>, WindowFit) {
+            let f = wm.fit_window(k0, warm.map(|c| &c[w]));
+            let states = wm
+                .states_from(k0, &f.p, BandStart::History)
+                .unwrap_or_default();
+            (states, f)
         };
         #[cfg(feature = "parallel")]
-        let per_window: Vec<Vec<State>> = {
+        let (per_window, fits): (Vec<Vec<State>>, Vec<WindowFit>) = {
             use rayon::prelude::*;
-            wm.starts.par_iter().map(work).collect()
+            wm.starts.par_iter().enumerate().map(work).unzip()
         };
         #[cfg(not(feature = "parallel"))]
-        let per_window: Vec<Vec<State>> = wm.starts.iter().map(work).collect();
+        let (per_window, fits): (Vec<Vec<State>>, Vec<WindowFit>) =
+            wm.starts.iter().enumerate().map(work).unzip();
         let measured = data.outputs.iter().find(|o| o.name == "alpha")?;
         let scale = rig.effects.angle_sensor_scale;
         // Samples no window covers (the tail, a failed window) keep the measured angle and
@@ -194,11 +209,14 @@ impl BeamTrack {
         } else {
             0.0
         };
-        Some(BeamTrack {
-            alpha,
-            ad,
-            ad_sigma,
-        })
+        Some((
+            BeamTrack {
+                alpha,
+                ad,
+                ad_sigma,
+            },
+            fits,
+        ))
     }
 
     /// The band memory at every sample: He Zhen's rules (play of `a1` outside Omega, the
@@ -310,11 +328,7 @@ impl<'a> WindowModel<'a> {
             let d = (rig.effects.input_delay / data.ts).round() as usize;
             let mut s = vec![0.0; n];
             for k in 1..n {
-                let mut u = if k > d {
-                    data.u[k - 1 - d]
-                } else {
-                    data.u[0]
-                };
+                let mut u = if k > d { data.u[k - 1 - d] } else { data.u[0] };
                 if let Some(l) = rig.effects.saturation {
                     u = u.clamp(-l, l);
                 }
