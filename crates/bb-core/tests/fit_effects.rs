@@ -293,7 +293,7 @@ effect_test!(
 // The capture region of `backlash_deadzone` (|ad| < 2e-3 rad/s) lies below the rate
 // resolution of this rig's angle sensor by differences (a quantum of 4.9e-4 rad over 0.05 s
 // is 1e-2 rad/s): the band history is rebuilt along the model's beam track instead. Two
-// magnitudes of the deadzone: captured at 6 %, 21 % and 40 % of the samples.
+// magnitudes of the deadzone: captured at 6 %, 22 %, 40 % and 60 % of the samples.
 effect_test!(
     test_self_made_backlash_deadzone,
     "backlash_deadzone",
@@ -314,6 +314,13 @@ effect_test!(
     "a1 = 0.003\na2 = 0.002\ndalpha = 1e-4\ndalphadot = 0.002\n",
     [("a1", 0.003), ("a2", 0.002)],
     31
+);
+effect_test!(
+    test_self_made_backlash_deadzone_wider_than_play,
+    "backlash_deadzone",
+    "a1 = 0.003\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
+    [("a1", 0.003), ("a2", 0.004)],
+    32
 );
 effect_test!(
     test_self_made_input_delay,
