@@ -246,7 +246,7 @@ impl BeamTrack {
         let mut prev_ad = self.ad.first().copied().unwrap_or(0.0);
         let step = |a: f64, v: f64, prev_v: f64, m: &mut f64, inside: &mut bool| {
             // A rate that changes sign between two sub-samples passed through zero.
-            let slow = v.abs() < dalphadot || (v * prev_v < 0.0);
+            let slow = v.abs() < dalphadot || ((v > 0.0) != (prev_v > 0.0));
             let now_inside = slow && a.abs() < a2 + dalpha;
             if now_inside {
                 *inside = true;
@@ -294,8 +294,8 @@ impl<'a> WindowModel<'a> {
         Self::with_track(data, rig, horizon_s, track.as_ref())
     }
 
-    /// [`WindowModel::new`] with the band memory rebuilt along a given beam track (for a
-    /// `backlash_deadzone` band) instead of from the measured angle.
+    /// [`WindowModel::new`] with the band memory rebuilt along a given beam track instead
+    /// of computing one; `None` takes the memory from the observed band input itself.
     pub fn with_track(
         data: &'a MeasuredData,
         mut rig: Rig,
@@ -363,7 +363,8 @@ impl<'a> WindowModel<'a> {
         }
     }
 
-    /// The band memory at every sample rebuilt from the log, when the band's input is observed.
+    /// The band memory at every sample (from the beam track, or from the observed band
+    /// input), when the band's input is observed.
     pub fn band_memory(&self) -> Option<&[f64]> {
         self.memory.as_deref()
     }
@@ -785,5 +786,75 @@ fn quad_fit_start(ys: &[f64], ts: f64) -> (f64, f64) {
     match ata.lu().solve(&atb) {
         Some(c) => (c[0], c[1]),
         None => (ys[0], 0.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::Band;
+
+    fn track(f: impl Fn(f64) -> (f64, f64), ts: f64, n: usize) -> BeamTrack {
+        let (alpha, ad) = (0..n).map(|k| f(k as f64 * ts)).unzip();
+        BeamTrack {
+            alpha,
+            ad,
+            ad_sigma: 0.0,
+        }
+    }
+
+    #[test]
+    fn test_track_without_rest_in_the_band_gives_the_play() {
+        // Turning points at |alpha| = 0.01, outside Omega's |alpha| < a2 + dalpha.
+        let t = track(
+            |t| (0.01 * (2.0 * t).sin(), 0.02 * (2.0 * t).cos()),
+            0.05,
+            400,
+        );
+        let bdz = Band::BacklashDeadzone {
+            a1: 0.003,
+            a2: 0.004,
+            dalpha: 1e-4,
+            dalphadot: 2e-3,
+        };
+        let with = t.band_memory(bdz, 0.05);
+        let play = t.band_memory(Band::Backlash { a1: 0.003 }, 0.05);
+        assert_eq!(with, play);
+        // The play lags alpha by a1 on the way up and down.
+        let k = 100; // t = 5 s: alpha falling
+        assert!(
+            (with[k] - (t.alpha[k] + 0.003)).abs() < 1e-12,
+            "{}",
+            with[k]
+        );
+    }
+
+    #[test]
+    fn test_track_turning_inside_the_band_restarts_the_memory_at_the_deadzone() {
+        // alpha = 0.0028 - 0.003 (t - 1)^2: at rest at t = 1 inside Omega (|alpha| < a2 +
+        // dalpha = 0.003); the rate bound 2e-3 rad/s is crossed again at t = 1 + 1/3, where
+        // theta = dz(alpha, a2) restarts the play. The cubic Hermite interpolant is exact
+        // for this quadratic.
+        let t = track(
+            |t| (0.0028 - 0.003 * (t - 1.0).powi(2), -0.006 * (t - 1.0)),
+            0.05,
+            61,
+        );
+        let bdz = Band::BacklashDeadzone {
+            a1: 0.003,
+            a2: 0.001,
+            dalpha: 0.002,
+            dalphadot: 2e-3,
+        };
+        let m = t.band_memory(bdz, 0.05);
+        // First sub-sample (0.05 / 16 s apart) past the exit: t - 1 = 0.334375.
+        let exit = 0.0028 - 0.003 * 0.334375f64.powi(2);
+        assert!((m[30] - (exit - 0.001)).abs() < 1e-12, "memory {}", m[30]);
+        // The plain play stays near its start, alpha(0) = -0.0002.
+        let play = t.band_memory(Band::Backlash { a1: 0.003 }, 0.05);
+        assert!((play[30] + 0.0002).abs() < 1e-9, "play {}", play[30]);
+        // A rate bound moved to zero leaves only the instant of rest: captured at alpha = 0.0028.
+        let strict = t.band_memory_with(bdz, 0.05, -2e-3);
+        assert!((strict[30] - 0.0018).abs() < 1e-7, "strict {}", strict[30]);
     }
 }
