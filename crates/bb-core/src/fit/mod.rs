@@ -408,6 +408,9 @@ pub struct Evaluator<'a> {
     pub declared: Vec<EffectSpec>,
     /// Beam tracks already computed, by plant and play half-width.
     tracks: Mutex<Vec<CachedTrack>>,
+    /// Effects (besides the declared ones) the beam tracks are computed with: those the
+    /// search has accepted, not the candidate being tried.
+    track_effects: Mutex<Vec<EffectSpec>>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -425,6 +428,7 @@ impl<'a> Evaluator<'a> {
             horizon_s,
             declared: data.file.effect.clone(),
             tracks: Mutex::new(Vec::new()),
+            track_effects: Mutex::new(Vec::new()),
         }
     }
 
@@ -441,6 +445,7 @@ impl<'a> Evaluator<'a> {
             horizon_s,
             declared: effects,
             tracks: Mutex::new(Vec::new()),
+            track_effects: Mutex::new(Vec::new()),
         }
     }
 
@@ -528,7 +533,8 @@ impl<'a> Evaluator<'a> {
                 })
                 .map(|c| c.fits.clone())
         };
-        let mut base = self.rig_with(plant_spec, &[])?;
+        let extra = self.track_effects.lock().expect("track effects").clone();
+        let mut base = self.rig_with(plant_spec, &extra)?;
         base.effects.band = Some(crate::rig::Band::Backlash { a1 });
         let Some((t, fits)) = BeamTrack::of_warm(
             self.data,
@@ -551,6 +557,28 @@ impl<'a> Evaluator<'a> {
             fits: Arc::new(fits),
         });
         Ok(Some(t))
+    }
+
+    /// Compute beam tracks with these effects from now on (bands among them are ignored:
+    /// the track has its own play). Returns whether that changed anything.
+    pub fn set_track_effects(&self, effects: &[EffectSpec]) -> bool {
+        let v: Vec<EffectSpec> = effects
+            .iter()
+            .filter(|e| {
+                !matches!(
+                    e,
+                    EffectSpec::Backlash { .. } | EffectSpec::BacklashDeadzone { .. }
+                )
+            })
+            .cloned()
+            .collect();
+        let mut cur = self.track_effects.lock().expect("track effects");
+        if *cur == v {
+            return false;
+        }
+        *cur = v;
+        self.tracks.lock().expect("track cache").clear();
+        true
     }
 
     /// Number of free initial-state parameters of a model over all windows.
@@ -689,6 +717,77 @@ impl Search<'_, '_> {
             .evaluate_with(&self.plant(members)?, &self.specs(members), warm)
     }
 
+    /// Parameter `j` of member `i` over the points `pts`, the others held; the best point is
+    /// kept if it improves on `e0`.
+    fn scan(
+        &self,
+        members: &mut [(usize, Vec<f64>)],
+        e0: &mut Evaluation,
+        i: usize,
+        j: usize,
+        pts: &[f64],
+    ) -> Result<()> {
+        let warm = e0.inner.clone();
+        let mut best_x = members[i].1[j];
+        for &x in pts {
+            members[i].1[j] = x;
+            let e = self.evaluate(members, Some(&warm))?;
+            if e.rss < e0.rss {
+                *e0 = e;
+                best_x = x;
+            }
+        }
+        members[i].1[j] = best_x;
+        Ok(())
+    }
+
+    /// Golden section on parameter `j` of member `i` over `[a, b]` (within its bounds), the
+    /// others held; the result is kept if it improves on `e0`.
+    fn golden(
+        &self,
+        members: &mut [(usize, Vec<f64>)],
+        e0: &mut Evaluation,
+        i: usize,
+        j: usize,
+        a: f64,
+        b: f64,
+    ) -> Result<()> {
+        let ps = &self.cands[members[i].0].params[j];
+        let (a, b) = (a.max(ps.lo), b.min(ps.hi));
+        if !(b > a) {
+            return Ok(());
+        }
+        let v = members[i].1[j];
+        let warm = e0.inner.clone();
+        let mut failed = None;
+        let (xb, _) = golden_section(
+            |x| {
+                members[i].1[j] = x;
+                match self.evaluate(members, Some(&warm)) {
+                    Ok(e) => e.rss,
+                    Err(err) => {
+                        failed = Some(err);
+                        f64::INFINITY
+                    }
+                }
+            },
+            a,
+            b,
+            12,
+        );
+        if let Some(err) = failed {
+            return Err(err);
+        }
+        members[i].1[j] = xb;
+        let e = self.evaluate(members, Some(&warm))?;
+        if e.rss < e0.rss {
+            *e0 = e;
+        } else {
+            members[i].1[j] = v;
+        }
+        Ok(())
+    }
+
     /// `eval` with every window replaced by its cold-start fit where that is better.
     fn polish(&self, members: &[(usize, Vec<f64>)], eval: Evaluation) -> Result<Evaluation> {
         let cold = self.evaluate(members, None)?;
@@ -758,17 +857,7 @@ impl Search<'_, '_> {
             for (j, ps) in cand.params.iter().enumerate() {
                 let mut pts = &ps.grid;
                 if pass == 0 && !ps.scan.is_empty() {
-                    let warm_s = e0.inner.clone();
-                    let mut best_x = members[last].1[j];
-                    for &x in &ps.scan {
-                        members[last].1[j] = x;
-                        let e = self.evaluate(&members, Some(&warm_s))?;
-                        if e.rss < e0.rss {
-                            e0 = e;
-                            best_x = x;
-                        }
-                    }
-                    members[last].1[j] = best_x;
+                    self.scan(&mut members, &mut e0, last, j, &ps.scan)?;
                     pts = &ps.scan;
                 }
                 let v = members[last].1[j];
@@ -797,36 +886,24 @@ impl Search<'_, '_> {
                     a = v - 0.5 * (v - a);
                     b = v + 0.5 * (b - v);
                 }
-                let (a, b) = (a.max(ps.lo), b.min(ps.hi));
-                if b <= a {
+                self.golden(&mut members, &mut e0, last, j, a, b)?;
+            }
+        }
+        // Joint: the earlier effects' parameters too, within 25 % of their values (after a
+        // scan where the parameter has one), since LM cannot move the non-smooth ones.
+        if joint {
+            for i in 0..last {
+                let c = &self.cands[members[i].0];
+                if c.kind == PLANT {
                     continue;
                 }
-                let warm_g = e0.inner.clone();
-                let mut failed = None;
-                let (xb, _) = golden_section(
-                    |x| {
-                        members[last].1[j] = x;
-                        match self.evaluate(&members, Some(&warm_g)) {
-                            Ok(e) => e.rss,
-                            Err(err) => {
-                                failed = Some(err);
-                                f64::INFINITY
-                            }
-                        }
-                    },
-                    a,
-                    b,
-                    12,
-                );
-                if let Some(err) = failed {
-                    return Err(err);
-                }
-                members[last].1[j] = xb;
-                let e = self.evaluate(&members, Some(&warm_g))?;
-                if e.rss < e0.rss {
-                    e0 = e;
-                } else {
-                    members[last].1[j] = v;
+                for (j, ps) in c.params.iter().enumerate() {
+                    if !ps.scan.is_empty() {
+                        self.scan(&mut members, &mut e0, i, j, &ps.scan)?;
+                    }
+                    let v = members[i].1[j];
+                    let w = 0.25 * (v - ps.neutral).abs() + 0.1 * ps.scale;
+                    self.golden(&mut members, &mut e0, i, j, v - w, v + w)?;
                 }
             }
         }
@@ -1173,6 +1250,19 @@ pub fn fit_with_series(
                 "signature_r": round2(signatures[*ci], 3),
                 "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }),
             );
+        }
+        // A band's beam track is computed with the accepted effects: with a new one beside
+        // a band, the set is evaluated again on the track it now implies.
+        let has_band = best
+            .members
+            .iter()
+            .any(|(c, _)| matches!(search.cands[*c].kind, "backlash" | "backlash_deadzone"));
+        let mut best = best;
+        if has_band && ev.set_track_effects(&search.specs(&best.members)) {
+            let e = search.evaluate(&best.members, Some(&best.eval.inner))?;
+            let e = search.polish(&best.members, e)?;
+            best.bic = search.score(&best.members, &e)?;
+            best.eval = e;
         }
         // Joint refit of every added parameter.
         let joint = if best.members.len() > 1 {
