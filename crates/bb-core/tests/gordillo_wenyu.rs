@@ -184,11 +184,10 @@ fn ii_oscillator_on_the_approximate_model_has_the_target_orbit() {
     assert!((w0 - 0.972).abs() < 1e-12, "{w0}");
 }
 
-#[test]
-fn ii_manifold_coordinates_obey_their_designed_dynamics() {
-    // On (4.27) with the law, z1' = z2 and z2' = -k1 z1 - k2 z2 (eqs. 4.30-4.31).
-    let sc = load("gordillo2002_ii_approx.toml");
-    let c = IiOscillator {
+/// The I&I law of Gordillo's section 4 with the paper's gains on (4.27): mu = 0.1,
+/// ka = k1 = k2 = 1, L = g = 1.
+fn paper_ii() -> IiOscillator {
+    IiOscillator {
         mu: 0.1,
         ka: 1.0,
         k1: 1.0,
@@ -196,7 +195,14 @@ fn ii_manifold_coordinates_obey_their_designed_dynamics() {
         omega_c: 1.0,
         l: 1.0,
         g: 1.0,
-    };
+    }
+}
+
+#[test]
+fn ii_manifold_coordinates_obey_their_designed_dynamics() {
+    // On (4.27) with the law, z1' = z2 and z2' = -k1 z1 - k2 z2 (eqs. 4.30-4.31).
+    let sc = load("gordillo2002_ii_approx.toml");
+    let c = paper_ii();
     let modes = sc.rig.initial_modes(&State::zeros(), 0.0);
     let mut worst: f64 = 0.0;
     for i in 0..20 {
@@ -247,15 +253,7 @@ fn ii_oscillator_on_the_full_model_stops_where_the_arcsin_leaves_its_domain() {
     }
     // From a state on the manifold the full model keeps oscillating, on a smaller orbit
     // (reference: amplitude 0.28230, period 6.3472).
-    let c = IiOscillator {
-        mu: 0.1,
-        ka: 1.0,
-        k1: 1.0,
-        k2: 1.0,
-        omega_c: 1.0,
-        l: 1.0,
-        g: 1.0,
-    };
+    let c = paper_ii();
     let x0 = c.on_manifold(0.5, 0.0).unwrap();
     let init: Vec<Value> = (0..4).map(|i| Value::Float(x0[i])).collect();
     let sc = set(&sc, &[("initial.state", Value::Array(init))]);

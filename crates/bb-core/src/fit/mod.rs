@@ -483,14 +483,7 @@ impl<'a> Evaluator<'a> {
         let rig = self.rig_with(plant_spec, added)?;
         let track = self.track(plant_spec, &rig)?;
         let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
-        let work = |(w, &k0): (usize, &usize)| wm.fit_window(k0, warm.and_then(|c| c.get(w)));
-        #[cfg(feature = "parallel")]
-        let per: Vec<WindowFit> = {
-            use rayon::prelude::*;
-            wm.starts.par_iter().enumerate().map(work).collect()
-        };
-        #[cfg(not(feature = "parallel"))]
-        let per: Vec<WindowFit> = wm.starts.iter().enumerate().map(work).collect();
+        let per = wm.map_windows(|w, k0| wm.fit_window(k0, warm.and_then(|c| c.get(w))));
         let mut r = Vec::with_capacity(per.len() * wm.n_resid());
         for f in &per {
             r.extend_from_slice(&f.r);
@@ -536,7 +529,7 @@ impl<'a> Evaluator<'a> {
         let extra = self.track_effects.lock().expect("track effects").clone();
         let mut base = self.rig_with(plant_spec, &extra)?;
         base.effects.band = Some(crate::rig::Band::Backlash { a1 });
-        let Some((t, fits)) = BeamTrack::of_warm(
+        let Some((t, fits)) = BeamTrack::of(
             self.data,
             &base,
             self.horizon_s,
@@ -1149,6 +1142,8 @@ pub fn fit_with_series(
             })
             .collect();
         let rig1 = ev.rig(&[c.spec(&p)])?;
+        // Own (cold) beam tracks, outside the search's cache: the signature's small play
+        // must not become the warm start of the search's tracks.
         let w0 = WindowModel::new(data, rig0, horizon);
         let w1 = WindowModel::new(data, rig1, horizon);
         let mut sig = Vec::with_capacity(n_resid);
@@ -1251,14 +1246,12 @@ pub fn fit_with_series(
                 "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }),
             );
         }
-        // A band's beam track is computed with the accepted effects: with a new one beside
-        // a band, the set is evaluated again on the track it now implies.
-        let has_band = best
-            .members
-            .iter()
-            .any(|(c, _)| matches!(search.cands[*c].kind, "backlash" | "backlash_deadzone"));
+        // Beam tracks are computed with the accepted effects; when the set has a band, it is
+        // evaluated again on the track it now implies.
         let mut best = best;
-        if has_band && ev.set_track_effects(&search.specs(&best.members)) {
+        let changed = ev.set_track_effects(&search.specs(&best.members));
+        let rig = ev.rig_with(&search.plant(&best.members)?, &search.specs(&best.members))?;
+        if changed && rig.effects.band.is_some() {
             let e = search.evaluate(&best.members, Some(&best.eval.inner))?;
             let e = search.polish(&best.members, e)?;
             best.bic = search.score(&best.members, &e)?;

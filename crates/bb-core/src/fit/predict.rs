@@ -118,14 +118,9 @@ pub struct BeamTrack {
 
 impl BeamTrack {
     /// The track of `rig`'s beam on `data`, when the rig has a band and the beam angle is a
-    /// state (he2007, hauser, yu2009); `None` otherwise.
-    pub fn of(data: &MeasuredData, rig: &Rig, horizon_s: f64) -> Option<BeamTrack> {
-        Self::of_warm(data, rig, horizon_s, None).map(|(t, _)| t)
-    }
-
-    /// [`BeamTrack::of`], with the window fits warm-started from those of a track of a
-    /// nearby rig (as returned here), and returning its own.
-    pub fn of_warm(
+    /// state (he2007, hauser, yu2009); `None` otherwise. The window fits can be
+    /// warm-started from those of a track of a nearby rig (as returned here, with the track).
+    pub fn of(
         data: &MeasuredData,
         rig: &Rig,
         horizon_s: f64,
@@ -153,21 +148,16 @@ impl BeamTrack {
         );
         wm.starts = starts;
         let warm = warm.filter(|w| w.len() == wm.starts.len());
-        let work = |(w, &k0): (usize, &usize)| -> (Vec<State>, WindowFit) {
-            let f = wm.fit_window(k0, warm.map(|c| &c[w]));
-            let states = wm
-                .states_from(k0, &f.p, BandStart::History)
-                .unwrap_or_default();
-            (states, f)
-        };
-        #[cfg(feature = "parallel")]
-        let (per_window, fits): (Vec<Vec<State>>, Vec<WindowFit>) = {
-            use rayon::prelude::*;
-            wm.starts.par_iter().enumerate().map(work).unzip()
-        };
-        #[cfg(not(feature = "parallel"))]
-        let (per_window, fits): (Vec<Vec<State>>, Vec<WindowFit>) =
-            wm.starts.iter().enumerate().map(work).unzip();
+        let (per_window, fits): (Vec<Vec<State>>, Vec<WindowFit>) = wm
+            .map_windows(|w, k0| {
+                let f = wm.fit_window(k0, warm.map(|c| &c[w]));
+                let states = wm
+                    .states_from(k0, &f.p, BandStart::History)
+                    .unwrap_or_default();
+                (states, f)
+            })
+            .into_iter()
+            .unzip();
         let measured = data.outputs.iter().find(|o| o.name == "alpha")?;
         let scale = rig.effects.angle_sensor_scale;
         // Samples no window covers (the tail, a failed window) keep the measured angle and
@@ -290,7 +280,7 @@ impl BeamTrack {
 impl<'a> WindowModel<'a> {
     /// Model `rig` on `data` with windows of `horizon_s`.
     pub fn new(data: &'a MeasuredData, rig: Rig, horizon_s: f64) -> Self {
-        let track = BeamTrack::of(data, &rig, horizon_s);
+        let track = BeamTrack::of(data, &rig, horizon_s, None).map(|(t, _)| t);
         Self::with_track(data, rig, horizon_s, track.as_ref())
     }
 
@@ -363,10 +353,26 @@ impl<'a> WindowModel<'a> {
         }
     }
 
-    /// The band memory at every sample (from the beam track, or from the observed band
-    /// input), when the band's input is observed.
-    pub fn band_memory(&self) -> Option<&[f64]> {
-        self.memory.as_deref()
+    /// `f(w, k0)` for every window `w` starting at sample `k0`, in window order; on rayon
+    /// threads with the `parallel` feature (the results do not depend on the thread count).
+    pub fn map_windows<T: Send>(&self, f: impl Fn(usize, usize) -> T + Sync + Send) -> Vec<T> {
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            self.starts
+                .par_iter()
+                .enumerate()
+                .map(|(w, &k0)| f(w, k0))
+                .collect()
+        }
+        #[cfg(not(feature = "parallel"))]
+        {
+            self.starts
+                .iter()
+                .enumerate()
+                .map(|(w, &k0)| f(w, k0))
+                .collect()
+        }
     }
 
     /// Number of free initial-state parameters per window: the plant states, plus the band
@@ -637,7 +643,7 @@ impl<'a> WindowModel<'a> {
     }
 
     /// Fit the initial state of window `k0` from one band start.
-    pub fn fit_window_from(
+    fn fit_window_from(
         &self,
         k0: usize,
         warm: Option<&WindowFit>,
