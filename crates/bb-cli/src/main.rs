@@ -4,6 +4,7 @@
 mod commands;
 mod output;
 mod plot;
+mod reproduce;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

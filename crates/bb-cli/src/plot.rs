@@ -561,7 +561,7 @@ pub fn sweep_map_svg(
 }
 
 /// Several runs on shared axes, one panel per quantity.
-pub fn overlay_svg(o: &bb_core::reproduce::Overlay) -> anyhow::Result<String> {
+pub fn overlay_svg(o: &crate::reproduce::Overlay) -> anyhow::Result<String> {
     let mut buf = String::new();
     let n = o.panels.len().max(1);
     {

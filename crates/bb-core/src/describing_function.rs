@@ -14,9 +14,10 @@
 //!   starts, with the Loeb stability index.
 
 use crate::controller::c2d;
+use crate::effects::band::{deadzone, rate_reversed, Band, SampledPlay};
 use crate::error::{AnalysisError, Result};
 use crate::plant::PlantModel;
-use crate::rig::{deadzone, Band, Rig};
+use crate::rig::Rig;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use serde::Serialize;
@@ -162,68 +163,40 @@ impl Element {
         if let Element::RelayHysteresis { m, h } = *self {
             return relay_numeric(m, h, a, n);
         }
-        #[derive(Clone, Copy)]
-        enum St {
-            Play(f64),
-            Omega,
-            Relay(f64),
-        }
-        let mut st = match *self {
-            Element::RelayHysteresis { m, .. } => St::Relay(-m),
-            _ => St::Play(0.0),
+        // The play operators run the band's own sampled rules (crate::effects::band); the
+        // input's rate is exact here, so a sign change between two points is a rest.
+        let mut play = match *self {
+            Element::Backlash { a1 } => Some(SampledPlay::new(Band::Backlash { a1 }, 0.0)),
+            Element::BacklashDeadzone {
+                a1,
+                a2,
+                dalpha,
+                dalphadot,
+            } => Some(SampledPlay::new(
+                Band::BacklashDeadzone {
+                    a1,
+                    a2,
+                    dalpha,
+                    dalphadot,
+                },
+                0.0,
+            )),
+            _ => None,
         };
         let (mut s1, mut c1) = (0.0, 0.0);
+        let mut prev_xd = a * w;
         for period in 0..2 {
             for i in 0..n {
                 let ph = 2.0 * PI * i as f64 / n as f64;
                 let x = a * ph.sin();
                 let xd = a * w * ph.cos();
-                let y = match *self {
-                    Element::Backlash { a1 } => {
-                        let m = match st {
-                            St::Play(m) => m.clamp(x - a1, x + a1),
-                            _ => x,
-                        };
-                        st = St::Play(m);
-                        m
-                    }
-                    Element::Deadzone { a2 } => deadzone(x, a2),
-                    Element::Saturation { limit } => x.clamp(-limit, limit),
-                    Element::RelayHysteresis { m, h } => {
-                        let prev = if let St::Relay(o) = st { o } else { -m };
-                        let out = if x >= h {
-                            m
-                        } else if x <= -h {
-                            -m
-                        } else {
-                            prev
-                        };
-                        st = St::Relay(out);
-                        out
-                    }
-                    Element::BacklashDeadzone {
-                        a1,
-                        a2,
-                        dalpha,
-                        dalphadot,
-                    } => {
-                        let inside = xd.abs() < dalphadot && x.abs() < a2 + dalpha;
-                        let (next, y) = match (st, inside) {
-                            (_, true) => (St::Omega, deadzone(x, a2)),
-                            (St::Omega, false) => {
-                                let m = deadzone(x, a2);
-                                (St::Play(m), m)
-                            }
-                            (St::Play(m), false) => {
-                                let m = m.clamp(x - a1, x + a1);
-                                (St::Play(m), m)
-                            }
-                            (St::Relay(_), false) => (St::Play(x), x),
-                        };
-                        st = next;
-                        y
-                    }
+                let y = match (*self, play.as_mut()) {
+                    (Element::Deadzone { a2 }, _) => deadzone(x, a2),
+                    (Element::Saturation { limit }, _) => x.clamp(-limit, limit),
+                    (_, Some(p)) => p.step(x, xd, rate_reversed(prev_xd, xd)),
+                    _ => x,
                 };
+                prev_xd = xd;
                 if period == 1 {
                     s1 += y * ph.sin();
                     c1 += y * ph.cos();

@@ -84,6 +84,9 @@ pub struct Output {
     pub name: String,
     /// Index of the state in the plant.
     pub index: usize,
+    /// What the output measures (ball position or beam angle), whatever the family calls it;
+    /// `None` for an output that is not a position.
+    pub role: Option<crate::plant::Role>,
     /// Column in the CSV.
     pub column: String,
     /// Samples.
@@ -378,10 +381,10 @@ impl MeasuredData {
         for (state, index, column) in out_cols {
             let values = std::mem::take(&mut columns[idx]);
             idx += 1;
-            let (q, s) = if state == "x" {
-                (sensors.x_quantum, sensors.x_noise_std)
-            } else {
-                (sensors.alpha_quantum, sensors.alpha_noise_std)
+            let role = plant.role_of(index);
+            let (q, s) = match role {
+                Some(crate::plant::Role::Ball) => (sensors.x_quantum, sensors.x_noise_std),
+                _ => (sensors.alpha_quantum, sensors.alpha_noise_std),
             };
             let declared = (s * s + q * q / 12.0).sqrt();
             let sigma = if declared > 0.0 {
@@ -393,6 +396,7 @@ impl MeasuredData {
             outputs.push(Output {
                 name: state,
                 index,
+                role,
                 column,
                 values,
                 sigma,
@@ -437,6 +441,11 @@ impl MeasuredData {
         self.horizon_s = horizon_s;
         self.file.fit.horizon_s = horizon_s;
         Ok(self)
+    }
+
+    /// The measured output of `role`, if logged.
+    pub fn output(&self, role: crate::plant::Role) -> Option<&Output> {
+        self.outputs.iter().find(|o| o.role == Some(role))
     }
 
     /// Samples per prediction window.

@@ -188,23 +188,14 @@ fn measure(sc: &Scenario, x: &State, rng: &mut Option<ChaCha8Rng>) -> State {
     let s = &sc.sensors;
     let mut y = *x;
     let pairs = sc.rig.plant.position_velocity_pairs();
-    for (j, &(p, v)) in pairs.iter().enumerate() {
-        let (scale, offset, std, q) = if j == 0 {
-            (
-                e.ball_sensor_scale,
-                e.ball_sensor_offset,
-                s.x_noise_std,
-                s.x_quantum,
-            )
-        } else {
-            (
-                e.angle_sensor_scale,
-                0.0,
-                s.alpha_noise_std,
-                s.alpha_quantum,
-            )
+    for &(p, v) in pairs {
+        let role = sc.rig.plant.role_of(p).unwrap_or(crate::plant::Role::Ball);
+        let (scale, _) = e.sensor.gain(role);
+        let (std, q) = match role {
+            crate::plant::Role::Ball => (s.x_noise_std, s.x_quantum),
+            crate::plant::Role::Beam => (s.alpha_noise_std, s.alpha_quantum),
         };
-        let mut val = scale * x[p] + offset;
+        let mut val = e.sensor.measure(role, x[p]);
         if std > 0.0 {
             if let Some(r) = rng.as_mut() {
                 // std > 0 was validated, so the distribution exists.

@@ -49,7 +49,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         serde_json::from_str(&text).with_context(|| format!("parsing {}", refp.display()))?;
     let start = std::time::Instant::now();
     let mut progress = |id: &str| eprintln!("[{:6.1} s] {id}", start.elapsed().as_secs_f64());
-    let rep = bb_core::reproduce::reproduce(&scen, &reference, &mut progress)?;
+    let rep = crate::reproduce::reproduce(&scen, &reference, &mut progress)?;
     let mut files: Vec<(PathBuf, Vec<u8>)> = vec![
         (
             a.out.join("reproduce.json"),
@@ -57,7 +57,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         ),
         (
             a.out.join("REPORT.md"),
-            bb_core::reproduce::report_markdown(&rep).into_bytes(),
+            crate::reproduce::report_markdown(&rep).into_bytes(),
         ),
     ];
     for f in &rep.figures {

@@ -15,12 +15,12 @@ pub mod lm;
 pub mod predict;
 pub mod residual;
 
+use crate::effects::{resolve_effects, EffectKind, EffectSpec, FitContext};
 use crate::error::{Error, Result};
 use crate::measured::MeasuredData;
 use crate::plant::PlantModel;
 use crate::rig::Rig;
-use crate::scenario::file::{EffectSpec, PlantSpec};
-use crate::scenario::resolve::{effect_kind, resolve_effects};
+use crate::scenario::file::PlantSpec;
 use lm::{golden_section, levenberg_marquardt, LmOptions};
 use predict::{BeamTrack, WindowFit, WindowModel};
 use serde::Serialize;
@@ -28,64 +28,60 @@ use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 
-/// One free parameter of a candidate effect.
-#[derive(Debug, Clone)]
-pub struct ParamSpec {
-    /// Key in the effect (`c`, `a1`, ...).
-    pub name: &'static str,
-    /// Lower bound.
-    pub lo: f64,
-    /// Upper bound.
-    pub hi: f64,
-    /// Typical magnitude (finite-difference step, convergence test).
-    pub scale: f64,
-    /// Starting grid.
-    pub grid: Vec<f64>,
-    /// The value at which the effect does nothing.
-    pub neutral: f64,
-    /// A dense scan over which the parameter is searched, the others held, before its
-    /// golden section (empty: none). For costs with plateaus and narrow minima, which a
-    /// bracket from the coarse grid can miss.
-    pub scan: Vec<f64>,
+/// One free parameter of a candidate effect (see [`crate::effects::FitParam`]).
+pub type ParamSpec = crate::effects::FitParam;
+
+/// What a candidate adds to the model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CandidateKind {
+    /// An effect of the catalogue (or a registered one).
+    Effect(EffectKind),
+    /// The uncertain plant parameters of `[fit] uncertain`.
+    Plant,
 }
 
 /// A catalogue effect that the search may add.
 #[derive(Debug, Clone)]
 pub struct Candidate {
-    /// `kind` in the catalogue.
-    pub kind: &'static str,
+    /// What it adds.
+    pub kind: CandidateKind,
     /// Free parameters.
     pub params: Vec<ParamSpec>,
+    /// Keys held at fixed values.
+    pub held: &'static [(&'static str, f64)],
     /// The physical signal the effect acts through (for the evidence text).
     pub acts_through: &'static str,
 }
 
 impl Candidate {
-    /// The effect with these parameter values, in scenario syntax.
-    pub fn spec(&self, p: &[f64]) -> EffectSpec {
+    /// `kind` in the catalogue (`"plant"` for the uncertain plant parameters).
+    pub fn name(&self) -> &'static str {
         match self.kind {
-            "viscous_ball" => EffectSpec::ViscousBall { c: p[0] },
-            "coulomb_ball" => EffectSpec::CoulombBall { f: p[0] },
-            "viscous_beam" => EffectSpec::ViscousBeam { b: p[0] },
-            "coulomb_beam" => EffectSpec::CoulombBeam { tc: p[0] },
-            "angle_offset" => EffectSpec::AngleOffset { alpha0: p[0] },
-            "rolling_inertia" => EffectSpec::RollingInertia { ratio: p[0] },
-            "backlash" => EffectSpec::Backlash { a1: p[0] },
-            "backlash_deadzone" => EffectSpec::BacklashDeadzone {
-                a1: p[0],
-                a2: p[1],
-                dalpha: 1e-4,
-                dalphadot: 2e-3,
-            },
-            "input_delay" => EffectSpec::InputDelay { delay: p[0] },
-            "actuator_lag" => EffectSpec::ActuatorLag { tau: p[0] },
-            "saturation" => EffectSpec::Saturation { limit: p[0] },
-            "ball_sensor" => EffectSpec::BallSensor {
-                offset: Some(p[0]),
-                scale: Some(p[1]),
-            },
-            _ => EffectSpec::AngleSensor { scale: p[0] },
+            CandidateKind::Effect(k) => k.name(),
+            CandidateKind::Plant => PLANT,
         }
+    }
+
+    /// Whether this is the uncertain plant parameters.
+    pub fn is_plant(&self) -> bool {
+        self.kind == CandidateKind::Plant
+    }
+
+    /// The effect with these parameter values, in scenario syntax (the held keys in their
+    /// schema place).
+    pub fn spec(&self, p: &[f64]) -> EffectSpec {
+        let CandidateKind::Effect(kind) = self.kind else {
+            unreachable!("the plant pseudo-candidate has no effect spec")
+        };
+        let mut values = crate::effects::Values::default();
+        for key in kind.def().params() {
+            if let Some(i) = self.params.iter().position(|ps| ps.name == key.name) {
+                values.0.push((key.name, p[i]));
+            } else if let Some((_, v)) = self.held.iter().find(|(n, _)| *n == key.name) {
+                values.0.push((key.name, *v));
+            }
+        }
+        EffectSpec { kind, values }
     }
 }
 
@@ -161,16 +157,11 @@ fn plant_candidate(data: &MeasuredData, plant_spec: &PlantSpec) -> Result<Option
         ));
     }
     Ok(Some(Candidate {
-        kind: PLANT,
+        kind: CandidateKind::Plant,
         params,
+        held: &[],
         acts_through: "the plant's own parameters",
     }))
-}
-
-fn logspace(a: f64, b: f64, n: usize) -> Vec<f64> {
-    (0..n)
-        .map(|i| a * (b / a).powf(i as f64 / (n - 1) as f64))
-        .collect()
 }
 
 fn par(
@@ -181,185 +172,47 @@ fn par(
     grid: Vec<f64>,
     neutral: f64,
 ) -> ParamSpec {
-    ParamSpec {
-        name,
-        lo,
-        hi,
-        scale,
-        grid,
-        neutral,
-        scan: Vec::new(),
-    }
+    ParamSpec::new(name, lo, hi, scale, grid, neutral)
 }
 
-/// Every catalogue effect that applies to the data's plant family and is not declared yet,
-/// with parameter ranges scaled to the rig (masses, inertias, the logged input, the sample
-/// time).
+/// Every effect (catalogue and registered) that applies to the data's plant family, that the
+/// fit can try there and that is not declared yet, with parameter ranges scaled to the rig
+/// (masses, inertias, the logged input, the sample time); `[fit] candidates` narrows the list.
 pub fn candidates(data: &MeasuredData, plant: &PlantModel) -> Vec<Candidate> {
-    let declared: Vec<&str> = data.file.effect.iter().map(effect_kind).collect();
-    let ts = data.ts;
+    let declared: Vec<EffectKind> = data.file.effect.iter().map(|e| e.kind).collect();
     let umax = data.u.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-12);
+    let ctx = FitContext {
+        plant,
+        ts: data.ts,
+        umax,
+    };
+    let declared_groups: Vec<&str> = declared
+        .iter()
+        .filter_map(|k| k.def().exclusive_group())
+        .collect();
     let mut v = Vec::new();
-    let (m, g) = match plant {
-        PlantModel::He2007(p) => (p.m, p.g),
-        PlantModel::BeamAngle(p) => (p.m.unwrap_or(1.0), p.g),
-        PlantModel::Hauser(p) => (1.0, p.g),
-        PlantModel::Yu2009(p) => (p.m, p.g),
-    };
-    let c = |name, params, acts| Candidate {
-        kind: name,
-        params,
-        acts_through: acts,
-    };
-    v.push(c(
-        "viscous_ball",
-        vec![par(
-            "c",
-            0.0,
-            100.0 * m,
-            0.1 * m,
-            logspace(1e-3 * m, 10.0 * m, 7),
-            0.0,
-        )],
-        "the ball velocity xd",
-    ));
-    v.push(c(
-        "coulomb_ball",
-        vec![par(
-            "f",
-            0.0,
-            m * g,
-            1e-2 * m * g,
-            logspace(1e-4 * m * g, 0.05 * m * g, 6),
-            0.0,
-        )],
-        "the sign of the ball velocity",
-    ));
-    v.push(c(
-        "angle_offset",
-        vec![par(
-            "alpha0",
-            -0.1,
-            0.1,
-            1e-3,
-            vec![-0.02, -0.01, -0.005, -0.002, 0.002, 0.005, 0.01, 0.02],
-            0.0,
-        )],
-        "a constant tilt of the track",
-    ));
-    v.push(c(
-        "rolling_inertia",
-        vec![par(
-            "ratio",
-            0.01,
-            20.0,
-            1.0,
-            vec![0.25, 0.5, 0.75, 1.5, 2.0, 3.0, 5.0],
-            1.0,
-        )],
-        "the ball acceleration per unit angle",
-    ));
-    v.push(c(
-        "backlash",
-        vec![par("a1", 1e-6, 0.05, 1e-3, logspace(2e-4, 0.02, 7), 0.0)],
-        "reversals of the beam angle",
-    ));
-    v.push(c(
-        "backlash_deadzone",
-        vec![
-            par("a1", 1e-6, 0.05, 1e-3, logspace(5e-4, 0.02, 5), 0.0),
-            // The deadzone acts only where the beam comes to rest inside it: the cost in a2
-            // is flat between the resting angles, with narrow steps, so it is scanned.
-            ParamSpec {
-                scan: logspace(3e-4, 0.03, 28),
-                ..par("a2", 0.0, 0.05, 1e-3, vec![0.001, 0.003, 0.006], 0.0)
-            },
-        ],
-        "reversals of the beam angle, and capture near rest (dalpha = 1e-4 rad, dalphadot = 2e-3 rad/s held)",
-    ));
-    v.push(c(
-        "input_delay",
-        vec![par(
-            "delay",
-            0.0,
-            5.0 * ts,
-            0.1 * ts,
-            vec![0.2 * ts, 0.5 * ts, ts, 1.5 * ts, 2.0 * ts, 3.0 * ts],
-            0.0,
-        )],
-        "the input lagged in time",
-    ));
-    v.push(c(
-        "actuator_lag",
-        vec![par(
-            "tau",
-            1e-4,
-            20.0 * ts,
-            0.1 * ts,
-            logspace(0.05 * ts, 5.0 * ts, 6),
-            0.0,
-        )],
-        "the input filtered",
-    ));
-    v.push(c(
-        "saturation",
-        vec![par(
-            "limit",
-            0.05 * umax,
-            umax,
-            0.05 * umax,
-            vec![0.3 * umax, 0.5 * umax, 0.7 * umax, 0.85 * umax, 0.95 * umax],
-            umax,
-        )],
-        "the clipped input",
-    ));
-    v.push(c(
-        "ball_sensor",
-        vec![
-            par("offset", -0.1, 0.1, 1e-3, vec![-0.01, 0.0, 0.01], 0.0),
-            par("scale", 0.5, 2.0, 0.01, vec![0.9, 1.0, 1.1], 1.0),
-        ],
-        "the measured ball position",
-    ));
-    if let PlantModel::He2007(p) = plant {
-        let tmax = (p.b * umax).abs();
-        v.push(c(
-            "viscous_beam",
-            vec![par(
-                "b",
-                0.0,
-                100.0 * p.j,
-                0.1 * p.j,
-                logspace(1e-3 * p.j, 10.0 * p.j, 7),
-                0.0,
-            )],
-            "the beam rate ad",
-        ));
-        v.push(c(
-            "coulomb_beam",
-            vec![par(
-                "tc",
-                0.0,
-                2.0 * tmax,
-                1e-2 * tmax,
-                logspace(1e-3 * tmax, 0.5 * tmax, 6),
-                0.0,
-            )],
-            "the sign of the beam rate",
-        ));
-        v.push(c(
-            "angle_sensor",
-            vec![par("scale", 0.3, 3.0, 0.01, vec![0.8, 0.9, 1.1, 1.25], 1.0)],
-            "the measured beam angle",
-        ));
-    }
-    v.retain(|c| !declared.contains(&c.kind));
-    // One band per rig.
-    if declared.contains(&"backlash_deadzone") || declared.contains(&"backlash") {
-        v.retain(|c| c.kind != "backlash" && c.kind != "backlash_deadzone");
+    for kind in EffectKind::all() {
+        let def = kind.def();
+        if declared.contains(&kind)
+            || def
+                .exclusive_group()
+                .is_some_and(|g| declared_groups.contains(&g))
+            || def.applies_to(plant).is_err()
+        {
+            continue;
+        }
+        let Some(params) = def.fit_ranges(&ctx) else {
+            continue;
+        };
+        v.push(Candidate {
+            kind: CandidateKind::Effect(kind),
+            params,
+            held: def.fit_held(),
+            acts_through: def.acts_through(),
+        });
     }
     if let Some(list) = &data.file.fit.candidates {
-        v.retain(|c| list.iter().any(|k| k == c.kind));
+        v.retain(|c| list.iter().any(|k| k == c.name()));
     }
     v
 }
@@ -528,7 +381,7 @@ impl<'a> Evaluator<'a> {
         };
         let extra = self.track_effects.lock().expect("track effects").clone();
         let mut base = self.rig_with(plant_spec, &extra)?;
-        base.effects.band = Some(crate::rig::Band::Backlash { a1 });
+        base.effects.band = Some(crate::effects::Band::Backlash { a1 });
         let Some((t, fits)) = BeamTrack::of(
             self.data,
             &base,
@@ -557,12 +410,7 @@ impl<'a> Evaluator<'a> {
     pub fn set_track_effects(&self, effects: &[EffectSpec]) -> bool {
         let v: Vec<EffectSpec> = effects
             .iter()
-            .filter(|e| {
-                !matches!(
-                    e,
-                    EffectSpec::Backlash { .. } | EffectSpec::BacklashDeadzone { .. }
-                )
-            })
+            .filter(|e| !e.kind.is_band())
             .cloned()
             .collect();
         let mut cur = self.track_effects.lock().expect("track effects");
@@ -687,7 +535,7 @@ impl Search<'_, '_> {
     fn specs(&self, members: &[(usize, Vec<f64>)]) -> Vec<EffectSpec> {
         members
             .iter()
-            .filter(|(c, _)| self.cands[*c].kind != PLANT)
+            .filter(|(c, _)| !self.cands[*c].is_plant())
             .map(|(c, p)| self.cands[*c].spec(p))
             .collect()
     }
@@ -695,7 +543,7 @@ impl Search<'_, '_> {
     /// The plant with the uncertain parameters of `members` set.
     fn plant(&self, members: &[(usize, Vec<f64>)]) -> Result<PlantSpec> {
         let mut plant = self.ev.plant_spec.clone();
-        for (c, p) in members.iter().filter(|(c, _)| self.cands[*c].kind == PLANT) {
+        for (c, p) in members.iter().filter(|(c, _)| self.cands[*c].is_plant()) {
             plant = with_plant_params(&plant, &self.cands[*c], p)?;
         }
         Ok(plant)
@@ -887,7 +735,7 @@ impl Search<'_, '_> {
         if joint {
             for i in 0..last {
                 let c = &self.cands[members[i].0];
-                if c.kind == PLANT {
+                if c.is_plant() {
                     continue;
                 }
                 for (j, ps) in c.params.iter().enumerate() {
@@ -904,7 +752,7 @@ impl Search<'_, '_> {
         let free: Vec<(usize, usize)> = members
             .iter()
             .enumerate()
-            .filter(|(i, (c, _))| joint || *i == last || self.cands[*c].kind == PLANT)
+            .filter(|(i, (c, _))| joint || *i == last || self.cands[*c].is_plant())
             .flat_map(|(i, (_, p))| (0..p.len()).map(move |j| (i, j)))
             .collect();
         let spec_of = |i: usize, j: usize| &self.cands[members[i].0].params[j];
@@ -1193,13 +1041,13 @@ pub fn fit_with_series(
         }
         let mut round: Vec<(usize, FittedSet)> = Vec::new();
         for ci in 0..search.cands.len() {
-            if chosen.iter().any(|(c, _)| *c == ci) || search.cands[ci].kind == PLANT {
+            if chosen.iter().any(|(c, _)| *c == ci) || search.cands[ci].is_plant() {
                 continue;
             }
             if progress.cancelled() {
                 return Err(Error::Interrupted);
             }
-            let kind = search.cands[ci].kind;
+            let kind = search.cands[ci].name();
             let mut members = current.members.clone();
             members.push((
                 ci,
@@ -1227,7 +1075,7 @@ pub fn fit_with_series(
         let delta = best.bic - current.bic;
         if delta > -opts.min_delta_bic {
             for (ci, fs) in &round {
-                rejected.push(json!({ "kind": search.cands[*ci].kind, "delta_bic": round2(fs.bic - current.bic, 1),
+                rejected.push(json!({ "kind": search.cands[*ci].name(), "delta_bic": round2(fs.bic - current.bic, 1),
                     "signature_r": round2(signatures[*ci], 3),
                     "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }));
             }
@@ -1236,11 +1084,11 @@ pub fn fit_with_series(
         let confusable: Vec<&str> = round[1..]
             .iter()
             .filter(|(_, fs)| fs.bic - best.bic < opts.confusable_delta_bic)
-            .map(|(ci, _)| search.cands[*ci].kind)
+            .map(|(ci, _)| search.cands[*ci].name())
             .collect();
         for (ci, fs) in &round {
             tried.push(
-                json!({ "round": chosen.len() + 1, "kind": search.cands[*ci].kind,
+                json!({ "round": chosen.len() + 1, "kind": search.cands[*ci].name(),
                 "delta_bic": round2(fs.bic - current.bic, 1),
                 "signature_r": round2(signatures[*ci], 3),
                 "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }),
@@ -1273,7 +1121,7 @@ pub fn fit_with_series(
         chosen = joint.members.clone();
         progress.message(&format!(
             "added {} {}  (delta BIC {:.1})",
-            cand.kind,
+            cand.name(),
             fmt_params(cand, &joint.members.last().expect("member").1),
             joint.bic - current.bic
         ));
@@ -1292,11 +1140,14 @@ pub fn fit_with_series(
         }
         if matches!(plant, PlantModel::BeamAngle(_))
             && data.rig.plant != plant
-            && matches!(cand.kind, "viscous_ball" | "coulomb_ball")
+            && matches!(
+                cand.kind,
+                CandidateKind::Effect(EffectKind::ViscousBall | EffectKind::CoulombBall)
+            )
         {
             evidence.push_str("; the ball mass is not declared: the force is per kg of ball (plant.m = 1 in the model)");
         }
-        found.push(json!({ "kind": cand.kind, "evidence": evidence, "confusable_with": confusable, "delta_bic": round2(joint.bic - current.bic, 1) }));
+        found.push(json!({ "kind": cand.name(), "evidence": evidence, "confusable_with": confusable, "delta_bic": round2(joint.bic - current.bic, 1) }));
         current = joint;
     }
     // Parameters and intervals of the final joint fit, in the order the effects were added.
@@ -1325,7 +1176,7 @@ pub fn fit_with_series(
             }
         }
         offset += p.len();
-        if cand.kind == PLANT {
+        if cand.is_plant() {
             plant_params.insert("params".into(), Value::Object(params));
             plant_params.insert("ci95".into(), Value::Object(ci95));
             continue;

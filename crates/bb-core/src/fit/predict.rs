@@ -10,10 +10,11 @@
 //! is not observed gets a free memory.
 
 use super::lm::{levenberg_marquardt, LmOptions};
+use crate::effects::band::{deadzone, rate_reversed, Band, BandMode, SampledPlay};
 use crate::integrate::{Dopri5, IntegratorModel, State, StepStats, Workspace};
 use crate::measured::MeasuredData;
-use crate::plant::PlantModel;
-use crate::rig::{BandMode, Rig};
+use crate::plant::Role;
+use crate::rig::Rig;
 use crate::sim::{run_interval, IntervalState};
 use nalgebra::{DMatrix, DVector};
 use std::collections::VecDeque;
@@ -50,18 +51,17 @@ pub struct WindowModel<'a> {
 /// families whose beam angle is a state this is the fallback and the track's own starting
 /// point; [`BeamTrack::band_memory`] replaces it.
 fn band_memory_from_log(data: &MeasuredData, rig: &Rig, lag: Option<&[f64]>) -> Option<Vec<f64>> {
-    use crate::rig::{deadzone, Band};
     let band = rig.effects.band?;
     let n = data.t.len();
-    let alpha: Vec<f64> = match rig.plant {
-        PlantModel::He2007(_) | PlantModel::Hauser(_) | PlantModel::Yu2009(_) => {
-            let o = data.outputs.iter().find(|o| o.name == "alpha")?;
+    let alpha: Vec<f64> = match rig.plant.index_of(Role::Beam) {
+        Some(_) => {
+            let o = data.output(Role::Beam)?;
             o.values
                 .iter()
-                .map(|v| v / rig.effects.angle_sensor_scale)
+                .map(|v| rig.effects.sensor.unmeasure(Role::Beam, *v))
                 .collect()
         }
-        PlantModel::BeamAngle(_) => match lag {
+        None => match lag {
             Some(l) => l.to_vec(),
             None => {
                 let d = (rig.effects.input_delay / data.ts).round() as usize;
@@ -71,28 +71,17 @@ fn band_memory_from_log(data: &MeasuredData, rig: &Rig, lag: Option<&[f64]>) -> 
             }
         },
     };
-    let a1 = band.a1();
-    let mut m = alpha[0];
+    // The rate is a difference quotient of a quantised angle, whose sign flips with the
+    // quantum: it is not evidence of a rest between samples.
+    let mut play = SampledPlay::new(band, alpha[0]);
     let mut out = Vec::with_capacity(n);
     for k in 0..n {
-        let a = alpha[k];
         let rate = if k > 0 && k + 1 < n {
             (alpha[k + 1] - alpha[k - 1]) / (2.0 * data.ts)
         } else {
             0.0
         };
-        match band {
-            Band::BacklashDeadzone {
-                a2,
-                dalpha,
-                dalphadot,
-                ..
-            } if rate.abs() < dalphadot && a.abs() < a2 + dalpha => {
-                m = deadzone(a, a2);
-            }
-            _ => m = m.clamp(a - a1, a + a1),
-        }
-        out.push(m);
+        out.push(play.step(alpha[k], rate, false));
     }
     Some(out)
 }
@@ -126,13 +115,10 @@ impl BeamTrack {
         horizon_s: f64,
         warm: Option<&[WindowFit]>,
     ) -> Option<(BeamTrack, Vec<WindowFit>)> {
-        use crate::rig::Band;
-        let a1 = rig.effects.band?.a1();
-        if matches!(rig.plant, PlantModel::BeamAngle(_)) {
-            return None;
-        }
+        let band = rig.effects.band?;
+        rig.plant.index_of(Role::Beam)?;
         let mut play = *rig;
-        play.effects.band = Some(Band::Backlash { a1 });
+        play.effects.band = Some(band.play());
         // The play's memory here comes from the measured angle: the track is what replaces it.
         let mut wm = WindowModel::with_track(data, play, horizon_s, None);
         let n = data.t.len();
@@ -158,11 +144,14 @@ impl BeamTrack {
             })
             .into_iter()
             .unzip();
-        let measured = data.outputs.iter().find(|o| o.name == "alpha")?;
-        let scale = rig.effects.angle_sensor_scale;
+        let measured = data.output(Role::Beam)?;
         // Samples no window covers (the tail, a failed window) keep the measured angle and
         // a rate by differences.
-        let mut alpha: Vec<f64> = measured.values.iter().map(|v| v / scale).collect();
+        let mut alpha: Vec<f64> = measured
+            .values
+            .iter()
+            .map(|v| rig.effects.sensor.unmeasure(Role::Beam, *v))
+            .collect();
         let mut ad: Vec<f64> = (0..n)
             .map(|k| {
                 let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
@@ -212,43 +201,17 @@ impl BeamTrack {
     /// The band memory at every sample: He Zhen's rules (play of `a1` outside Omega, the
     /// deadzone inside, theta = dz(alpha) on leaving) applied along the track, between
     /// samples on the cubic Hermite interpolant of (alpha, ad).
-    pub fn band_memory(&self, band: crate::rig::Band, ts: f64) -> Vec<f64> {
+    pub fn band_memory(&self, band: Band, ts: f64) -> Vec<f64> {
         self.band_memory_with(band, ts, 0.0)
     }
 
     /// [`BeamTrack::band_memory`] with Omega's rate bound moved by `shift` (rad/s).
-    pub fn band_memory_with(&self, band: crate::rig::Band, ts: f64, shift: f64) -> Vec<f64> {
-        use crate::rig::{deadzone, Band};
+    pub fn band_memory_with(&self, band: Band, ts: f64, shift: f64) -> Vec<f64> {
         let n = self.alpha.len();
-        let a1 = band.a1();
-        let (a2, dalpha, dalphadot) = match band {
-            Band::BacklashDeadzone {
-                a2,
-                dalpha,
-                dalphadot,
-                ..
-            } => (a2, dalpha, (dalphadot + shift).max(0.0)),
-            Band::Backlash { .. } => (0.0, f64::NEG_INFINITY, f64::NEG_INFINITY),
-        };
         let mut out = Vec::with_capacity(n);
-        let mut m = self.alpha.first().copied().unwrap_or(0.0);
-        let mut inside = false;
+        let mut play = SampledPlay::new(band, self.alpha.first().copied().unwrap_or(0.0))
+            .with_rate_shift(shift);
         let mut prev_ad = self.ad.first().copied().unwrap_or(0.0);
-        let step = |a: f64, v: f64, prev_v: f64, m: &mut f64, inside: &mut bool| {
-            // A rate that changes sign between two sub-samples passed through zero.
-            let slow = v.abs() < dalphadot || ((v > 0.0) != (prev_v > 0.0));
-            let now_inside = slow && a.abs() < a2 + dalpha;
-            if now_inside {
-                *inside = true;
-                *m = deadzone(a, a2);
-            } else {
-                if *inside {
-                    *m = deadzone(a, a2);
-                    *inside = false;
-                }
-                *m = m.clamp(a - a1, a + a1);
-            }
-        };
         for k in 0..n {
             if k > 0 {
                 let (p0, p1) = (self.alpha[k - 1], self.alpha[k]);
@@ -265,13 +228,15 @@ impl BeamTrack {
                         + (-6.0 * s2 + 6.0 * s) * p1
                         + (3.0 * s2 - 2.0 * s) * m1)
                         / ts;
-                    step(a, v, prev_ad, &mut m, &mut inside);
+                    // The rate is the interpolant's derivative: a sign change between two
+                    // sub-samples is a rest.
+                    play.step(a, v, rate_reversed(prev_ad, v));
                     prev_ad = v;
                 }
             } else {
-                step(self.alpha[0], self.ad[0], self.ad[0], &mut m, &mut inside);
+                play.step(self.alpha[0], self.ad[0], false);
             }
-            out.push(m);
+            out.push(play.theta());
         }
         out
     }
@@ -292,12 +257,7 @@ impl<'a> WindowModel<'a> {
         horizon_s: f64,
         track: Option<&BeamTrack>,
     ) -> Self {
-        match &mut rig.plant {
-            PlantModel::He2007(p) => p.x_limit = f64::INFINITY,
-            PlantModel::BeamAngle(p) => p.x_limit = f64::INFINITY,
-            PlantModel::Hauser(p) => p.x_limit = f64::INFINITY,
-            PlantModel::Yu2009(p) => p.x_limit = f64::INFINITY,
-        }
+        rig.plant = rig.plant.without_x_limit();
         let per = data.window_len(horizon_s);
         let n = data.t.len();
         let starts: Vec<usize> = (0..)
@@ -312,24 +272,11 @@ impl<'a> WindowModel<'a> {
             h_max: data.ts,
             ..Dopri5::default()
         });
-        let lag = rig.effects.actuator_lag.map(|tau| {
-            // Exact ZOH response of the lag to the logged (delayed, saturated) input.
-            let a = (-data.ts / tau).exp();
-            let d = (rig.effects.input_delay / data.ts).round() as usize;
-            let mut s = vec![0.0; n];
-            for k in 1..n {
-                let mut u = if k > d { data.u[k - 1 - d] } else { data.u[0] };
-                if let Some(l) = rig.effects.saturation {
-                    u = u.clamp(-l, l);
-                }
-                s[k] = a * s[k - 1] + (1.0 - a) * u;
-            }
-            s
-        });
+        let lag = crate::effects::input::lag_history(&rig.effects, &data.u, data.ts);
         let (memory, memory_alt) = match (track, rig.effects.band) {
             (Some(t), Some(band)) if t.alpha.len() == n => {
                 let d = 2.0 * t.ad_sigma;
-                let alt = if d > 0.0 && matches!(band, crate::rig::Band::BacklashDeadzone { .. }) {
+                let alt = if d > 0.0 && matches!(band, Band::BacklashDeadzone { .. }) {
                     vec![
                         t.band_memory_with(band, data.ts, -d),
                         t.band_memory_with(band, data.ts, d),
@@ -387,22 +334,19 @@ impl<'a> WindowModel<'a> {
     }
 
     fn measured_to_state(&self, o: usize, y: f64) -> f64 {
-        let e = &self.rig.effects;
-        match self.data.outputs[o].name.as_str() {
-            "x" => (y - e.ball_sensor_offset) / e.ball_sensor_scale,
-            "alpha" => y / e.angle_sensor_scale,
-            _ => y,
+        let out = &self.data.outputs[o];
+        match out.role {
+            Some(role) => self.rig.effects.sensor.unmeasure(role, y),
+            None => y,
         }
     }
 
     fn state_to_measured(&self, o: usize, x: &State) -> f64 {
-        let e = &self.rig.effects;
         let out = &self.data.outputs[o];
         let v = x[out.index];
-        match out.name.as_str() {
-            "x" => e.ball_sensor_scale * v + e.ball_sensor_offset,
-            "alpha" => e.angle_sensor_scale * v,
-            _ => v,
+        match out.role {
+            Some(role) => self.rig.effects.sensor.measure(role, v),
+            None => v,
         }
     }
 
@@ -513,20 +457,14 @@ impl<'a> WindowModel<'a> {
         }
         let mut modes = rig.initial_modes(&x, u_in);
         if let Some(band) = rig.effects.band {
-            let alpha0 = match rig.plant {
-                PlantModel::He2007(_) | PlantModel::Hauser(_) | PlantModel::Yu2009(_) => x[2],
-                PlantModel::BeamAngle(_) => match rig.lag_index() {
-                    Some(i) => x[i],
-                    None => u_in,
-                },
-            };
+            let alpha0 = rig.beam_angle(&x, u_in).0;
             match (start, band) {
-                (BandStart::Deadzone, crate::rig::Band::BacklashDeadzone { a2, .. }) => {
+                (BandStart::Deadzone, Band::BacklashDeadzone { a2, .. }) => {
                     // Captured (or just released) at the start: theta = dz(alpha); Omega
                     // proper if the fitted state lies inside it.
                     if modes.band != BandMode::Omega {
                         modes.band = BandMode::Hold;
-                        modes.memory = crate::rig::deadzone(alpha0, a2);
+                        modes.memory = deadzone(alpha0, a2);
                     }
                 }
                 (BandStart::Alternative(i), _) => {
@@ -605,10 +543,7 @@ impl<'a> WindowModel<'a> {
     /// state over a window, so two or three of them converge at the cost of one simulation
     /// each. A full Levenberg-Marquardt solve (with a fresh Jacobian) is the fallback.
     pub fn fit_window(&self, k0: usize, warm: Option<&WindowFit>) -> WindowFit {
-        if matches!(
-            self.rig.effects.band,
-            Some(crate::rig::Band::BacklashDeadzone { .. })
-        ) {
+        if matches!(self.rig.effects.band, Some(Band::BacklashDeadzone { .. })) {
             // A capture that the beam track can neither confirm nor exclude is a discrete
             // choice: the alternative histories whose memory differs at this start are
             // fitted too, and the best fit is kept. Without a track (the band's input is the
@@ -798,8 +733,6 @@ fn quad_fit_start(ys: &[f64], ts: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rig::Band;
-
     fn track(f: impl Fn(f64) -> (f64, f64), ts: f64, n: usize) -> BeamTrack {
         let (alpha, ad) = (0..n).map(|k| f(k as f64 * ts)).unzip();
         BeamTrack {
