@@ -2,7 +2,21 @@
 
 
 class BbError(Exception):
-    """Base class of every error raised by bbcore."""
+    """Base class of every error raised by bbcore.
+
+    Besides the message, an error carries what it is about, as attributes (``None`` where
+    they do not apply): ``path`` (the field path such as ``"effect.0.a1"``, or the file),
+    ``value`` (the offending value, a float when it is a number), ``t`` (the time of an
+    integration failure, s), ``line`` and ``column`` (of a log or manifest) and ``message``
+    (the text without the location).
+    """
+
+    path: "str | None" = None
+    value: "float | str | None" = None
+    t: "float | None" = None
+    line: "int | None" = None
+    column: "str | None" = None
+    message: "str | None" = None
 
 
 class ScenarioError(BbError, ValueError):

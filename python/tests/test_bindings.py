@@ -66,6 +66,23 @@ def test_error_hierarchy(patch, cls, match):
     assert isinstance(info.value, bbcore.BbError) and isinstance(info.value, ValueError)
 
 
+def test_errors_carry_structured_attributes():
+    text = (SCEN / "he2007_kd1_backlash.toml").read_text().replace("a1 = 0.007", "a1 = -0.5")
+    with pytest.raises(bbcore.ScenarioError) as info:
+        bbcore.Scenario.from_toml(text)
+    e = info.value
+    assert e.path == "effect.0.a1" and e.value == -0.5 and e.t is None
+    assert e.message == "must be > 0, got -0.5"
+    text = (SCEN / "he2007_kd1_backlash.toml").read_text().replace(
+        "K = [25.0418, 26.9373, 56.1205, 6.1019]", "K = [-25.0, -26.9, 56.1, 6.1]"
+    )
+    with pytest.raises(bbcore.IntegrationError) as info:
+        bbcore.simulate(bbcore.Scenario.from_toml(text))
+    e = info.value
+    assert e.t is not None and e.t > 0 and f"t = {e.t:.6f} s" in str(e)
+    assert abs(e.value) == pytest.approx(0.4)
+
+
 def test_integration_error_is_not_a_value_error():
     text = (SCEN / "he2007_kd1_backlash.toml").read_text().replace(
         "K = [25.0418, 26.9373, 56.1205, 6.1019]", "K = [-25.0, -26.9, 56.1, 6.1]"

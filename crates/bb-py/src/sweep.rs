@@ -1,0 +1,159 @@
+//! `bbcore.sweep`.
+
+use crate::*;
+
+/// Sweep scenario parameters by dotted path: `{"effect.0.a2": (lo, hi)}` draws uniformly
+/// (`samples` draws), a list or array gives values (their grid when no `samples`).
+/// Returns a dict of numpy arrays (FORMATS.md section 11).
+#[pyfunction]
+#[pyo3(signature = (scenario, params, *, samples=None, seed=0, threads=None, start=None, stop=None, keep_trajectories=false))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn sweep<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyScenario>,
+    params: &Bound<'py, PyDict>,
+    samples: Option<usize>,
+    seed: u64,
+    threads: Option<usize>,
+    start: Option<usize>,
+    stop: Option<usize>,
+    keep_trajectories: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let range = match (start, stop) {
+        (None, None) => None,
+        (a, b) => Some((a.unwrap_or(0), b.unwrap_or(usize::MAX))),
+    };
+    use bb_core::sweep::{Draw, Plan, SweepOptions, SweepParam};
+    let mut ps = Vec::new();
+    let mut all_values = true;
+    for (k, v) in params.iter() {
+        let path: String = k.extract()?;
+        let draw = if let Ok((lo, hi)) = v.extract::<(f64, f64)>() {
+            all_values = false;
+            Draw::Uniform { lo, hi }
+        } else if let Ok(vals) = v.extract::<Vec<f64>>() {
+            Draw::Values(vals)
+        } else {
+            return Err(PyValueError::new_err(format!(
+                "params[{path:?}]: give (low, high) or a sequence of values"
+            )));
+        };
+        ps.push(SweepParam { path, draw });
+    }
+    let plan = match samples {
+        Some(n) => Plan::Random { samples: n },
+        None if all_values => Plan::Grid,
+        None => return Err(PyValueError::new_err("uniform ranges need samples=")),
+    };
+    let sc = &scenario.get().inner;
+    let rows = run_detached(py, || {
+        let mut rows = Vec::new();
+        bb_core::sweep::sweep(
+            sc,
+            &ps,
+            plan,
+            SweepOptions {
+                seed,
+                threads,
+                chunk: 256,
+                range,
+                keep_trajectories,
+            },
+            |r| {
+                rows.extend_from_slice(r);
+                Ok(())
+            },
+            |_, _| {
+                // Ctrl-C between chunks.
+                if Python::attach(|py| py.check_signals()).is_err() {
+                    std::ops::ControlFlow::Break(())
+                } else {
+                    std::ops::ControlFlow::Continue(())
+                }
+            },
+        )?;
+        Ok(rows)
+    })?;
+    py.check_signals()?;
+    let out = PyDict::new(py);
+    if keep_trajectories {
+        let list = PyList::empty(py);
+        for r in &rows {
+            match &r.trajectory {
+                Some(tr) => {
+                    let d = PyDict::new(py);
+                    d.set_item("time", tr.time.clone().into_pyarray(py))?;
+                    d.set_item(
+                        "states",
+                        PyArray2::from_vec2(py, &tr.states)
+                            .map_err(|e| PyValueError::new_err(e.to_string()))?,
+                    )?;
+                    list.append(d)?;
+                }
+                None => list.append(py.None())?,
+            }
+        }
+        out.set_item("trajectories", list)?;
+    }
+    for (d, p) in ps.iter().enumerate() {
+        let v: Vec<f64> = rows.iter().map(|r| r.values[d]).collect();
+        out.set_item(&p.path, v.into_pyarray(py))?;
+    }
+    out.set_item(
+        "lc_detected",
+        rows.iter()
+            .map(|r| r.lc_detected)
+            .collect::<Vec<bool>>()
+            .into_pyarray(py),
+    )?;
+    out.set_item(
+        "lc_frequency_rad_s",
+        rows.iter()
+            .map(|r| r.lc_frequency_rad_s)
+            .collect::<Vec<f64>>()
+            .into_pyarray(py),
+    )?;
+    out.set_item(
+        "lc_peak_to_peak",
+        rows.iter()
+            .map(|r| r.lc_peak_to_peak)
+            .collect::<Vec<f64>>()
+            .into_pyarray(py),
+    )?;
+    let nseg = rows
+        .iter()
+        .map(|r| r.segment_outcomes.len())
+        .max()
+        .unwrap_or(0);
+    let seg: Vec<Vec<u8>> = rows
+        .iter()
+        .map(|r| {
+            (0..nseg)
+                .map(|k| r.segment_outcomes.get(k).copied().unwrap_or(0))
+                .collect()
+        })
+        .collect();
+    let seg = if rows.is_empty() || nseg == 0 {
+        numpy::PyArray2::<u8>::zeros(py, [rows.len(), nseg], false)
+    } else {
+        numpy::PyArray2::from_vec2(py, &seg).map_err(|e| PyValueError::new_err(e.to_string()))?
+    };
+    out.set_item("segment_outcomes", seg)?;
+    out.set_item(
+        "final_error",
+        rows.iter()
+            .map(|r| r.final_error)
+            .collect::<Vec<f64>>()
+            .into_pyarray(py),
+    )?;
+    let errors: Vec<Option<String>> = rows.iter().map(|r| r.error.clone()).collect();
+    out.set_item("error", errors)?;
+    out.set_item(
+        "sample",
+        rows.iter()
+            .map(|r| r.index as u64)
+            .collect::<Vec<u64>>()
+            .into_pyarray(py),
+    )?;
+    Ok(out)
+}
