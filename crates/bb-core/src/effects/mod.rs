@@ -453,28 +453,85 @@ impl Serialize for EffectSpec {
     }
 }
 
+/// A key's value as written: a number (NaN and infinities included, for the range checks
+/// to name them), a string, or something else (described for the error).
+enum Scalar {
+    Num(f64),
+    Str(String),
+    Other(&'static str),
+}
+
+impl<'de> Deserialize<'de> for Scalar {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Scalar;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or a string")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<Scalar, E> {
+                Ok(Scalar::Num(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Scalar, E> {
+                Ok(Scalar::Num(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<Scalar, E> {
+                Ok(Scalar::Num(v as f64))
+            }
+            fn visit_str<E>(self, v: &str) -> Result<Scalar, E> {
+                Ok(Scalar::Str(v.to_string()))
+            }
+            fn visit_bool<E>(self, _: bool) -> Result<Scalar, E> {
+                Ok(Scalar::Other("a boolean"))
+            }
+            fn visit_unit<E>(self) -> Result<Scalar, E> {
+                Ok(Scalar::Other("null"))
+            }
+            fn visit_none<E>(self) -> Result<Scalar, E> {
+                Ok(Scalar::Other("null"))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut a: A) -> Result<Scalar, A::Error> {
+                while a.next_element::<serde::de::IgnoredAny>()?.is_some() {}
+                Ok(Scalar::Other("an array"))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut a: A) -> Result<Scalar, A::Error> {
+                while a
+                    .next_entry::<serde::de::IgnoredAny, serde::de::IgnoredAny>()?
+                    .is_some()
+                {}
+                Ok(Scalar::Other("a table"))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 impl<'de> Deserialize<'de> for EffectSpec {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error as _;
-        let raw = serde_json::Map::<String, serde_json::Value>::deserialize(d)?;
+        let raw = std::collections::BTreeMap::<String, Scalar>::deserialize(d)?;
         let kind_name = match raw.get("kind") {
-            Some(serde_json::Value::String(s)) => s.clone(),
-            Some(other) => {
+            Some(Scalar::Str(s)) => s.clone(),
+            Some(Scalar::Num(v)) => {
                 return Err(D::Error::custom(format!(
-                    "effect `kind` must be a string, got {other}"
+                    "effect `kind` must be a string, got {v}"
+                )))
+            }
+            Some(Scalar::Other(what)) => {
+                return Err(D::Error::custom(format!(
+                    "effect `kind` must be a string, got {what}"
                 )))
             }
             None => return Err(D::Error::custom("missing field `kind`")),
         };
         let Some(kind) = EffectKind::from_name(&kind_name) else {
-            let names: Vec<&str> = EffectKind::all().iter().map(|k| k.name()).collect();
+            let names: Vec<String> = EffectKind::all()
+                .iter()
+                .map(|k| format!("`{}`", k.name()))
+                .collect();
             return Err(D::Error::custom(format!(
                 "unknown variant `{kind_name}`, expected one of {}",
-                names
-                    .iter()
-                    .map(|n| format!("`{n}`"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                names.join(", ")
             )));
         };
         let params = kind.def().params();
@@ -498,15 +555,19 @@ impl<'de> Deserialize<'de> for EffectSpec {
                         p.name
                     )))
                 }
-                Some(v) => match v.as_f64() {
-                    Some(x) => values.0.push((p.name, x)),
-                    None => {
-                        return Err(D::Error::custom(format!(
-                            "effect `{kind_name}`: `{}` must be a number, got {v}",
-                            p.name
-                        )))
-                    }
-                },
+                Some(Scalar::Num(x)) => values.0.push((p.name, *x)),
+                Some(Scalar::Str(v)) => {
+                    return Err(D::Error::custom(format!(
+                        "effect `{kind_name}`: `{}` must be a number, got \"{v}\"",
+                        p.name
+                    )))
+                }
+                Some(Scalar::Other(what)) => {
+                    return Err(D::Error::custom(format!(
+                        "effect `{kind_name}`: `{}` must be a number, got {what}",
+                        p.name
+                    )))
+                }
             }
         }
         Ok(EffectSpec { kind, values })
