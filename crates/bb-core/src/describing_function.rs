@@ -278,13 +278,11 @@ struct LoopMatrices {
 fn loop_matrices(rig: &Rig, k: &[f64], ts: f64) -> Result<LoopMatrices> {
     match rig.plant {
         PlantModel::He2007(p) => {
-            let (mut a, b) = rig.plant.linear_model(rig.effects.rolling_inertia);
-            let mb = p.m + rig.effects.rolling_inertia * p.ib / (p.r * p.r);
+            let (mut a, b) = p.linear_model(rig.effects.rolling_inertia);
             // theta drives the ball; the linear viscous effects stay in the linear part.
             let coupling = a[(1, 2)];
             a[(1, 2)] = 0.0;
-            a[(1, 1)] -= rig.effects.viscous_ball / mb;
-            a[(3, 3)] -= rig.effects.viscous_beam / p.j;
+            p.add_viscous(&rig.effects, &mut a);
             let mut b_theta = DVector::zeros(4);
             b_theta[1] = coupling;
             let b_u = b.column(0).into_owned();
