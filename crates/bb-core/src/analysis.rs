@@ -173,17 +173,18 @@ pub struct Summary {
     pub segments: Vec<SegmentOutcome>,
     /// State at t_end.
     pub final_state: Vec<f64>,
-    /// What a nonlinear law's paper measures on the run (see [`law_summary`]).
+    /// What a nonlinear law's paper measures on the run (see
+    /// [`crate::controller::law_summary`]).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub law: Option<serde_json::Value>,
+    pub law: Option<crate::controller::LawSummary>,
 }
 
-fn signal<'a>(r: &'a SimResponse, name: &str) -> &'a [f64] {
+pub(crate) fn signal<'a>(r: &'a SimResponse, name: &str) -> &'a [f64] {
     r.signal(name).unwrap_or(&[])
 }
 
 /// First time |y| reaches `level` (linear interpolation between log samples).
-fn first_reach(t: &[f64], y: &[f64], level: f64) -> Option<f64> {
+pub(crate) fn first_reach(t: &[f64], y: &[f64], level: f64) -> Option<f64> {
     for k in 0..y.len() {
         if y[k].abs() >= level {
             if k == 0 {
@@ -198,7 +199,12 @@ fn first_reach(t: &[f64], y: &[f64], level: f64) -> Option<f64> {
 
 /// Step-response figures of `y` toward `target` from `y0`: overshoot (fraction of the step)
 /// and the 2 % settling time.
-fn step_metrics(t: &[f64], y: &[f64], y0: f64, target: f64) -> (Option<f64>, Option<f64>) {
+pub(crate) fn step_metrics(
+    t: &[f64],
+    y: &[f64],
+    y0: f64,
+    target: f64,
+) -> (Option<f64>, Option<f64>) {
     let step = target - y0;
     if step == 0.0 || y.is_empty() {
         return (None, None);
@@ -216,105 +222,6 @@ fn step_metrics(t: &[f64], y: &[f64], y0: f64, target: f64) -> (Option<f64>, Opt
         Some(_) => None,
     };
     (Some(peak - 1.0), settle)
-}
-
-/// The quantities the papers report for their laws, measured on the logged run:
-/// - `ida_pbc`: Hd(0), the Proposition 3.1 (ii) bound and whether Hd(0) is below it, whether
-///   Hd is non-increasing at every logged sample (largest rise), max |q1| and when |q1| first
-///   reaches L;
-/// - `ii_oscillator`: the target amplitude and period, the arcsin argument at t = 0 and its
-///   largest magnitude, z at the end;
-/// - `pd_serial` / `pd_parallel`: final r, steady error against the set-point, overshoot,
-///   2 % settling time, whether the ball left the beam (0 <= r <= L);
-/// - `hauser_approx`: largest and RMS tracking error of q1 over the second half of the run.
-pub fn law_summary(sc: &Scenario, r: &SimResponse) -> Option<serde_json::Value> {
-    use crate::laws::Law;
-    use serde_json::json;
-    let law = sc.controller.as_ref()?.law()?;
-    let t = &r.time;
-    let q1 = r.states.first()?;
-    Some(match law {
-        Law::IdaPbc(c) => {
-            let hd = signal(r, "Hd");
-            let vd = signal(r, "Vd");
-            let hd0 = c.hd(&sc.initial);
-            let rise = hd
-                .windows(2)
-                .map(|w| w[1] - w[0])
-                .fold(f64::NEG_INFINITY, f64::max);
-            let tol = 1e-9 * hd0.abs().max(1e-6);
-            let vd_excess = vd
-                .iter()
-                .zip(hd)
-                .map(|(v, h)| v - h)
-                .fold(f64::NEG_INFINITY, f64::max);
-            let (imax, qmax) = q1.iter().enumerate().fold((0, 0.0f64), |(i0, m), (i, v)| {
-                if v.abs() > m {
-                    (i, v.abs())
-                } else {
-                    (i0, m)
-                }
-            });
-            json!({
-                "Hd0": hd0,
-                "bound": c.bound(),
-                "Hd0_below_bound": hd0 < c.bound(),
-                "Hd0_below_2g": hd0 < 2.0 * c.g,
-                "Hd_final": hd.last().copied(),
-                "Hd_max_rise": rise,
-                "Hd_non_increasing": rise <= tol,
-                "Vd_le_Hd": vd_excess <= tol,
-                "max_abs_q1": qmax,
-                "t_max_abs_q1": t.get(imax).copied(),
-                "leaves_bar": qmax >= c.l,
-                "first_exit_time": first_reach(t, q1, c.l),
-                "max_abs_q2": r.states.get(2).map(|q2| q2.iter().fold(0.0f64, |m, v| m.max(v.abs()))),
-            })
-        }
-        Law::IiOscillator(c) => {
-            let w = signal(r, "asin_argument");
-            json!({
-                "target_amplitude_q1": c.mu.sqrt() / c.omega_c,
-                "target_period_s": 2.0 * std::f64::consts::PI / c.omega_c,
-                "asin_argument_t0": c.asin_argument(&sc.initial),
-                "max_abs_asin_argument": w.iter().fold(0.0f64, |m, v| m.max(v.abs())),
-                "z_final": [signal(r, "z1").last().copied(), signal(r, "z2").last().copied()],
-            })
-        }
-        Law::Pd(c) => {
-            let rf = *q1.last()?;
-            let target = sc.reference.value(sc.sim.t_end);
-            let (overshoot, settle) = step_metrics(t, q1, sc.initial[0], target);
-            let (lo, hi) = q1
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-                    (l.min(*v), h.max(*v))
-                });
-            json!({
-                "r_final": rf,
-                "steady_error": rf - target,
-                "overshoot": overshoot,
-                "settling_time_2pct": settle,
-                "leaves_beam": lo < 0.0 || hi > c.plant.l,
-                "r_range": [lo, hi],
-                "max_abs_alpha": r.states.get(2).map(|a| a.iter().fold(0.0f64, |m, v| m.max(v.abs()))),
-            })
-        }
-        Law::HauserApprox(_) => {
-            let half = sc.sim.t_end / 2.0;
-            let errs: Vec<f64> = t
-                .iter()
-                .zip(q1.iter().zip(&r.reference))
-                .filter(|(ti, _)| **ti >= half)
-                .map(|(_, (y, rr))| y - rr)
-                .collect();
-            let n = errs.len().max(1) as f64;
-            json!({
-                "max_abs_error_second_half": errs.iter().fold(0.0f64, |m, v| m.max(v.abs())),
-                "rms_error_second_half": (errs.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
-            })
-        }
-    })
 }
 
 /// Summarise a run of `sc`.
@@ -348,6 +255,8 @@ pub fn summarize(sc: &Scenario, r: &SimResponse) -> Summary {
         limit_cycle,
         segments,
         final_state: r.final_state.clone(),
-        law: law_summary(sc, r),
+        law: crate::controller::law_summary(sc, r),
     }
 }
+
+pub use crate::controller::law_summary;

@@ -56,7 +56,6 @@ pub mod effects;
 pub mod error;
 pub mod fit;
 pub mod integrate;
-pub mod laws;
 pub mod measured;
 pub mod plant;
 pub mod rig;

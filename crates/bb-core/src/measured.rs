@@ -180,8 +180,7 @@ impl MeasuredData {
         if let Some(c) = &file.controller {
             // The controller is not needed by the open-loop prediction, but a manifest that
             // declares one must declare a valid one.
-            crate::scenario::resolve::resolve_controller(c, &rig)
-                .map_err(|e| in_manifest(&name, e))?;
+            crate::controller::resolve_controller(c, &rig).map_err(|e| in_manifest(&name, e))?;
         }
         let horizon_s = crate::error::check_positive("fit.horizon_s", file.fit.horizon_s)
             .map_err(|e| in_manifest(&name, e.into()))?;

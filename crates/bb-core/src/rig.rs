@@ -465,7 +465,7 @@ impl Rig {
 }
 
 /// What drives the plant inside one integration segment: a held input (`f64`, the
-/// sampled-data loop) or a law evaluated on the state ([`crate::laws::LawDrive`]).
+/// sampled-data loop) or a law evaluated on the state ([`crate::controller::LawDrive`]).
 pub trait Drive {
     /// Input at `(t, x)`.
     fn u(&self, t: f64, x: &State) -> f64;
@@ -486,10 +486,10 @@ impl Drive for f64 {
     }
 }
 
-impl Drive for crate::laws::LawDrive<'_> {
+impl Drive for crate::controller::LawDrive<'_> {
     #[inline]
     fn u(&self, t: f64, x: &State) -> f64 {
-        crate::laws::LawDrive::u(self, t, x)
+        crate::controller::LawDrive::u(self, t, x)
     }
     fn has_domain(&self) -> bool {
         self.law.has_domain()

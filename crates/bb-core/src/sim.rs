@@ -10,11 +10,11 @@
 //! [`crate::rig::Rig`].
 
 use crate::controller::Measurement;
+use crate::controller::{reference_samples, LawDrive};
 use crate::error::{IntegrationError, Result};
 use crate::integrate::{
     Dense, Integrator, IntegratorModel, State, StepStats, StopReason, Workspace,
 };
-use crate::laws::{reference_samples, LawDrive};
 use crate::rig::{GuardKind, ModeSystem, Modes, Rig};
 use crate::scenario::Scenario;
 use rand::SeedableRng;

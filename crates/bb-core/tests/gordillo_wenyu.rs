@@ -4,9 +4,9 @@
 
 use bb_core::analysis::summarize;
 use bb_core::controller::{c2d, dlqr};
+use bb_core::controller::{IdaPbc, IiOscillator};
 use bb_core::error::{Error, IntegrationError};
 use bb_core::integrate::State;
-use bb_core::laws::{IdaPbc, IiOscillator};
 use bb_core::scenario::Scenario;
 use bb_core::sim::simulate;
 use nalgebra::DMatrix;
@@ -21,7 +21,7 @@ fn scenario_text(name: &str) -> String {
 
 fn law_field(sc: &Scenario) -> serde_json::Value {
     let run = simulate(sc).unwrap();
-    summarize(sc, &run).law.unwrap()
+    serde_json::to_value(summarize(sc, &run).law.unwrap()).unwrap()
 }
 
 fn set(sc: &Scenario, kv: &[(&str, Value)]) -> Scenario {
@@ -136,7 +136,7 @@ fn ida_pbc_case1_leaves_the_bar_case2_stays_and_hd_never_rises() {
         assert!((qmax - want).abs() < 1e-4, "{file}: {qmax}");
         let last = run.final_state.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(last < 0.02, "{file}: not converged, {:?}", run.final_state);
-        let law = summarize(&sc, &run).law.unwrap();
+        let law = serde_json::to_value(summarize(&sc, &run).law.unwrap()).unwrap();
         assert_eq!(law["leaves_bar"], leaves);
         assert_eq!(law["Hd0_below_bound"], !leaves);
         if leaves {
@@ -176,7 +176,7 @@ fn ii_oscillator_on_the_approximate_model_has_the_target_orbit() {
     // Much tighter than the 0.5 %: the reference gets 0.3162278 and 6.2831853.
     assert!((amp - 0.316_227_8).abs() < 1e-5 && (period - std::f64::consts::TAU).abs() < 1e-5);
     // Off-manifold coordinates go to zero.
-    let law = s.law.unwrap();
+    let law = serde_json::to_value(s.law.unwrap()).unwrap();
     for z in law["z_final"].as_array().unwrap() {
         assert!(z.as_f64().unwrap().abs() < 1e-9, "{law}");
     }

@@ -10,7 +10,7 @@ pub(super) fn rows(
     figures: &mut Vec<Figure>,
     overlays: &mut Vec<Overlay>,
 ) -> Result<()> {
-    use bb_core::laws::Law;
+    use bb_core::controller::Law;
     let g = &reference["gordillo2002"];
     let ida = |sc: &Scenario| match sc.controller.as_ref().and_then(|c| c.law()) {
         Some(Law::IdaPbc(c)) => Some(*c),
@@ -87,7 +87,7 @@ pub(super) fn rows(
         progress(&format!("gordillo2002.{id}"));
         let run = simulate(&sc)?;
         let s = summarize(&sc, &run);
-        let law = s.law.clone().unwrap_or(Value::Null);
+        let law = serde_json::to_value(&s.law).unwrap_or(Value::Null);
         let rref = &g[id]["reproduced"];
         let ok = law["leaves_bar"] == leaves && law["Hd_non_increasing"] == true;
         let qmax = f(&law, "max_abs_q1");
@@ -144,7 +144,7 @@ pub(super) fn rows(
         let edge = load("gordillo2002_idapbc_edge.toml")?;
         let run = simulate(&edge)?;
         let s = summarize(&edge, &run);
-        let law = s.law.clone().unwrap_or(Value::Null);
+        let law = serde_json::to_value(&s.law).unwrap_or(Value::Null);
         let te = t_1pct(&run, 1.0);
         all_ok &= law["Hd_non_increasing"] == true && te.is_some();
         ours.insert("L=1, q=(L,0) at rest (ball at edge), kv=10".into(), json!({ "Hd0": law["Hd0"], "Hd_non_increasing": law["Hd_non_increasing"], "t_1pct": te, "final_state": s.final_state }));
@@ -199,7 +199,7 @@ pub(super) fn rows(
         let amp = 0.5 * lc.peak_to_peak;
         let period = lc.period_s.unwrap_or(f64::NAN);
         let (pa, pp) = (0.1f64.sqrt(), std::f64::consts::TAU);
-        let law = s.law.clone().unwrap_or(Value::Null);
+        let law = serde_json::to_value(&s.law).unwrap_or(Value::Null);
         rows.push(Row {
             id: "gordillo2002.II_approx_model".into(),
             quantity: "I&I oscillation on the approximate model (4.27): amplitude and period of x1".into(),

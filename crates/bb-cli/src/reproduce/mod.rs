@@ -165,7 +165,9 @@ pub fn reproduce(
 }
 
 fn law_of(sc: &Scenario, run: &SimResponse) -> Value {
-    bb_core::analysis::law_summary(sc, run).unwrap_or(Value::Null)
+    bb_core::analysis::law_summary(sc, run)
+        .and_then(|l| serde_json::to_value(l).ok())
+        .unwrap_or(Value::Null)
 }
 
 pub(crate) fn f(v: &Value, k: &str) -> f64 {

@@ -68,10 +68,10 @@ impl Candidate {
     }
 
     /// The effect with these parameter values, in scenario syntax (the held keys in their
-    /// schema place).
-    pub fn spec(&self, p: &[f64]) -> EffectSpec {
+    /// schema place); `None` for the uncertain plant parameters, which are no effect.
+    pub fn spec(&self, p: &[f64]) -> Option<EffectSpec> {
         let CandidateKind::Effect(kind) = self.kind else {
-            unreachable!("the plant pseudo-candidate has no effect spec")
+            return None;
         };
         let mut values = crate::effects::Values::default();
         for key in kind.def().params() {
@@ -81,7 +81,7 @@ impl Candidate {
                 values.0.push((key.name, *v));
             }
         }
-        EffectSpec { kind, values }
+        Some(EffectSpec { kind, values })
     }
 }
 
@@ -535,8 +535,7 @@ impl Search<'_, '_> {
     fn specs(&self, members: &[(usize, Vec<f64>)]) -> Vec<EffectSpec> {
         members
             .iter()
-            .filter(|(c, _)| !self.cands[*c].is_plant())
-            .map(|(c, p)| self.cands[*c].spec(p))
+            .filter_map(|(c, p)| self.cands[*c].spec(p))
             .collect()
     }
 
@@ -989,7 +988,11 @@ pub fn fit_with_series(
                 }
             })
             .collect();
-        let rig1 = ev.rig(&[c.spec(&p)])?;
+        // The uncertain plant parameters are no effect: they have no signature.
+        let Some(spec) = c.spec(&p) else {
+            return Ok(f64::NAN);
+        };
+        let rig1 = ev.rig(&[spec])?;
         // Own (cold) beam tracks, outside the search's cache: the signature's small play
         // must not become the warm start of the search's tracks.
         let w0 = WindowModel::new(data, rig0, horizon);
