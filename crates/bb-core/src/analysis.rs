@@ -240,10 +240,13 @@ pub fn summarize(sc: &Scenario, r: &SimResponse) -> Summary {
         .limit_cycle
         .as_ref()
         .map(|lc| limit_cycle(&lc.signal, &r.time, &r.states[lc.index], lc.window));
-    // Outcomes are judged on alpha (the beam angle); on a plant without one, on x.
+    // Outcomes are judged on the beam angle; on a plant without one, on the ball position.
     let segments = match sc.reference.half_period() {
         Some(half) => {
-            let y = r.state("alpha").or_else(|| r.state("x")).unwrap_or(&[]);
+            let y = r
+                .states
+                .get(sc.rig.plant.judged_state())
+                .map_or(&[][..], |v| v.as_slice());
             half_period_outcomes(&r.time, y, half, sc.sim.t_end)
         }
         None => Vec::new(),

@@ -284,10 +284,7 @@ pub fn run_sample(
     let (index_sig, window) = match &sc.limit_cycle {
         Some(lc) => (lc.index, lc.window),
         None => (
-            r.state_names
-                .iter()
-                .position(|n| *n == "alpha")
-                .unwrap_or(0),
+            sc.rig.plant.judged_state(),
             [0.5 * sc.sim.t_end, sc.sim.t_end],
         ),
     };
@@ -300,7 +297,10 @@ pub fn run_sample(
     };
     row.lc_peak_to_peak = lc.peak_to_peak;
     if let Some(half) = sc.reference.half_period() {
-        let y = r.state("alpha").or_else(|| r.state("x")).unwrap_or(&[]);
+        let y = r
+            .states
+            .get(sc.rig.plant.judged_state())
+            .map_or(&[][..], |v| v.as_slice());
         row.segment_outcomes = half_period_outcomes(&r.time, y, half, sc.sim.t_end)
             .iter()
             .map(|s| u8::from(s.outcome == "settled"))

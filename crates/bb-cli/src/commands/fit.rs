@@ -32,8 +32,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         bb_core::fit::SearchOptions::default(),
         &mut progress,
     )?;
-    let report = &outcome.report;
-    let text = serde_json::to_string_pretty(&report)?;
+    // Through a JSON value: its keys sort, as FORMATS.md section 7's examples do.
+    let report = serde_json::to_value(&outcome.report)?;
+    let report = &report;
+    let text = serde_json::to_string_pretty(report)?;
     let mut files = Vec::new();
     if let Some(p) = &a.out {
         files.push((p.clone(), text.clone().into_bytes()));

@@ -13,6 +13,7 @@
 
 pub mod lm;
 pub mod predict;
+pub mod report;
 pub mod residual;
 
 use crate::effects::{resolve_effects, EffectKind, EffectSpec, FitContext};
@@ -23,6 +24,10 @@ use crate::rig::Rig;
 use crate::scenario::file::PlantSpec;
 use lm::{golden_section, levenberg_marquardt, LmOptions};
 use predict::{BeamTrack, WindowFit, WindowModel};
+pub use report::{
+    Bic, FitReport, FoundEffect, Intervals, Model, Params, PlantParameters, Rejected,
+    ResidualTests, Tried,
+};
 use serde::Serialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -896,7 +901,7 @@ pub struct FitSeries {
 #[derive(Debug, Clone)]
 pub struct FitOutcome {
     /// The report.
-    pub report: Value,
+    pub report: FitReport,
     /// The series.
     pub series: FitSeries,
 }
@@ -932,7 +937,15 @@ fn series(ev: &Evaluator, before: &[f64], after: &[f64]) -> FitSeries {
 
 /// Run the whole loop on a measured log and return the fit report (FORMATS.md section 7).
 pub fn fit(data: &MeasuredData, opts: SearchOptions, progress: &mut dyn Progress) -> Result<Value> {
-    Ok(fit_with_series(data, opts, progress)?.report)
+    let report = fit_with_series(data, opts, progress)?.report;
+    serde_json::to_value(&report).map_err(|e| {
+        Error::Data(crate::error::DataError::Invalid {
+            file: data.manifest.display().to_string(),
+            line: None,
+            column: None,
+            message: format!("the report could not be written as JSON: {e}"),
+        })
+    })
 }
 
 /// [`fit`], with the time series behind the report.
@@ -1035,9 +1048,9 @@ pub fn fit_with_series(
         ));
     }
     let n_plant = usize::from(plant_index.is_some());
-    let mut found: Vec<Value> = Vec::new();
-    let mut rejected: Vec<Value> = Vec::new();
-    let mut tried: Vec<Value> = Vec::new();
+    let mut found: Vec<FoundEffect> = Vec::new();
+    let mut rejected: Vec<Rejected> = Vec::new();
+    let mut tried: Vec<Tried> = Vec::new();
     loop {
         if chosen.len() >= opts.max_effects + n_plant {
             break;
@@ -1078,9 +1091,12 @@ pub fn fit_with_series(
         let delta = best.bic - current.bic;
         if delta > -opts.min_delta_bic {
             for (ci, fs) in &round {
-                rejected.push(json!({ "kind": search.cands[*ci].name(), "delta_bic": round2(fs.bic - current.bic, 1),
-                    "signature_r": round2(signatures[*ci], 3),
-                    "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }));
+                rejected.push(Rejected {
+                    kind: search.cands[*ci].name().into(),
+                    delta_bic: round2(fs.bic - current.bic, 1),
+                    signature_r: round2(signatures[*ci], 3),
+                    params: params_of(&search.cands[*ci], &fs.members.last().expect("member").1),
+                });
             }
             break;
         }
@@ -1090,12 +1106,13 @@ pub fn fit_with_series(
             .map(|(ci, _)| search.cands[*ci].name())
             .collect();
         for (ci, fs) in &round {
-            tried.push(
-                json!({ "round": chosen.len() + 1, "kind": search.cands[*ci].name(),
-                "delta_bic": round2(fs.bic - current.bic, 1),
-                "signature_r": round2(signatures[*ci], 3),
-                "params": params_json(&search.cands[*ci], &fs.members.last().expect("member").1) }),
-            );
+            tried.push(Tried {
+                round: chosen.len() + 1,
+                kind: search.cands[*ci].name().into(),
+                delta_bic: round2(fs.bic - current.bic, 1),
+                signature_r: round2(signatures[*ci], 3),
+                params: params_of(&search.cands[*ci], &fs.members.last().expect("member").1),
+            });
         }
         // Beam tracks are computed with the accepted effects; when the set has a band, it is
         // evaluated again on the track it now implies.
@@ -1150,19 +1167,26 @@ pub fn fit_with_series(
         {
             evidence.push_str("; the ball mass is not declared: the force is per kg of ball (plant.m = 1 in the model)");
         }
-        found.push(json!({ "kind": cand.name(), "evidence": evidence, "confusable_with": confusable, "delta_bic": round2(joint.bic - current.bic, 1) }));
+        found.push(FoundEffect {
+            kind: cand.name().into(),
+            evidence,
+            confusable_with: confusable.iter().map(|k| k.to_string()).collect(),
+            delta_bic: round2(joint.bic - current.bic, 1),
+            params: Params::new(),
+            ci95: Intervals::new(),
+        });
         current = joint;
     }
     // Parameters and intervals of the final joint fit, in the order the effects were added.
     let mut offset = 0;
-    let mut plant_params = serde_json::Map::new();
+    let mut plant_parameters = None;
     let mut k = 0;
     for (ci, p) in current.members.iter() {
         let cand = &search.cands[*ci];
-        let mut params = serde_json::Map::new();
-        let mut ci95 = serde_json::Map::new();
+        let mut params = Params::new();
+        let mut ci95 = Intervals::new();
         for (j, ps) in cand.params.iter().enumerate() {
-            params.insert(ps.name.into(), json!(p[j]));
+            params.insert(ps.name.into(), p[j]);
             let hw = current
                 .half_width
                 .get(offset + j)
@@ -1172,60 +1196,73 @@ pub fn fit_with_series(
                 // Within the parameter's bounds (a2 >= 0, a delay >= 0, ...).
                 ci95.insert(
                     ps.name.into(),
-                    json!([(p[j] - hw).max(ps.lo), (p[j] + hw).min(ps.hi)]),
+                    Some([(p[j] - hw).max(ps.lo), (p[j] + hw).min(ps.hi)]),
                 );
             } else {
-                ci95.insert(ps.name.into(), Value::Null);
+                ci95.insert(ps.name.into(), None);
             }
         }
         offset += p.len();
         if cand.is_plant() {
-            plant_params.insert("params".into(), Value::Object(params));
-            plant_params.insert("ci95".into(), Value::Object(ci95));
+            plant_parameters = Some(PlantParameters { ci95, params });
             continue;
         }
-        if let Some(obj) = found.get_mut(k).and_then(|f| f.as_object_mut()) {
-            obj.insert("params".into(), Value::Object(params));
-            obj.insert("ci95".into(), Value::Object(ci95));
+        if let Some(f) = found.get_mut(k) {
+            f.params = params;
+            f.ci95 = ci95;
         }
         k += 1;
     }
     let after = ev.metrics(&current.eval.r);
     progress.message(&format!("fitted model: fit {}", fmt_metrics(&after)));
     let added_specs = search.specs(&current.members);
-    let model = json!({
-        "plant": serde_json::to_value(search.plant(&current.members)?).unwrap_or(Value::Null),
-        "effect": serde_json::to_value(ev.effects(&added_specs)).unwrap_or(Value::Null),
-    });
-    let resid_tests = |r: &[f64]| -> Value {
+    let model = Model {
+        plant: search.plant(&current.members)?,
+        effect: ev.effects(&added_specs),
+    };
+    let resid_tests = |r: &[f64]| -> BTreeMap<String, residual::ResidTests> {
         let u = ev.input_at_windows();
         let per = data.window_len(horizon);
-        let mut m = serde_json::Map::new();
-        for (o, out) in data.outputs.iter().enumerate() {
-            let e = ev.output_residual(r, o);
-            m.insert(
-                out.name.clone(),
-                serde_json::to_value(residual::resid_tests(&e, &u, per, 25)).unwrap_or(Value::Null),
-            );
-        }
-        Value::Object(m)
+        data.outputs
+            .iter()
+            .enumerate()
+            .map(|(o, out)| {
+                let e = ev.output_residual(r, o);
+                (out.name.clone(), residual::resid_tests(&e, &u, per, 25))
+            })
+            .collect()
     };
     let series = series(&ev, &base.r, &current.eval.r);
-    let report = json!({
-        "manifest": data.manifest.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
-        "horizon_s": horizon,
-        "initial_state_method": "per window: all plant states fitted by least squares to the window's samples, starting from the measured positions and velocities of a local quadratic fit; band memory from the band's rules over the beam's history (a beam track from window fits of the model with the plain play when the beam angle is a state; alternative histories where a capture is uncertain, the best kept); actuator-lag state from the logged input",
-        "weights": data.outputs.iter().map(|o| (o.name.clone(), o.sigma)).collect::<BTreeMap<_, _>>(),
-        "before": before,
-        "plant_parameters": if plant_params.is_empty() { Value::Null } else { Value::Object(plant_params) },
-        "effects": found,
-        "after": after,
-        "rejected": rejected,
-        "tried": tried,
-        "bic": { "declared": round2(base_bic, 1), "fitted": round2(current.bic, 1), "n_residuals": n_resid },
-        "residual_tests": { "before": resid_tests(&base.r), "after": resid_tests(&current.eval.r) },
-        "model": model,
-    });
+    let report = FitReport {
+        manifest: data
+            .manifest
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        horizon_s: horizon,
+        initial_state_method: INITIAL_STATE_METHOD.into(),
+        weights: data
+            .outputs
+            .iter()
+            .map(|o| (o.name.clone(), o.sigma))
+            .collect(),
+        before,
+        plant_parameters,
+        effects: found,
+        after,
+        rejected,
+        tried,
+        bic: Bic {
+            declared: round2(base_bic, 1),
+            fitted: round2(current.bic, 1),
+            n_residuals: n_resid,
+        },
+        residual_tests: ResidualTests {
+            before: resid_tests(&base.r),
+            after: resid_tests(&current.eval.r),
+        },
+        model,
+    };
     Ok(FitOutcome { report, series })
 }
 
@@ -1234,13 +1271,16 @@ fn round2(v: f64, d: i32) -> f64 {
     (v * s).round() / s
 }
 
-fn params_json(c: &Candidate, p: &[f64]) -> Value {
-    let mut m = serde_json::Map::new();
-    for (s, v) in c.params.iter().zip(p) {
-        m.insert(s.name.into(), json!(v));
-    }
-    Value::Object(m)
+fn params_of(c: &Candidate, p: &[f64]) -> Params {
+    c.params
+        .iter()
+        .zip(p)
+        .map(|(s, v)| (s.name.to_string(), *v))
+        .collect()
 }
+
+/// How the report says each window's initial state is obtained.
+const INITIAL_STATE_METHOD: &str = "per window: all plant states fitted by least squares to the window's samples, starting from the measured positions and velocities of a local quadratic fit; band memory from the band's rules over the beam's history (a beam track from window fits of the model with the plain play when the beam angle is a state; alternative histories where a capture is uncertain, the best kept); actuator-lag state from the logged input";
 
 fn fmt_params(c: &Candidate, p: &[f64]) -> String {
     c.params

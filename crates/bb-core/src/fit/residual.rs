@@ -8,7 +8,7 @@
 use serde::Serialize;
 
 /// Result of the residual tests of one output.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ResidTests {
     /// Lags 0..=M of the autocorrelation.
     pub autocorrelation: Vec<f64>,

@@ -183,6 +183,12 @@ impl PlantModel {
         }
     }
 
+    /// The state a run's outcome is judged on (settled or oscillating, limit cycles): the beam
+    /// angle, or the ball's position when the beam angle is the input.
+    pub fn judged_state(&self) -> usize {
+        self.index_of(Role::Beam).unwrap_or(0)
+    }
+
     /// Whether the plant has a beam equation (every family but `beam_angle`).
     #[inline]
     pub fn has_beam(&self) -> bool {

@@ -1,0 +1,130 @@
+//! The fit report (FORMATS.md section 7) as typed structs. Fields are declared in the order
+//! their keys sort, so the JSON is the same whether written from these structs or from a
+//! `serde_json::Value` of them.
+
+use super::residual::ResidTests;
+use super::OutputMetric;
+use crate::effects::EffectSpec;
+use crate::scenario::file::PlantSpec;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Values of an effect's (or the plant's) fitted parameters, by key.
+pub type Params = BTreeMap<String, f64>;
+
+/// 95 % intervals by key (`None` where the Jacobian gave none).
+pub type Intervals = BTreeMap<String, Option<[f64; 2]>>;
+
+/// `bb fit`'s report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitReport {
+    /// Error metric per output of the fitted model.
+    pub after: BTreeMap<String, OutputMetric>,
+    /// Error metric per output of the declared model.
+    pub before: BTreeMap<String, OutputMetric>,
+    /// BIC of the declared and the fitted model.
+    pub bic: Bic,
+    /// The effects added, in the order they were found.
+    pub effects: Vec<FoundEffect>,
+    /// Prediction horizon (s).
+    pub horizon_s: f64,
+    /// How each window's initial state is obtained.
+    pub initial_state_method: String,
+    /// File name of the manifest.
+    pub manifest: String,
+    /// The fitted model in scenario syntax.
+    pub model: Model,
+    /// The uncertain plant parameters (`[fit] uncertain`), if any.
+    pub plant_parameters: Option<PlantParameters>,
+    /// Candidates of the last round, which did not lower BIC enough.
+    pub rejected: Vec<Rejected>,
+    /// Residual tests of the declared and the fitted model, per output.
+    pub residual_tests: ResidualTests,
+    /// Every candidate of every accepted round.
+    pub tried: Vec<Tried>,
+    /// Noise scale weighting each output's residuals.
+    pub weights: BTreeMap<String, f64>,
+}
+
+/// BIC of the declared and the fitted model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Bic {
+    /// Declared model.
+    pub declared: f64,
+    /// Fitted model.
+    pub fitted: f64,
+    /// Number of weighted residuals.
+    pub n_residuals: usize,
+}
+
+/// An effect the loop added.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FoundEffect {
+    /// 95 % intervals of its parameters.
+    pub ci95: Intervals,
+    /// Kinds within the confusable BIC margin of it in its round.
+    pub confusable_with: Vec<String>,
+    /// BIC change when it was added (with the joint refit).
+    pub delta_bic: f64,
+    /// The physical signal, the signature correlation and delta BIC, in words.
+    pub evidence: String,
+    /// `kind` in the catalogue.
+    pub kind: String,
+    /// Its fitted parameters (final joint fit).
+    pub params: Params,
+}
+
+/// A candidate of the last round.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rejected {
+    /// BIC change it would have brought.
+    pub delta_bic: f64,
+    /// `kind`.
+    pub kind: String,
+    /// Its fitted parameters.
+    pub params: Params,
+    /// Correlation of the declared residual with its signature.
+    pub signature_r: f64,
+}
+
+/// A candidate of an accepted round.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Tried {
+    /// BIC change it brought.
+    pub delta_bic: f64,
+    /// `kind`.
+    pub kind: String,
+    /// Its fitted parameters.
+    pub params: Params,
+    /// The round (1 = first effect added).
+    pub round: usize,
+    /// Correlation of the declared residual with its signature.
+    pub signature_r: f64,
+}
+
+/// The fitted model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Model {
+    /// Declared effects, then the added ones.
+    pub effect: Vec<EffectSpec>,
+    /// The plant (uncertain parameters set).
+    pub plant: PlantSpec,
+}
+
+/// The uncertain plant parameters.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlantParameters {
+    /// 95 % intervals.
+    pub ci95: Intervals,
+    /// Fitted values.
+    pub params: Params,
+}
+
+/// Residual tests per output.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ResidualTests {
+    /// Of the fitted model.
+    pub after: BTreeMap<String, ResidTests>,
+    /// Of the declared model.
+    pub before: BTreeMap<String, ResidTests>,
+}
