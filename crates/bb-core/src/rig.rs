@@ -195,28 +195,43 @@ impl Rig {
 
     /// Ball: (effective mass, driving force without dry friction), effects outside the
     /// catalogue included.
-    #[inline]
+    #[inline(always)]
     fn ball_drive(&self, x: &State, theta: f64, ad: f64) -> (f64, f64) {
         let (mb, mut f) = self.plant.ball_drive(&self.effects, x, theta, ad);
         if self.effects.n_custom > 0 {
-            for c in self.effects.customs() {
-                f += c.def.ball_force(c.values(), x);
-            }
+            f += self.custom_ball_force(x);
         }
         (mb, f)
     }
 
     /// Beam: (inertia, driving torque without dry friction), effects outside the catalogue
     /// included.
-    #[inline]
+    #[inline(always)]
     fn beam_drive(&self, x: &State, u_app: f64) -> (f64, f64) {
         let (j, mut t) = self.plant.beam_drive(&self.effects, x, u_app);
         if self.effects.n_custom > 0 {
-            for c in self.effects.customs() {
-                t += c.def.beam_torque(c.values(), x);
-            }
+            t += self.custom_beam_torque(x);
         }
         (j, t)
+    }
+
+    // Effects outside the catalogue, out of the inlined right-hand side.
+    #[cold]
+    #[inline(never)]
+    fn custom_ball_force(&self, x: &State) -> f64 {
+        self.effects
+            .customs()
+            .map(|c| c.def.ball_force(c.values(), x))
+            .sum()
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn custom_beam_torque(&self, x: &State) -> f64 {
+        self.effects
+            .customs()
+            .map(|c| c.def.beam_torque(c.values(), x))
+            .sum()
     }
 
     /// The ball's driving force at `(x, u_in)` in modes `m`.

@@ -100,6 +100,7 @@ impl BandGuard {
     }
 
     /// Direction of the crossing that fires (+1 rising, -1 falling, 0 both).
+    #[inline]
     pub fn direction(self) -> i8 {
         match self {
             BandGuard::ContactPlus | BandGuard::ReleaseMinus | BandGuard::OmegaExit => 1,
@@ -175,6 +176,7 @@ impl Band {
     }
 
     /// The guards of `mode`, in a fixed order.
+    #[inline]
     pub fn guards(&self, mode: BandMode, push: &mut impl FnMut(BandGuard)) {
         match mode {
             BandMode::Hold => {

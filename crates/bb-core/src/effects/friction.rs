@@ -102,6 +102,7 @@ impl Friction {
     }
 
     /// The guards of this mode.
+    #[inline]
     pub fn guards(self, push: &mut impl FnMut(StickGuard)) {
         match self {
             Friction::Stuck => {
@@ -113,6 +114,7 @@ impl Friction {
     }
 
     /// Direction of guard `g` in this mode.
+    #[inline]
     pub fn direction(self, g: StickGuard) -> i8 {
         match g {
             StickGuard::Stop => match self {

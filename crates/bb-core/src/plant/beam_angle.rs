@@ -68,7 +68,7 @@ impl BeamAngleSpec {
 impl BeamAngle {
     /// Ball: (effective mass, driving force without dry friction). Without a declared mass
     /// the ball has unit mass (force effects then need `m`, checked when they are resolved).
-    #[inline]
+    #[inline(always)]
     pub fn ball_drive(&self, e: &Effects, x: &State, theta: f64) -> (f64, f64) {
         let m = self.m.unwrap_or(1.0);
         let mb = m * (1.0 + e.rolling_inertia * self.inertia_ratio);

@@ -122,13 +122,13 @@ impl He2007Spec {
 
 impl He2007 {
     /// Effective ball mass `m + ratio Ib / r^2` (kg).
-    #[inline]
+    #[inline(always)]
     pub fn ball_mass(&self, rolling_ratio: f64) -> f64 {
         self.m + rolling_ratio * self.ib / (self.r * self.r)
     }
 
     /// Ball: (effective mass, driving force without dry friction), eq. 1 or 3.
-    #[inline]
+    #[inline(always)]
     pub fn ball_drive(&self, e: &Effects, x: &State, theta: f64, ad: f64) -> (f64, f64) {
         let mb = self.ball_mass(e.rolling_inertia);
         let grav = match self.equations {
@@ -139,7 +139,7 @@ impl He2007 {
     }
 
     /// Beam: (inertia, driving torque without dry friction), eq. 2 or 4.
-    #[inline]
+    #[inline(always)]
     pub fn beam_drive(&self, e: &Effects, x: &State, u_app: f64) -> (f64, f64) {
         let visc = e.viscous_beam * x[3];
         match self.equations {

@@ -208,7 +208,7 @@ impl PlantModel {
 
     /// Ball: (effective mass, driving force without dry friction) at state `x` with the ball
     /// seeing `theta` and the beam turning at `ad`.
-    #[inline]
+    #[inline(always)]
     pub fn ball_drive(&self, e: &Effects, x: &State, theta: f64, ad: f64) -> (f64, f64) {
         match self {
             PlantModel::He2007(p) => p.ball_drive(e, x, theta, ad),
@@ -219,7 +219,7 @@ impl PlantModel {
     }
 
     /// Beam (not `beam_angle`): (inertia, driving torque without dry friction).
-    #[inline]
+    #[inline(always)]
     pub fn beam_drive(&self, e: &Effects, x: &State, u_app: f64) -> (f64, f64) {
         match self {
             PlantModel::He2007(p) => p.beam_drive(e, x, u_app),
