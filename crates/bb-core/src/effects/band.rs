@@ -86,6 +86,7 @@ pub enum BandGuard {
 
 impl BandGuard {
     /// Name in event records and error messages.
+    #[inline]
     pub fn name(self) -> &'static str {
         match self {
             BandGuard::ContactPlus => "band.contact_plus",
@@ -111,6 +112,7 @@ impl BandGuard {
 }
 
 /// Range of |v| for v in [lo, hi].
+#[inline]
 pub fn abs_range(lo: f64, hi: f64) -> (f64, f64) {
     if lo <= 0.0 && hi >= 0.0 {
         (0.0, (-lo).max(hi))
@@ -121,6 +123,7 @@ pub fn abs_range(lo: f64, hi: f64) -> (f64, f64) {
 
 impl Band {
     /// Half-width of the play.
+    #[inline]
     pub fn a1(&self) -> f64 {
         match *self {
             Band::Backlash { a1 } | Band::BacklashDeadzone { a1, .. } => a1,
@@ -128,6 +131,7 @@ impl Band {
     }
 
     /// Half-width of the deadzone (0 for plain backlash).
+    #[inline]
     pub fn a2(&self) -> f64 {
         match *self {
             Band::Backlash { .. } => 0.0,
@@ -136,6 +140,7 @@ impl Band {
     }
 
     /// The same band with a plain play of the same width.
+    #[inline]
     pub fn play(&self) -> Band {
         Band::Backlash { a1: self.a1() }
     }
@@ -213,6 +218,7 @@ impl Band {
     }
 
     /// Range of guard `g` for alpha in `[al, ah]` and ad in `[dl, dh]` (interval arithmetic).
+    #[inline]
     pub fn guard_range(
         &self,
         g: BandGuard,
@@ -255,6 +261,7 @@ impl Band {
     }
 
     /// Transition at a located crossing of guard `g`.
+    #[inline]
     pub fn on_guard(&self, g: BandGuard, mode: &mut BandMode, memory: &mut f64, alpha: f64) {
         let a1 = self.a1();
         match g {

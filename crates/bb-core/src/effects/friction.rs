@@ -44,6 +44,7 @@ impl Friction {
     }
 
     /// Mode at the start of a run: sliding with the sign of the velocity, stuck at rest.
+    #[inline]
     pub fn initial(v: f64) -> Friction {
         if v > 0.0 {
             Friction::SlipPlus
@@ -55,6 +56,7 @@ impl Friction {
     }
 
     /// Mode after a stop (velocity set to zero) with driving force `drive`.
+    #[inline]
     pub fn after_stop(drive: f64, limit: f64) -> Friction {
         if drive > limit {
             Friction::SlipPlus
@@ -68,6 +70,7 @@ impl Friction {
     /// Mode consistent with velocity `v` and driving force `drive`. At zero velocity a
     /// sliding mode that the force still sustains is kept (the break-away event lands exactly
     /// on the threshold), otherwise the strict stick/slip test decides.
+    #[inline]
     pub fn next(self, v: f64, drive: f64, limit: f64) -> Friction {
         if v > 0.0 {
             return if self == Friction::Stuck {

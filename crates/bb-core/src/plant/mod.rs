@@ -81,6 +81,7 @@ pub enum PlantModel {
 
 impl PlantModel {
     /// Number of mechanical states.
+    #[inline]
     pub fn nx(&self) -> usize {
         match self {
             PlantModel::He2007(_) | PlantModel::Hauser(_) | PlantModel::Yu2009(_) => 4,
@@ -128,6 +129,7 @@ impl PlantModel {
     }
 
     /// Half-length of the beam (m); infinite when unbounded.
+    #[inline]
     pub fn x_limit(&self) -> f64 {
         match self {
             PlantModel::He2007(p) => p.x_limit,
@@ -164,6 +166,7 @@ impl PlantModel {
 
 impl PlantModel {
     /// The role of state `index` when it is a measured position.
+    #[inline]
     pub fn role_of(&self, index: usize) -> Option<Role> {
         match (self, index) {
             (_, 0) => Some(Role::Ball),
@@ -175,6 +178,7 @@ impl PlantModel {
 
     /// Index of the position state of `role`; `None` for the beam of `beam_angle` (the beam
     /// angle is its input).
+    #[inline]
     pub fn index_of(&self, role: Role) -> Option<usize> {
         match (self, role) {
             (_, Role::Ball) => Some(0),
