@@ -4,7 +4,6 @@
 use super::law::partial_linearisation;
 use super::*;
 use crate::error::check_positive;
-use crate::plant::PlantModel;
 use serde::Serialize;
 
 /// Smallest |cos q2| the approximate linearisation accepts: its decoupling term is `-g cos q2`.
@@ -95,11 +94,7 @@ pub(super) fn resolve(
     sample_time: Option<f64>,
 ) -> Result<(ControllerModel, ControllerInfo)> {
     let sample_time = &sample_time;
-    let hauser = match rig.plant {
-        PlantModel::Hauser(h) => Some(h),
-        _ => None,
-    };
-    let h = require_plant("hauser_approx", hauser, "hauser", rig)?;
+    let h = hauser_plant("hauser_approx", rig)?;
     let (a, design) = match (gains, poles) {
         (Some(_), Some(_)) => {
             return Err(invalid("controller.poles", "give either gains or poles, not both").into())

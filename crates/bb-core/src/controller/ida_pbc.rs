@@ -4,7 +4,6 @@
 use super::*;
 use crate::analysis::{first_reach, signal};
 use crate::error::check_positive;
-use crate::plant::PlantModel;
 
 const SQ2: f64 = std::f64::consts::SQRT_2;
 use serde::Serialize;
@@ -166,11 +165,7 @@ pub(super) fn resolve(
     sample_time: Option<f64>,
 ) -> Result<(ControllerModel, ControllerInfo)> {
     let (kp, kv, sample_time) = (&kp, &kv, &sample_time);
-    let hauser = match rig.plant {
-        PlantModel::Hauser(h) => Some(h),
-        _ => None,
-    };
-    let h = require_plant("ida_pbc", hauser, "hauser", rig)?;
+    let h = hauser_plant("ida_pbc", rig)?;
     let law = Law::IdaPbc(IdaPbc {
         kp: check_positive("controller.kp", *kp)?,
         kv: check_positive("controller.kv", *kv)?,

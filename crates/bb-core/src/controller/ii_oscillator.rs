@@ -6,7 +6,7 @@ use super::law::partial_linearisation;
 use super::*;
 use crate::analysis::signal;
 use crate::error::check_positive;
-use crate::plant::{opt_pos, PlantModel};
+use crate::plant::opt_pos;
 use serde::Serialize;
 
 /// Largest |arcsin argument| of the I&I manifold before the run stops: beyond it pi3 and its
@@ -163,11 +163,7 @@ pub(super) fn resolve(
     sample_time: Option<f64>,
 ) -> Result<(ControllerModel, ControllerInfo)> {
     let (mu, ka, k1, k2, omega_c, sample_time) = (&mu, &ka, &k1, &k2, &omega_c, &sample_time);
-    let hauser = match rig.plant {
-        PlantModel::Hauser(h) => Some(h),
-        _ => None,
-    };
-    let h = require_plant("ii_oscillator", hauser, "hauser", rig)?;
+    let h = hauser_plant("ii_oscillator", rig)?;
     let law = Law::IiOscillator(IiOscillator {
         mu: check_positive("controller.mu", *mu)?,
         ka: check_positive("controller.ka", *ka)?,

@@ -363,6 +363,15 @@ fn require_plant<T>(kind: &str, plant: Option<T>, want: &str, rig: &Rig) -> Resu
     })
 }
 
+/// The `hauser` plant a law of Gordillo's or Hauser's is designed for.
+fn hauser_plant(kind: &str, rig: &Rig) -> Result<crate::plant::Hauser> {
+    let h = match rig.plant {
+        crate::plant::PlantModel::Hauser(h) => Some(h),
+        _ => None,
+    };
+    require_plant(kind, h, "hauser", rig)
+}
+
 fn opt_sample_time(ts: Option<f64>) -> Result<Option<f64>> {
     ts.map(|t| check_positive("controller.sample_time", t))
         .transpose()
