@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use bb_core::scenario::Scenario;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Path of a shipped scenario.
 pub fn scenario_path(name: &str) -> PathBuf {
@@ -32,4 +32,40 @@ input_gain = 0.49
 
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
+}
+
+/// The shared synthetic logs (`../shared/data/synthetic`).
+pub fn shared_synthetic() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/synthetic")
+}
+
+/// A self-made log in `dir`: the engine in the closed loop of the shared null manifest (its
+/// plant, controller, noise and quantisation) with `effect` added, a 0.1 m square wave of
+/// period 20 s for `t_end` s. Returns the manifest (`log.toml`, with `log.csv`).
+pub fn make_log(dir: &Path, effect: &str, seed: u64, t_end: f64) -> PathBuf {
+    let manifest = std::fs::read_to_string(shared_synthetic().join("null/fit.toml")).unwrap();
+    let table = |name: &str| -> String {
+        let start = manifest.find(&format!("[{name}]")).unwrap();
+        let rest = &manifest[start..];
+        let end = rest[1..].find("\n[").map_or(rest.len(), |e| e + 1);
+        rest[..end].to_string()
+    };
+    let scenario = format!(
+        "{}\n{effect}\n{}\n{}\nseed = {seed}\n[reference]\nkind = \"square\"\namplitude = 0.1\nperiod = 20.0\n[sim]\nt_end = {t_end:?}\nrtol = 1e-10\natol = 1e-12\n",
+        table("plant"),
+        table("controller"),
+        table("sensors").trim_end()
+    );
+    let sc = Scenario::from_toml_str(&scenario, "make_log", None)
+        .unwrap_or_else(|e| panic!("{e}\n{scenario}"));
+    let r = bb_core::sim::simulate(&sc).unwrap();
+    std::fs::write(
+        dir.join("log.csv"),
+        r.measured_log_csv("tau", &["x", "alpha"]),
+    )
+    .unwrap();
+    let m = manifest.replace("file = \"fit.csv\"", "file = \"log.csv\"");
+    let p = dir.join("log.toml");
+    std::fs::write(&p, m).unwrap();
+    p
 }

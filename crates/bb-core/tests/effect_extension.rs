@@ -10,7 +10,8 @@ use bb_core::integrate::State;
 use bb_core::measured::MeasuredData;
 use bb_core::scenario::Scenario;
 use bb_core::sim::simulate;
-use std::path::PathBuf;
+
+mod common;
 
 /// Quadratic drag on the ball: F_ball += -k xd |xd| (k in N s^2/m^2).
 struct QuadraticDrag;
@@ -146,32 +147,17 @@ fn test_custom_effect_is_validated() {
 #[test]
 fn test_custom_effect_is_found_by_the_fit() {
     registered();
-    let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/synthetic");
-    let manifest = std::fs::read_to_string(shared.join("null/fit.toml")).unwrap();
-    let table = |name: &str| -> String {
-        let start = manifest.find(&format!("[{name}]")).unwrap();
-        let rest = &manifest[start..];
-        let end = rest[1..].find("\n[").map_or(rest.len(), |e| e + 1);
-        rest[..end].to_string()
-    };
-    let scenario = format!(
-        "{}\n[[effect]]\nkind = \"quadratic_drag\"\nk = 2.0\n{}\n{}\nseed = 5\n[reference]\nkind = \"square\"\namplitude = 0.1\nperiod = 20.0\n[sim]\nt_end = 40.0\nrtol = 1e-10\natol = 1e-12\n",
-        table("plant"),
-        table("controller"),
-        table("sensors").trim_end()
-    );
-    let sc = Scenario::from_toml_str(&scenario, "drag_log", None).unwrap();
-    let r = simulate(&sc).unwrap();
     let dir = std::env::temp_dir().join(format!("bbsim-custom-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(
-        dir.join("log.csv"),
-        r.measured_log_csv("tau", &["x", "alpha"]),
-    )
-    .unwrap();
-    let m = manifest.replace("file = \"fit.csv\"", "file = \"log.csv\"")
+    let manifest = common::make_log(
+        &dir,
+        "[[effect]]\nkind = \"quadratic_drag\"\nk = 2.0\n",
+        5,
+        40.0,
+    );
+    let m = std::fs::read_to_string(&manifest).unwrap()
         + "candidates = [\"quadratic_drag\", \"viscous_ball\", \"rolling_inertia\"]\n";
-    std::fs::write(dir.join("log.toml"), m).unwrap();
+    std::fs::write(&manifest, m).unwrap();
     let data = MeasuredData::load(&dir.join("log.toml")).unwrap();
     let report = bb_core::fit::fit(&data, Default::default(), &mut ()).unwrap();
     let _ = std::fs::remove_dir_all(&dir);

@@ -8,13 +8,13 @@
 
 use bb_core::fit::{fit, SearchOptions};
 use bb_core::measured::MeasuredData;
-use bb_core::scenario::Scenario;
-use bb_core::sim::simulate;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
+mod common;
+
 fn shared() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/synthetic")
+    common::shared_synthetic()
 }
 
 fn run_fit(manifest: &Path) -> Value {
@@ -137,31 +137,7 @@ fn test_shared_rolling_inertia() {
 /// Simulate the synthetic manifest's closed loop with one injected effect and return the
 /// path of a manifest for the log (which does not declare the effect).
 fn make_log(dir: &Path, effect: &str, seed: u64) -> PathBuf {
-    let manifest = std::fs::read_to_string(shared().join("null/fit.toml")).unwrap();
-    let table = |name: &str| -> String {
-        let start = manifest.find(&format!("[{name}]")).unwrap();
-        let rest = &manifest[start..];
-        let end = rest[1..].find("\n[").map_or(rest.len(), |e| e + 1);
-        rest[..end].to_string()
-    };
-    let scenario = format!(
-        "{}\n{effect}\n{}\n{}\nseed = {seed}\n[reference]\nkind = \"square\"\namplitude = 0.1\nperiod = 20.0\n[sim]\nt_end = 60.0\nrtol = 1e-10\natol = 1e-12\n",
-        table("plant"),
-        table("controller"),
-        table("sensors").trim_end()
-    );
-    let sc = Scenario::from_toml_str(&scenario, "make_log", None)
-        .unwrap_or_else(|e| panic!("{e}\n{scenario}"));
-    let r = simulate(&sc).unwrap();
-    std::fs::write(
-        dir.join("log.csv"),
-        r.measured_log_csv("tau", &["x", "alpha"]),
-    )
-    .unwrap();
-    let m = manifest.replace("file = \"fit.csv\"", "file = \"log.csv\"");
-    let p = dir.join("log.toml");
-    std::fs::write(&p, m).unwrap();
-    p
+    common::make_log(dir, effect, seed, 60.0)
 }
 
 fn self_made(effect_toml: &str, kind: &str, truth: &[(&str, f64)], seed: u64) {
