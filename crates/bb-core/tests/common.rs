@@ -69,3 +69,29 @@ pub fn make_log(dir: &Path, effect: &str, seed: u64, t_end: f64) -> PathBuf {
     std::fs::write(&p, m).unwrap();
     p
 }
+
+/// A fixed seed and `cases` cases in the suite, so that a run is the same on every machine;
+/// `BB_PROPTEST_SEED=<u64>` and `BB_PROPTEST_CASES=<n>` run a longer study with another seed
+/// (`BB_PROPTEST_SEED=random` draws one and prints it).
+pub fn proptest_config(cases: u32) -> proptest::test_runner::Config {
+    use proptest::test_runner::RngSeed;
+    let seed = match std::env::var("BB_PROPTEST_SEED").as_deref() {
+        Err(_) => 20261216,
+        Ok("random") => std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(1),
+        Ok(v) => v
+            .parse()
+            .expect("BB_PROPTEST_SEED: an integer or \"random\""),
+    };
+    let cases = std::env::var("BB_PROPTEST_CASES")
+        .map(|v| v.parse().expect("BB_PROPTEST_CASES: an integer"))
+        .unwrap_or(cases);
+    eprintln!("BB_PROPTEST_SEED={seed} BB_PROPTEST_CASES={cases}");
+    proptest::test_runner::Config {
+        cases,
+        rng_seed: RngSeed::Fixed(seed),
+        ..proptest::test_runner::Config::default()
+    }
+}

@@ -33,7 +33,7 @@ fn open_loop_backlash(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, .. ProptestConfig::default() })]
+    #![proptest_config(common::proptest_config(48))]
 
     /// Whatever torque sequence drives the beam, theta stays within a1 of alpha, and it moves
     /// only while alpha pushes an edge of the band.

@@ -127,9 +127,16 @@ fn sampled_mode(p: &SampledPlay, a1: f64, alpha: f64, ad: f64) -> BandMode {
     }
 }
 
+/// How closely the hybrid and the dense sampled theta must agree (rad). The sampled rules
+/// see the history only every 1 ms, so they leave Omega up to one sample late and their theta
+/// at the exit differs from the hybrid's by up to |alphadot| * 1 ms (about 2e-6 rad at the
+/// exit rate dalphadot = 2e-3 rad/s, more when the rate grows fast).
+const THETA_TOL: f64 = 1e-5;
+
 /// Consecutive distinct modes, leaving out grazes: a contact that moves theta by less than
-/// 1e-6 rad (the two forms locate a touch of the edge to within their resolution, so one may
-/// see a touch the other does not).
+/// THETA_TOL. Where the two thetas differ by the sampled form's resolution, a later touch of
+/// the edge pushes one of them by that difference and misses the other; such a touch cannot be
+/// told apart at the resolution the thetas are compared at.
 fn sequence(samples: &[(f64, BandMode)]) -> Vec<BandMode> {
     let mut runs: Vec<(BandMode, f64, f64)> = Vec::new();
     for &(th, m) in samples {
@@ -141,7 +148,7 @@ fn sequence(samples: &[(f64, BandMode)]) -> Vec<BandMode> {
     let mut v: Vec<BandMode> = Vec::new();
     for (i, (m, t0, t1)) in runs.iter().enumerate() {
         let graze = matches!(m, BandMode::ContactPlus | BandMode::ContactMinus)
-            && (t1 - t0).abs() < 1e-6
+            && (t1 - t0).abs() < THETA_TOL
             && i > 0;
         if !graze && v.last() != Some(m) {
             v.push(*m);
@@ -178,7 +185,7 @@ fn check(band: Band, h: History) -> Result<(), TestCaseError> {
         .unwrap_or(n);
     for k in start..n {
         prop_assert!(
-            (hyb[k].0 - dense[k].0).abs() < 1e-5,
+            (hyb[k].0 - dense[k].0).abs() < THETA_TOL,
             "t = {}: theta hybrid {} sampled {} ({:?} / {:?})",
             k as f64 * dt,
             hyb[k].0,
@@ -236,7 +243,7 @@ fn check(band: Band, h: History) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, .. ProptestConfig::default() })]
+    #![proptest_config(common::proptest_config(200))]
 
     #[test]
     fn prop_one_play_operator_backlash_deadzone(
