@@ -254,6 +254,72 @@ fn test_coulomb_beam_stick_slip() {
     assert!(*rev.state("ad").unwrap().last().unwrap() < 0.0);
 }
 
+/// A beam started a hair from rest (a window start of the fit: rate -2e-16 rad/s) under a
+/// torque within the friction band sticks: the slip mode the sign of that rate picks is left
+/// at once, not driven the wrong way by its own friction (the beam used to accelerate at
+/// (b u + tc) / J in Slip- for the whole sample and reverse at the next one). The window
+/// model's solver settings (rtol 1e-8, steps up to the sample time).
+#[test]
+fn test_coulomb_beam_started_a_hair_from_rest_sticks() {
+    for v0 in [-2e-16, 2e-16, -5e-14] {
+        let text = format!(
+            "{}\n[[effect]]\nkind = \"coulomb_beam\"\ntc = 0.1\n[input]\nkind = \"constant\"\nvalue = 0.1\nsample_time = 0.05\n[initial]\nstate = [0.0, 0.0, 0.0, {v0:e}]\n[sim]\nt_end = 0.5\nrtol = 1e-8\natol = 1e-11\nh_max = 0.05\nlog_dt = 0.01\n",
+            common::HE_PLANT_LINEAR
+        );
+        let sc = Scenario::from_toml_str(&text, "hair", None).unwrap();
+        let r = simulate(&sc).unwrap();
+        let alpha = r.state("alpha").unwrap();
+        let worst = alpha.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(
+            worst < 1e-12,
+            "v0 = {v0:e}: the beam moved, |alpha| up to {worst:e}"
+        );
+        assert!(
+            r.modes.last().unwrap() & 4 != 0,
+            "v0 = {v0:e}: not stuck at the end"
+        );
+    }
+}
+
+/// The band's release and the beam's stop are the same zero of the beam rate. Closed loop,
+/// dry beam friction with a play of 1e-7 rad (near neutral): the run ends (it used to chatter
+/// between release and contact, the beam reversing without a stop, until the event budget
+/// ran out at t = 31.5 s), and it stays within the play's reach of the run without the band.
+#[test]
+fn test_band_release_on_the_beam_stop_does_not_chatter() {
+    let text = |band: &str| {
+        format!(
+            "{}\n[[effect]]\nkind = \"coulomb_beam\"\ntc = 0.02\n{band}\n[controller]\nkind = \"state_feedback\"\nsample_time = 0.05\nK = [9.0318, 6.1328, 20.0327, 3.5718]\nfeedforward = \"gravity\"\n[reference]\nkind = \"square\"\namplitude = 0.1\nperiod = 20.0\n[sim]\nt_end = 40.0\nrtol = 1e-10\natol = 1e-12\nlog_dt = 0.05\n",
+            common::HE_PLANT_LINEAR
+        )
+    };
+    let run = |band: &str| {
+        let sc = Scenario::from_toml_str(&text(band), "stick-band", None).unwrap();
+        simulate(&sc).unwrap_or_else(|e| panic!("{band}: {e}"))
+    };
+    let plain = run("");
+    let banded = run("[[effect]]\nkind = \"backlash\"\na1 = 1e-7\n");
+    let releases = banded
+        .events
+        .iter()
+        .filter(|e| e.guard.starts_with("band.release"))
+        .count();
+    assert!(
+        releases > 10 && banded.events.len() < 2000,
+        "{releases} releases, {} events",
+        banded.events.len()
+    );
+    let (xp, xb) = (plain.state("x").unwrap(), banded.state("x").unwrap());
+    let worst = xp
+        .iter()
+        .zip(xb)
+        .fold(0.0f64, |a, (p, b)| a.max((p - b).abs()));
+    assert!(
+        worst < 1e-3,
+        "x differs by {worst:e} m with a play of 1e-7 rad"
+    );
+}
+
 #[test]
 fn test_sensors_scale_offset_and_quantum() {
     let text = format!(

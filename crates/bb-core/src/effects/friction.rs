@@ -67,6 +67,19 @@ impl Friction {
         }
     }
 
+    /// Whether a sliding mode's velocity `v` has the opposite sign: the velocity passed
+    /// through zero at a crossing that another guard located first (a band's release is the
+    /// same zero of the beam rate). The velocity is continuous, so this is a stop, not a
+    /// reversal: the caller sets the velocity to zero and decides with [`Friction::after_stop`].
+    #[inline]
+    pub fn crossed(self, v: f64) -> bool {
+        match self {
+            Friction::SlipPlus => v < 0.0,
+            Friction::SlipMinus => v > 0.0,
+            Friction::Stuck | Friction::Absent => false,
+        }
+    }
+
     /// Mode consistent with velocity `v` and driving force `drive`. At zero velocity a
     /// sliding mode that the force still sustains is kept (the break-away event lands exactly
     /// on the threshold), otherwise the strict stick/slip test decides.

@@ -99,12 +99,28 @@ pub(crate) fn find_event<S: OdeSystem>(
     // reset onto it, as a bouncing ball on the ground) takes its starting sign from a probe
     // just after the start, so a crossing later in the same step is not mistaken for "no
     // change" (zero -> negative) and a departure is not mistaken for a crossing.
+    //
+    // A guard that starts within ZERO_START of zero on its uncrossed side and has crossed by
+    // the probe crossed at the start: a slipping mode started a hair from rest (a fitted
+    // initial rate of -2e-16 rad/s in Slip-) whose force drives the velocity the other way.
+    // It fires at the probe instead of being taken for a departure. A guard on zero or past
+    // it (the one just handled) and one that does not move (a stuck beam resting on a band
+    // edge) do not.
     if (0..ng).any(|i| g_prev[i].abs() <= ZERO_START) {
         let tp = ta + PROBE * (tb - ta);
+        let xp = dense.eval(tp);
         let mut gp = [0.0; NG_MAX];
-        sys.guards(tp, &dense.eval(tp), &mut gp);
+        sys.guards(tp, &xp, &mut gp);
         for i in 0..ng {
             if g_prev[i].abs() <= ZERO_START {
+                let dir = sys.direction(i);
+                if dir != 0 && crossed(g_prev[i], gp[i], dir) {
+                    return Some(Found {
+                        index: i,
+                        t: tp,
+                        x: xp,
+                    });
+                }
                 g_prev[i] = gp[i];
             }
         }
