@@ -1,6 +1,6 @@
 """Type stubs of the compiled extension (kept by hand; checked by mypy.stubtest)."""
 from os import PathLike
-from typing import Any, final
+from typing import Any, Callable, final
 
 import numpy as np
 import numpy.typing as npt
@@ -56,8 +56,14 @@ class SimResult:
 def simulate(scenario: Scenario) -> SimResult:
     """Simulate a scenario (the GIL is released while it runs)."""
 
-def fit(manifest: str | PathLike[str], *, horizon_s: float | None = None) -> dict[str, Any]:
-    """The measured-data loop: the fit report of FORMATS.md section 7."""
+def fit(
+    manifest: str | PathLike[str],
+    *,
+    horizon_s: float | None = None,
+    progress: Callable[[str], object] | None = None,
+) -> dict[str, Any]:
+    """The measured-data loop: the fit report of FORMATS.md section 7. `progress(line)` is
+    called with every step (round, candidates done, time left, cross-validation)."""
 
 def predict(manifest: str | PathLike[str], model: dict[str, Any]) -> dict[str, Any]:
     """Evaluate the declared and a fitted model on a log: ``{horizon_s, before, after}``."""

@@ -115,9 +115,28 @@ def test_simulate_releases_the_gil():
     assert count > 100, count
 
 
+def test_fit_progress_callback_that_raises_stops_the_fit():
+    class Stop(Exception):
+        pass
+
+    def cb(line):
+        raise Stop(line)
+
+    with pytest.raises(Stop, match="declared model"):
+        bbcore.fit(SHARED / "data" / "synthetic" / "null" / "fit.toml", progress=cb)
+
+
 def test_fit_returns_the_report_and_predict_evaluates_it(tmp_path):
-    rep = bbcore.fit(SHARED / "data" / "synthetic" / "null" / "fit.toml")
+    lines = []
+    rep = bbcore.fit(SHARED / "data" / "synthetic" / "null" / "fit.toml", progress=lines.append)
     assert rep["effects"] == []
+    # Every step is reported: the declared model, each candidate with its round, count and
+    # time left, and the round's ranking with its cross-validation.
+    assert lines[0].startswith("declared model"), lines[:2]
+    assert any("[round 1, 13/13," in l and "tried" in l for l in lines), lines
+    assert any("cross-validated" in l for l in lines), lines
+    for r in rep["rejected"]:
+        assert {"cv_delta", "ci95", "excludes_neutral", "reason"} <= set(r), r
     assert set(rep) >= {"manifest", "horizon_s", "before", "effects", "after", "rejected", "residual_tests", "model"}
     assert rep["before"]["x"]["fit_percent"] > 95
     json.dumps(rep)  # plain data

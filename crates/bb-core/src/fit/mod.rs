@@ -427,15 +427,18 @@ impl<'a> Evaluator<'a> {
         true
     }
 
-    /// Number of free initial-state parameters of a model over all windows.
+    /// Number of free per-window parameters of a model over all windows: the initial
+    /// states, and every discrete choice of a window's start (capture or not, another band
+    /// history), which the window fit makes by its cost like any parameter.
     pub fn n_inner_total_with(
         &self,
         plant_spec: &PlantSpec,
         added: &[EffectSpec],
     ) -> Result<usize> {
         let rig = self.rig_with(plant_spec, added)?;
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, None);
-        Ok(wm.n_inner() * wm.starts.len())
+        let track = self.track(plant_spec, &rig)?;
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
+        Ok(wm.n_inner() * wm.starts.len() + wm.n_choices())
     }
 
     /// Per-output error metrics from weighted residuals.
@@ -490,6 +493,10 @@ impl<'a> Evaluator<'a> {
     }
 }
 
+/// Number of a round's best candidates whose window fits the earlier model is evaluated
+/// again from (the same effort for both sides of a comparison).
+const REFINE_FROM: usize = 3;
+
 /// BIC of a weighted least-squares fit with `k` free parameters.
 pub fn bic(rss: f64, n: usize, k: usize) -> f64 {
     let n = n as f64;
@@ -534,6 +541,54 @@ struct Search<'a, 'b> {
     ev: &'b Evaluator<'a>,
     cands: Vec<Candidate>,
     n_resid: usize,
+    /// While a candidate is fitted: the last member's parameters and the per-window costs
+    /// of every evaluation on its path (grid, scans, golden sections, LM, polish), for the
+    /// blocked cross-validation.
+    path: std::cell::RefCell<Option<Vec<(Vec<f64>, Vec<f64>)>>>,
+}
+
+/// Contiguous blocks of windows of the blocked cross-validation.
+const CV_BLOCKS: usize = 5;
+
+/// Per-window costs of an evaluation.
+fn window_costs(e: &Evaluation) -> Vec<f64> {
+    e.inner
+        .iter()
+        .map(|f| f.r.iter().map(|v| v * v).sum())
+        .collect()
+}
+
+/// Blocked cross-validated cost of a candidate from its fit's path: for each of
+/// `CV_BLOCKS` contiguous blocks of windows, the parameters are those of the path's point
+/// with the least cost on the other windows, and the block is scored at them. The path
+/// holds every point the fit evaluated (dense near the optimum: golden sections, LM steps)
+/// and the neutral value (the earlier model, `earlier`), so a block whose neighbours do not
+/// want the effect is scored without it. The windows' initial states are fitted on each
+/// window itself at every point, as in the prediction error of `bb predict`.
+fn blocked_cv(path: &[(Vec<f64>, Vec<f64>)], earlier: &[f64]) -> f64 {
+    let nw = earlier.len();
+    let blocks = CV_BLOCKS.min(nw.max(1));
+    let mut total = 0.0;
+    for b in 0..blocks {
+        let (lo, hi) = (b * nw / blocks, (b + 1) * nw / blocks);
+        let outside = |c: &[f64]| -> f64 {
+            c.iter()
+                .enumerate()
+                .filter(|(w, _)| *w < lo || *w >= hi)
+                .map(|(_, v)| v)
+                .sum()
+        };
+        let inside = |c: &[f64]| -> f64 { c[lo..hi].iter().sum() };
+        let mut best = (outside(earlier), inside(earlier));
+        for (_, c) in path.iter().filter(|(_, c)| c.len() == nw) {
+            let o = outside(c);
+            if o < best.0 {
+                best = (o, inside(c));
+            }
+        }
+        total += best.1;
+    }
+    total
 }
 
 impl Search<'_, '_> {
@@ -558,8 +613,15 @@ impl Search<'_, '_> {
         members: &[(usize, Vec<f64>)],
         warm: Option<&[WindowFit]>,
     ) -> Result<Evaluation> {
-        self.ev
-            .evaluate_with(&self.plant(members)?, &self.specs(members), warm)
+        let e = self
+            .ev
+            .evaluate_with(&self.plant(members)?, &self.specs(members), warm)?;
+        if let Some(path) = self.path.borrow_mut().as_mut() {
+            if let Some((_, p)) = members.last() {
+                path.push((p.clone(), window_costs(&e)));
+            }
+        }
+        Ok(e)
     }
 
     /// Parameter `j` of member `i` over the points `pts`, the others held; the best point is
@@ -646,6 +708,59 @@ impl Search<'_, '_> {
         let r: Vec<f64> = inner.iter().flat_map(|f| f.r.iter().copied()).collect();
         let rss = r.iter().map(|v| v * v).sum();
         Ok(Evaluation { r, inner, rss })
+    }
+
+    /// `eval` of `members` improved window by window from the window fits `warm` (of a
+    /// model with one more effect); `None` when that improves nothing or the windows have
+    /// other parameters.
+    fn refine(
+        &self,
+        members: &[(usize, Vec<f64>)],
+        eval: &Evaluation,
+        warm: &[WindowFit],
+    ) -> Result<Option<Evaluation>> {
+        if warm.len() != eval.inner.len()
+            || warm
+                .iter()
+                .zip(&eval.inner)
+                .any(|(a, b)| a.p.len() != b.p.len())
+        {
+            return Ok(None);
+        }
+        let e = self.evaluate(members, Some(warm))?;
+        let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
+        let inner: Vec<WindowFit> = eval
+            .inner
+            .iter()
+            .zip(e.inner)
+            .map(|(w, c)| if cost(&c) < cost(w) { c } else { w.clone() })
+            .collect();
+        let r: Vec<f64> = inner.iter().flat_map(|f| f.r.iter().copied()).collect();
+        let rss: f64 = r.iter().map(|v| v * v).sum();
+        Ok((rss < eval.rss).then_some(Evaluation { r, inner, rss }))
+    }
+
+    /// The 95 % intervals of the last member of `fs` (candidate `ci`), unclipped, and
+    /// whether one of them excludes its parameter's neutral value.
+    fn last_interval(&self, ci: usize, fs: &FittedSet) -> (Intervals, bool) {
+        let cand = &self.cands[ci];
+        let offset: usize = fs.members[..fs.members.len() - 1]
+            .iter()
+            .map(|(_, p)| p.len())
+            .sum();
+        let p = &fs.members.last().expect("member").1;
+        let mut out = Intervals::new();
+        let mut excludes = false;
+        for (j, ps) in cand.params.iter().enumerate() {
+            let hw = fs.half_width.get(offset + j).copied().unwrap_or(f64::NAN);
+            if hw.is_finite() {
+                out.insert(ps.name.into(), Some([p[j] - hw, p[j] + hw]));
+                excludes |= (p[j] - ps.neutral).abs() > hw;
+            } else {
+                out.insert(ps.name.into(), None);
+            }
+        }
+        (out, excludes)
     }
 
     fn n_inner(&self, members: &[(usize, Vec<f64>)]) -> Result<usize> {
@@ -958,7 +1073,7 @@ pub fn fit_with_series(
     let ev = Evaluator::new(data, horizon);
     let plant = crate::scenario::resolve::resolve_plant(&ev.plant_spec)?;
     let cands = candidates(data, &plant);
-    let base = ev.evaluate(&[], None)?;
+    let mut base = ev.evaluate(&[], None)?;
     let n_resid = base.r.len();
     let mut cands = cands;
     let plant_cand = plant_candidate(data, &ev.plant_spec)?;
@@ -970,8 +1085,9 @@ pub fn fit_with_series(
         ev: &ev,
         cands,
         n_resid,
+        path: std::cell::RefCell::new(None),
     };
-    let base_bic = search.score(&[], &base)?;
+    let mut base_bic = search.score(&[], &base)?;
     let before = ev.metrics(&base.r);
     progress.message(&format!(
         "declared model: {} windows of {} s, {} residuals; fit {}",
@@ -1056,6 +1172,13 @@ pub fn fit_with_series(
             break;
         }
         let mut round: Vec<(usize, FittedSet)> = Vec::new();
+        let mut paths: BTreeMap<usize, Vec<(Vec<f64>, Vec<f64>)>> = BTreeMap::new();
+        // Progress only: the time taken so far gives the estimate of the round's rest.
+        let t_round = std::time::Instant::now();
+        let n_round = (0..search.cands.len())
+            .filter(|ci| !chosen.iter().any(|(c, _)| c == ci) && !search.cands[*ci].is_plant())
+            .count();
+        let mut n_done = 0usize;
         for ci in 0..search.cands.len() {
             if chosen.iter().any(|(c, _)| *c == ci) || search.cands[ci].is_plant() {
                 continue;
@@ -1069,10 +1192,22 @@ pub fn fit_with_series(
                 ci,
                 search.cands[ci].params.iter().map(|p| p.neutral).collect(),
             ));
-            match search.fit(members, &current.eval.inner, false) {
+            *search.path.borrow_mut() = Some(Vec::new());
+            let fitted = search.fit(members, &current.eval.inner, false);
+            let mut path = search.path.borrow_mut().take().unwrap_or_default();
+            match fitted {
                 Ok(fs) => {
+                    path.push((
+                        fs.members.last().expect("member").1.clone(),
+                        window_costs(&fs.eval),
+                    ));
+                    paths.insert(ci, path);
+                    n_done += 1;
+                    let spent = t_round.elapsed().as_secs_f64();
+                    let left = spent / n_done as f64 * (n_round - n_done) as f64;
                     progress.message(&format!(
-                        "  tried {kind:<18} {}  delta BIC {:+.1}",
+                        "  [round {}, {n_done}/{n_round}, {spent:.0} s, about {left:.0} s left] tried {kind:<18} {}  delta BIC {:+.1}",
+                        chosen.len() + 1 - n_plant,
                         fmt_params(&search.cands[ci], &fs.members.last().expect("member").1),
                         fs.bic - current.bic
                     ));
@@ -1085,33 +1220,94 @@ pub fn fit_with_series(
             }
         }
         round.sort_by(|a, b| a.1.bic.total_cmp(&b.1.bic));
-        let Some((best_c, best)) = round.first().cloned() else {
+        if round.is_empty() {
             break;
-        };
-        let delta = best.bic - current.bic;
-        if delta > -opts.min_delta_bic {
-            for (ci, fs) in &round {
+        }
+        // The same effort for the earlier model: every candidate's fit ends with cold
+        // restarts of its windows; the earlier model is evaluated again from the window fits
+        // of the best candidates of the round and keeps, window by window, the better fit.
+        // A gain that is only a better optimum of the windows is then no gain.
+        for (_, fs) in round.iter().take(REFINE_FROM) {
+            if let Some(e) = search.refine(&current.members, &current.eval, &fs.eval.inner)? {
+                current.eval = e;
+            }
+        }
+        current.bic = search.score(&current.members, &current.eval)?;
+        if current.members.is_empty() {
+            base = current.eval.clone();
+            base_bic = current.bic;
+        }
+        // Added: the best candidate by BIC that lowers it by the margin and whose 95 %
+        // interval excludes its neutral value (an effect fitted at neutral adds nothing).
+        let neutral_ok: Vec<(Intervals, bool)> = round
+            .iter()
+            .map(|(ci, fs)| search.last_interval(*ci, fs))
+            .collect();
+        // And whose blocked cross-validated cost is below the earlier model's.
+        let earlier_costs = window_costs(&current.eval);
+        let cv_delta: Vec<f64> = round
+            .iter()
+            .map(|(ci, _)| {
+                paths.get(ci).map_or(f64::NAN, |p| {
+                    blocked_cv(p, &earlier_costs) - current.eval.rss
+                })
+            })
+            .collect();
+        for (i, (ci, fs)) in round.iter().enumerate().take(5) {
+            progress.message(&format!(
+                "  best {}: {:<18} delta BIC {:+.1}, cross-validated {:+.1}, 95 % interval {} neutral",
+                i + 1,
+                search.cands[*ci].name(),
+                fs.bic - current.bic,
+                cv_delta[i],
+                if neutral_ok[i].1 { "excludes" } else { "contains" }
+            ));
+        }
+        let pick = (0..round.len()).find(|&i| {
+            round[i].1.bic - current.bic <= -opts.min_delta_bic
+                && neutral_ok[i].1
+                && cv_delta[i] < 0.0
+        });
+        let Some(pick) = pick else {
+            for (i, (ci, fs)) in round.iter().enumerate() {
+                let d = fs.bic - current.bic;
                 rejected.push(Rejected {
+                    ci95: neutral_ok[i].0.clone(),
+                    cv_delta: round2(cv_delta[i], 2),
+                    delta_bic: round2(d, 1),
+                    excludes_neutral: neutral_ok[i].1,
                     kind: search.cands[*ci].name().into(),
-                    delta_bic: round2(fs.bic - current.bic, 1),
-                    signature_r: round2(signatures[*ci], 3),
                     params: params_of(&search.cands[*ci], &fs.members.last().expect("member").1),
+                    reason: if d > -opts.min_delta_bic {
+                        format!("lowers BIC by less than {}", opts.min_delta_bic)
+                    } else if !neutral_ok[i].1 {
+                        "its 95 % interval contains the neutral value".into()
+                    } else {
+                        "it does not lower the blocked cross-validated cost".into()
+                    },
+                    signature_r: round2(signatures[*ci], 3),
                 });
             }
             break;
-        }
-        let confusable: Vec<&str> = round[1..]
+        };
+        let (best_c, best) = round[pick].clone();
+        let pick_cv = cv_delta[pick];
+        let confusable: Vec<&str> = round
             .iter()
-            .filter(|(_, fs)| fs.bic - best.bic < opts.confusable_delta_bic)
-            .map(|(ci, _)| search.cands[*ci].name())
+            .enumerate()
+            .filter(|(i, (_, fs))| *i != pick && fs.bic - best.bic < opts.confusable_delta_bic)
+            .map(|(_, (ci, _))| search.cands[*ci].name())
             .collect();
-        for (ci, fs) in &round {
+        for (i, (ci, fs)) in round.iter().enumerate() {
             tried.push(Tried {
-                round: chosen.len() + 1,
-                kind: search.cands[*ci].name().into(),
+                ci95: neutral_ok[i].0.clone(),
+                cv_delta: round2(cv_delta[i], 2),
                 delta_bic: round2(fs.bic - current.bic, 1),
-                signature_r: round2(signatures[*ci], 3),
+                excludes_neutral: neutral_ok[i].1,
+                kind: search.cands[*ci].name().into(),
                 params: params_of(&search.cands[*ci], &fs.members.last().expect("member").1),
+                round: chosen.len() + 1,
+                signature_r: round2(signatures[*ci], 3),
             });
         }
         // Beam tracks are computed with the accepted effects; when the set has a band, it is
@@ -1151,6 +1347,10 @@ pub fn fit_with_series(
             sig,
             joint.bic - current.bic
         );
+        evidence.push_str(&format!(
+            "; blocked cross-validation over {CV_BLOCKS} blocks of windows lowers the held-out cost by {:.1}",
+            -pick_cv
+        ));
         if !confusable.is_empty() {
             evidence.push_str(&format!(
                 "; confusable with {} (within {} of BIC)",
@@ -1246,7 +1446,7 @@ pub fn fit_with_series(
             .iter()
             .map(|o| (o.name.clone(), o.sigma))
             .collect(),
-        before,
+        before: ev.metrics(&base.r),
         plant_parameters,
         effects: found,
         after,

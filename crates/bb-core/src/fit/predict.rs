@@ -543,38 +543,54 @@ impl<'a> WindowModel<'a> {
     /// state over a window, so two or three of them converge at the cost of one simulation
     /// each. A full Levenberg-Marquardt solve (with a fresh Jacobian) is the fallback.
     pub fn fit_window(&self, k0: usize, warm: Option<&WindowFit>) -> WindowFit {
-        if matches!(self.rig.effects.band, Some(Band::BacklashDeadzone { .. })) {
-            // A capture that the beam track can neither confirm nor exclude is a discrete
-            // choice: the alternative histories whose memory differs at this start are
-            // fitted too, and the best fit is kept. Without a track (the band's input is the
-            // commanded angle), whether the ball starts captured is that choice.
-            let mut best = self.fit_window_from(k0, warm, BandStart::History);
-            let mut starts: Vec<BandStart> = if self.memory_alt.is_empty() {
-                vec![BandStart::Deadzone]
-            } else {
-                vec![]
-            };
-            if let Some(m) = &self.memory {
-                for (i, alt) in self.memory_alt.iter().enumerate() {
-                    if (alt[k0] - m[k0]).abs() > 1e-12
-                        && !self.memory_alt[..i]
-                            .iter()
-                            .any(|o| (o[k0] - alt[k0]).abs() <= 1e-12)
-                    {
-                        starts.push(BandStart::Alternative(i));
-                    }
-                }
+        let starts = self.other_band_starts(k0);
+        let mut best = self.fit_window_from(k0, warm, BandStart::History);
+        let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
+        for st in starts {
+            let f = self.fit_window_from(k0, warm, st);
+            if cost(&f) < cost(&best) {
+                best = f;
             }
-            let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
-            for st in starts {
-                let f = self.fit_window_from(k0, warm, st);
-                if cost(&f) < cost(&best) {
-                    best = f;
-                }
-            }
-            return best;
         }
-        self.fit_window_from(k0, warm, BandStart::History)
+        best
+    }
+
+    /// The band starts window `k0` is also fitted from, besides the history's: a capture
+    /// that the beam track can neither confirm nor exclude is a discrete choice, so the
+    /// alternative histories whose memory differs at this start are fitted too, and the best
+    /// fit is kept. Without a track (the band's input is the commanded angle), whether the
+    /// ball starts captured is that choice. Each is a free parameter of the window (see
+    /// [`WindowModel::n_choices`]).
+    fn other_band_starts(&self, k0: usize) -> Vec<BandStart> {
+        if !matches!(self.rig.effects.band, Some(Band::BacklashDeadzone { .. })) {
+            return vec![];
+        }
+        let mut starts: Vec<BandStart> = if self.memory_alt.is_empty() {
+            vec![BandStart::Deadzone]
+        } else {
+            vec![]
+        };
+        if let Some(m) = &self.memory {
+            for (i, alt) in self.memory_alt.iter().enumerate() {
+                if (alt[k0] - m[k0]).abs() > 1e-12
+                    && !self.memory_alt[..i]
+                        .iter()
+                        .any(|o| (o[k0] - alt[k0]).abs() <= 1e-12)
+                {
+                    starts.push(BandStart::Alternative(i));
+                }
+            }
+        }
+        starts
+    }
+
+    /// Discrete choices made over all windows: the band starts fitted besides the history's
+    /// (one free parameter each, counted by the BIC with the initial states).
+    pub fn n_choices(&self) -> usize {
+        self.starts
+            .iter()
+            .map(|&k0| self.other_band_starts(k0).len())
+            .sum()
     }
 
     /// Fit the initial state of window `k0` from one band start.

@@ -77,12 +77,21 @@ pub struct FoundEffect {
 /// A candidate of the last round.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Rejected {
+    /// 95 % intervals of its parameters (unclipped; `None` where the Jacobian gave none).
+    pub ci95: Intervals,
+    /// Blocked cross-validated cost minus the earlier model's cost (weighted squares;
+    /// negative: it predicts held-out blocks better).
+    pub cv_delta: f64,
     /// BIC change it would have brought.
     pub delta_bic: f64,
+    /// Whether some parameter's 95 % interval excludes its neutral value.
+    pub excludes_neutral: bool,
     /// `kind`.
     pub kind: String,
     /// Its fitted parameters.
     pub params: Params,
+    /// Why it was not added.
+    pub reason: String,
     /// Correlation of the declared residual with its signature.
     pub signature_r: f64,
 }
@@ -90,8 +99,15 @@ pub struct Rejected {
 /// A candidate of an accepted round.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Tried {
+    /// 95 % intervals of its parameters (unclipped; `None` where the Jacobian gave none).
+    pub ci95: Intervals,
+    /// Blocked cross-validated cost minus the earlier model's cost (weighted squares;
+    /// negative: it predicts held-out blocks better).
+    pub cv_delta: f64,
     /// BIC change it brought.
     pub delta_bic: f64,
+    /// Whether some parameter's 95 % interval excludes its neutral value.
+    pub excludes_neutral: bool,
     /// `kind`.
     pub kind: String,
     /// Its fitted parameters.
