@@ -1263,10 +1263,21 @@ pub fn fit_with_series(
                 if neutral_ok[i].1 { "excludes" } else { "contains" }
             ));
         }
-        let pick = (0..round.len()).find(|&i| {
+        let passes = |i: usize| {
             round[i].1.bic - current.bic <= -opts.min_delta_bic
                 && neutral_ok[i].1
                 && cv_delta[i] < 0.0
+        };
+        // Among the passing candidates within the confusable margin of the best of them,
+        // BIC cannot choose: the one that predicts held-out blocks best is added (the
+        // others are reported as confusable with it).
+        let pick = (0..round.len()).find(|&i| passes(i)).map(|first| {
+            (first..round.len())
+                .filter(|&i| {
+                    passes(i) && round[i].1.bic - round[first].1.bic < opts.confusable_delta_bic
+                })
+                .min_by(|&a, &b| cv_delta[a].total_cmp(&cv_delta[b]))
+                .unwrap_or(first)
         });
         let Some(pick) = pick else {
             for (i, (ci, fs)) in round.iter().enumerate() {
