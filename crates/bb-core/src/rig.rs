@@ -374,44 +374,40 @@ impl Rig {
                     name = n;
                 }
             }
+            // A velocity through zero at another guard's crossing (the band's release is the
+            // same zero of the beam rate) is a stop: see `Friction::refreshed`.
             if let (Some(tc), true) = (self.effects.coulomb_beam, self.plant.has_beam()) {
-                if m.beam.crossed(x[3]) {
-                    // The rate went through zero at another guard's crossing (the band's
-                    // release is the same zero): the beam stopped there.
-                    x[3] = 0.0;
-                    m.beam = Friction::after_stop(self.beam_drive(x, k.u_app).1, tc);
-                    name = "coulomb_beam.stop";
-                } else {
-                    let t = self.beam_drive(x, k.u_app).1;
-                    let next = m.beam.next(x[3], t, tc);
-                    if next != m.beam {
-                        m.beam = next;
-                        name = if next == Friction::Stuck {
-                            "coulomb_beam.stick"
-                        } else {
-                            "coulomb_beam.break"
-                        };
-                    }
+                let drive = |v: f64| {
+                    let mut y = *x;
+                    y[3] = v;
+                    self.beam_drive(&y, k.u_app).1
+                };
+                let (mode, v, change) = m.beam.refreshed(x[3], drive, tc);
+                m.beam = mode;
+                x[3] = v;
+                if let Some(c) = change {
+                    name = c.name([
+                        "coulomb_beam.stop",
+                        "coulomb_beam.stick",
+                        "coulomb_beam.break",
+                    ]);
                 }
             }
             if let Some(f) = self.effects.coulomb_ball {
-                if m.ball.crossed(x[1]) {
-                    // The same for the ball's velocity.
-                    x[1] = 0.0;
-                    let fd = self.ball_force_k(m, x, &k);
-                    m.ball = Friction::after_stop(fd, f);
-                    name = "coulomb_ball.stop";
-                } else {
-                    let fd = self.ball_force_k(m, x, &k);
-                    let next = m.ball.next(x[1], fd, f);
-                    if next != m.ball {
-                        m.ball = next;
-                        name = if next == Friction::Stuck {
-                            "coulomb_ball.stick"
-                        } else {
-                            "coulomb_ball.break"
-                        };
-                    }
+                let drive = |v: f64| {
+                    let mut y = *x;
+                    y[1] = v;
+                    self.ball_force_k(m, &y, &k)
+                };
+                let (mode, v, change) = m.ball.refreshed(x[1], drive, f);
+                m.ball = mode;
+                x[1] = v;
+                if let Some(c) = change {
+                    name = c.name([
+                        "coulomb_ball.stop",
+                        "coulomb_ball.stick",
+                        "coulomb_ball.break",
+                    ]);
                 }
             }
             if *m == before {

@@ -21,6 +21,29 @@ pub enum Friction {
     Absent,
 }
 
+/// What an instantaneous transition of a stick-slip did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrictionChange {
+    /// The velocity crossed zero: set to zero, then stuck or sliding as the force says.
+    Stop,
+    /// Stuck at zero velocity.
+    Stick,
+    /// Broke away or slides the other way.
+    Break,
+}
+
+impl FrictionChange {
+    /// The event name among `[stop, stick, break]` names of one body.
+    #[inline]
+    pub fn name(self, names: [&'static str; 3]) -> &'static str {
+        match self {
+            FrictionChange::Stop => names[0],
+            FrictionChange::Stick => names[1],
+            FrictionChange::Break => names[2],
+        }
+    }
+}
+
 /// The zero-crossing functions of a stick-slip friction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StickGuard {
@@ -77,6 +100,34 @@ impl Friction {
             Friction::SlipPlus => v < 0.0,
             Friction::SlipMinus => v > 0.0,
             Friction::Stuck | Friction::Absent => false,
+        }
+    }
+
+    /// The instantaneous transition of a stick-slip at velocity `v` with driving force
+    /// `drive(v)` (a function of the velocity, which a stop sets to zero): the new mode, the
+    /// new velocity and what happened. A crossed velocity (see [`Friction::crossed`]) is a
+    /// stop; otherwise [`Friction::next`] decides.
+    #[inline]
+    pub fn refreshed(
+        self,
+        v: f64,
+        drive: impl FnOnce(f64) -> f64,
+        limit: f64,
+    ) -> (Friction, f64, Option<FrictionChange>) {
+        if self.crossed(v) {
+            return (
+                Friction::after_stop(drive(0.0), limit),
+                0.0,
+                Some(FrictionChange::Stop),
+            );
+        }
+        let next = self.next(v, drive(v), limit);
+        if next == self {
+            (self, v, None)
+        } else if next == Friction::Stuck {
+            (next, v, Some(FrictionChange::Stick))
+        } else {
+            (next, v, Some(FrictionChange::Break))
         }
     }
 

@@ -21,7 +21,7 @@ pub mod sensor;
 pub mod smooth;
 
 pub use band::{deadzone, Band, BandGuard, BandMode, SampledPlay};
-pub use friction::{Friction, StickGuard};
+pub use friction::{Friction, FrictionChange, StickGuard};
 
 use crate::error::{check_finite, check_nonnegative, check_positive, invalid, ScenarioError};
 use crate::integrate::State;
