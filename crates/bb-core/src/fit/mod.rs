@@ -544,18 +544,41 @@ struct Search<'a, 'b> {
     /// While a candidate is fitted: the last member's parameters and the per-window costs
     /// of every evaluation on its path (grid, scans, golden sections, LM, polish), for the
     /// blocked cross-validation.
-    path: std::cell::RefCell<Option<Vec<(Vec<f64>, Vec<f64>)>>>,
+    path: std::cell::RefCell<Option<FitPath>>,
 }
+
+/// A candidate fit's path: its parameters and the per-window costs at every evaluation.
+type FitPath = Vec<(Vec<f64>, Vec<f64>)>;
 
 /// Contiguous blocks of windows of the blocked cross-validation.
 const CV_BLOCKS: usize = 5;
 
+/// Cost of one window's fit.
+fn window_cost(f: &WindowFit) -> f64 {
+    f.r.iter().map(|v| v * v).sum()
+}
+
 /// Per-window costs of an evaluation.
 fn window_costs(e: &Evaluation) -> Vec<f64> {
-    e.inner
-        .iter()
-        .map(|f| f.r.iter().map(|v| v * v).sum())
-        .collect()
+    e.inner.iter().map(window_cost).collect()
+}
+
+/// The evaluation made of the better of two fits of every window (`a` on ties).
+fn best_of_windows(a: Vec<WindowFit>, b: Vec<WindowFit>) -> Evaluation {
+    let inner: Vec<WindowFit> = a
+        .into_iter()
+        .zip(b)
+        .map(|(w, c)| {
+            if window_cost(&c) < window_cost(&w) {
+                c
+            } else {
+                w
+            }
+        })
+        .collect();
+    let r: Vec<f64> = inner.iter().flat_map(|f| f.r.iter().copied()).collect();
+    let rss = r.iter().map(|v| v * v).sum();
+    Evaluation { r, inner, rss }
 }
 
 /// Blocked cross-validated cost of a candidate from its fit's path: for each of
@@ -565,7 +588,7 @@ fn window_costs(e: &Evaluation) -> Vec<f64> {
 /// and the neutral value (the earlier model, `earlier`), so a block whose neighbours do not
 /// want the effect is scored without it. The windows' initial states are fitted on each
 /// window itself at every point, as in the prediction error of `bb predict`.
-fn blocked_cv(path: &[(Vec<f64>, Vec<f64>)], earlier: &[f64]) -> f64 {
+fn blocked_cv(path: &FitPath, earlier: &[f64]) -> f64 {
     let nw = earlier.len();
     let blocks = CV_BLOCKS.min(nw.max(1));
     let mut total = 0.0;
@@ -698,16 +721,7 @@ impl Search<'_, '_> {
     /// `eval` with every window replaced by its cold-start fit where that is better.
     fn polish(&self, members: &[(usize, Vec<f64>)], eval: Evaluation) -> Result<Evaluation> {
         let cold = self.evaluate(members, None)?;
-        let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
-        let inner: Vec<WindowFit> = eval
-            .inner
-            .into_iter()
-            .zip(cold.inner)
-            .map(|(w, c)| if cost(&c) < cost(&w) { c } else { w })
-            .collect();
-        let r: Vec<f64> = inner.iter().flat_map(|f| f.r.iter().copied()).collect();
-        let rss = r.iter().map(|v| v * v).sum();
-        Ok(Evaluation { r, inner, rss })
+        Ok(best_of_windows(eval.inner, cold.inner))
     }
 
     /// `eval` of `members` improved window by window from the window fits `warm` (of a
@@ -728,16 +742,8 @@ impl Search<'_, '_> {
             return Ok(None);
         }
         let e = self.evaluate(members, Some(warm))?;
-        let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
-        let inner: Vec<WindowFit> = eval
-            .inner
-            .iter()
-            .zip(e.inner)
-            .map(|(w, c)| if cost(&c) < cost(w) { c } else { w.clone() })
-            .collect();
-        let r: Vec<f64> = inner.iter().flat_map(|f| f.r.iter().copied()).collect();
-        let rss: f64 = r.iter().map(|v| v * v).sum();
-        Ok((rss < eval.rss).then_some(Evaluation { r, inner, rss }))
+        let merged = best_of_windows(eval.inner.clone(), e.inner);
+        Ok((merged.rss < eval.rss).then_some(merged))
     }
 
     /// The 95 % intervals of the last member of `fs` (candidate `ci`), unclipped, and
@@ -1172,7 +1178,7 @@ pub fn fit_with_series(
             break;
         }
         let mut round: Vec<(usize, FittedSet)> = Vec::new();
-        let mut paths: BTreeMap<usize, Vec<(Vec<f64>, Vec<f64>)>> = BTreeMap::new();
+        let mut paths: BTreeMap<usize, FitPath> = BTreeMap::new();
         // Progress only: the time taken so far gives the estimate of the round's rest.
         let t_round = std::time::Instant::now();
         let n_round = (0..search.cands.len())
