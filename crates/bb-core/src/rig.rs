@@ -100,6 +100,12 @@ struct Kinematics {
 }
 
 impl Rig {
+    /// The plant's own linear model at the origin, `xdot = A x + B u` (the rolling inertia of
+    /// the ball folded into its mass; no other effect).
+    pub fn plant_linear_model(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        self.plant.linear_model(self.effects.rolling_inertia)
+    }
+
     /// Linear model at the origin with the smooth effects folded in (viscous frictions,
     /// rolling inertia, an actuator lag as an extra state), `xdot = A x + B u`, `y = C x + D u`
     /// with y the measured positions through the sensor scales. Memory effects (bands, dry
@@ -107,7 +113,7 @@ impl Rig {
     pub fn linearize(&self) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
         let np = self.plant.nx();
         let n = self.nx();
-        let (a0, b0) = self.plant.linear_model(self.effects.rolling_inertia);
+        let (a0, b0) = self.plant_linear_model();
         let mut a = DMatrix::zeros(n, n);
         a.view_mut((0, 0), (np, np)).copy_from(&a0);
         self.plant.add_viscous(&self.effects, &mut a);
@@ -181,7 +187,7 @@ impl Rig {
     /// Band output for a beam angle (without the angle offset).
     #[inline]
     fn band_output(&self, m: &Modes, alpha: f64) -> f64 {
-        match self.effects.band {
+        match &self.effects.band {
             None => alpha,
             Some(band) => band.theta(m.band, m.memory, alpha),
         }
@@ -305,10 +311,10 @@ impl Rig {
 
     /// Value of one guard, from the kinematics of the state (computed once per state and
     /// shared by all the guards of a mode).
-    #[inline]
+    #[inline(always)]
     fn guard_value_k(&self, kind: GuardKind, m: &Modes, x: &State, k: &Kinematics) -> f64 {
         match kind {
-            GuardKind::Band(b) => match self.effects.band {
+            GuardKind::Band(b) => match &self.effects.band {
                 Some(band) => band.guard_value(b, m.memory, k.alpha, k.ad),
                 None => 1.0,
             },
@@ -477,7 +483,8 @@ impl Rig {
         match kind {
             GuardKind::Band(b) => {
                 self.effects
-                    .band?
+                    .band
+                    .as_ref()?
                     .guard_range(b, m.memory, (lo[2], hi[2]), (lo[3], hi[3]))
             }
             GuardKind::Beam(StickGuard::Stop) => Some((lo[3], hi[3])),

@@ -119,7 +119,7 @@ pub(super) fn resolve(
     let ts = check_positive("controller.sample_time", *sample_time)?;
     let qm = matrix("controller.Q", q, n)?;
     let rm = nalgebra::DMatrix::from_element(1, 1, check_positive("controller.R", *r)?);
-    let (a, b) = rig.plant.linear_model(rig.effects.rolling_inertia);
+    let (a, b) = rig.plant_linear_model();
     let (ad, bd) = c2d(&a, &b, ts);
     let (gain, _) = dlqr(&ad, &bd, &qm, &rm).map_err(|e| match e {
         Error::Analysis(a) => Error::Scenario(invalid("controller.Q", a.to_string())),

@@ -239,7 +239,7 @@ fn sampled(
     ff: Option<&str>,
     vs: Option<&str>,
 ) -> Result<(ControllerModel, ControllerInfo)> {
-    let (a, b) = rig.plant.linear_model(rig.effects.rolling_inertia);
+    let (a, b) = rig.plant_linear_model();
     let (ad, bd) = c2d(&a, &b, ts);
     let (ff, ff_per_m) = parse_feedforward(ff, rig)?;
     let vs = parse_velocity_source(vs)?;
