@@ -59,11 +59,14 @@ def simulate(scenario: Scenario) -> SimResult:
 def fit(
     manifest: str | PathLike[str],
     *,
+    validate: str | PathLike[str] | None = None,
+    progress: Callable[[int, int, str], object] | None = None,
     horizon_s: float | None = None,
-    progress: Callable[[str], object] | None = None,
 ) -> dict[str, Any]:
-    """The measured-data loop: the fit report of FORMATS.md section 7. `progress(line)` is
-    called with every step (round, candidates done, time left, cross-validation)."""
+    """The measured-data loop: the fit report of FORMATS.md section 7. `validate`: a second
+    log's manifest, on which every step's model is evaluated (the report's "validation").
+    `progress(done, total, message)` is called with every step (round, candidates done,
+    time left, cross-validation)."""
 
 def predict(manifest: str | PathLike[str], model: dict[str, Any]) -> dict[str, Any]:
     """Evaluate the declared and a fitted model on a log: ``{horizon_s, before, after}``."""

@@ -119,7 +119,7 @@ def test_fit_progress_callback_that_raises_stops_the_fit():
     class Stop(Exception):
         pass
 
-    def cb(line):
+    def cb(done, total, line):
         raise Stop(line)
 
     with pytest.raises(Stop, match="declared model"):
@@ -127,12 +127,19 @@ def test_fit_progress_callback_that_raises_stops_the_fit():
 
 
 def test_fit_returns_the_report_and_predict_evaluates_it(tmp_path):
-    lines = []
-    rep = bbcore.fit(SHARED / "data" / "synthetic" / "null" / "fit.toml", progress=lines.append)
+    calls = []
+    null = SHARED / "data" / "synthetic" / "null"
+    rep = bbcore.fit(null / "fit.toml", validate=null / "val.toml",
+                     progress=lambda done, total, line: calls.append((done, total, line)))
     assert rep["effects"] == []
     # Every step is reported: the declared model, each candidate with its round, count and
-    # time left, and the round's ranking with its cross-validation.
+    # time left, and the round's ranking with its cross-validation. The counts never go
+    # back, and the last line has done == total.
+    lines = [c[2] for c in calls]
     assert lines[0].startswith("declared model"), lines[:2]
+    assert all(a[0] <= b[0] for a, b in zip(calls, calls[1:])), calls
+    assert all(d <= t for d, t, _ in calls[1:]), calls
+    assert calls[-1][0] == calls[-1][1] == 13 + 1, calls[-3:]
     assert any("[round 1, 13/13," in l and "tried" in l for l in lines), lines
     assert any("cross-validated" in l for l in lines), lines
     for r in rep["rejected"]:
@@ -156,6 +163,12 @@ def test_fit_returns_the_report_and_predict_evaluates_it(tmp_path):
     pred = bbcore.predict(SHARED / "data" / "synthetic" / "null" / "val.toml", rep)
     assert set(pred) >= {"horizon_s", "before", "after"}
     assert pred["after"]["x"]["fit_percent"] == pytest.approx(pred["before"]["x"]["fit_percent"])
+    # validate=: the one step (the declared model) on the validation log is what predict gives.
+    (step,) = rep["validation"]["steps"]
+    assert step["label"] == "declared" and step["effects"] == []
+    for out in ("x", "alpha"):
+        assert step["metrics"][out]["rmse"] == pytest.approx(pred["before"][out]["rmse"], rel=1e-12)
+    assert step["weighted_cost"] > 0
 
 
 def test_fit_bad_manifest_is_a_data_error(tmp_path):

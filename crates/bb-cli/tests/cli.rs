@@ -325,3 +325,33 @@ fn test_reproduce_rows_match_where_the_reference_matches() {
         assert!(dir.path().join(f).exists(), "{f} missing");
     }
 }
+
+#[test]
+fn test_fit_validate_with_another_rig_is_refused_before_the_fit() {
+    let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("report.json");
+    let out = bb()
+        .args([
+            "fit",
+            shared.join("synthetic/null/fit.toml").to_str().unwrap(),
+            "--validate",
+            shared.join("daisy/fit.toml").to_str().unwrap(),
+            "--out",
+            report.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
+    assert!(
+        stderr.contains("plant.model")
+            && stderr.contains("beam_angle")
+            && stderr.contains("he2007"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(!report.exists(), "a report was written");
+    // Refused before the search (which takes tens of seconds), not after it.
+    assert!(!stderr.contains("tried"), "the fit ran: {stderr}");
+}

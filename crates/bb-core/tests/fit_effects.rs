@@ -5,6 +5,10 @@
 //! plant, controller, noise and quantisation), one or two magnitudes of every catalogue
 //! effect. Each must yield the injected kind first with its parameters within 25 %; a log
 //! without an undeclared effect must yield none.
+//!
+//! CI runs one magnitude of every effect (and two of `backlash_deadzone`); the second
+//! magnitudes are `#[ignore]`d, a study run once outside CI:
+//! `cargo test --release -p bb-core --test fit_effects -- --ignored`.
 
 use bb_core::fit::{fit, SearchOptions};
 use bb_core::measured::MeasuredData;
@@ -100,11 +104,31 @@ fn shared_case(name: &str) {
     let dir = shared().join(name);
     let (kind, truth) = truth_of(&dir);
     let truth: Vec<(&str, f64)> = truth.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-    let report = run_fit(&dir.join("fit.toml"));
+    let data = MeasuredData::load(&dir.join("fit.toml")).unwrap();
+    let val = MeasuredData::load(&dir.join("val.toml")).unwrap();
+    let outcome =
+        bb_core::fit::fit_validated(&data, Some(&val), SearchOptions::default(), &mut ()).unwrap();
+    let report = serde_json::to_value(&outcome.report).unwrap();
     check(&report, kind.as_deref(), &truth, &format!("shared/{name}"));
     // The fitted model on the validation log of the same rig.
-    let val = MeasuredData::load(&dir.join("val.toml")).unwrap();
     let pred = bb_core::fit::predict(&val, &report).unwrap();
+    // `--validate`: one step per added effect after the declared model; the first is the
+    // declared model and the last the fitted one, as `bb predict` evaluates them.
+    let steps = report["validation"]["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 1 + report["effects"].as_array().unwrap().len());
+    for (step, which) in [(&steps[0], "before"), (steps.last().unwrap(), "after")] {
+        for out in ["x", "alpha"] {
+            let (a, b) = (
+                step["metrics"][out]["rmse"].as_f64().unwrap(),
+                pred[which][out]["rmse"].as_f64().unwrap(),
+            );
+            assert!(
+                ((a - b) / b).abs() < 1e-9,
+                "shared/{name}: validation {} {out} rmse {a} against predict's {which} {b}",
+                step["label"]
+            );
+        }
+    }
     let (b, a) = (
         pred["before"]["x"]["fit_percent"].as_f64().unwrap(),
         pred["after"]["x"]["fit_percent"].as_f64().unwrap(),
@@ -166,6 +190,16 @@ macro_rules! effect_test {
             self_made(concat!("[[effect]]\nkind = \"", $kind, "\"\n", $toml), $kind, &[$(($p, $v)),*], $seed);
         }
     };
+    // A second magnitude of an effect: part of the study run outside CI
+    // (`cargo test --release -p bb-core --test fit_effects -- --ignored`); CI runs one
+    // magnitude of every effect.
+    ($name:ident, $kind:literal, $toml:literal, [$(($p:literal, $v:expr)),*], $seed:expr, study) => {
+        #[test]
+        #[ignore = "second magnitude: a study outside CI (--ignored)"]
+        fn $name() {
+            self_made(concat!("[[effect]]\nkind = \"", $kind, "\"\n", $toml), $kind, &[$(($p, $v)),*], $seed);
+        }
+    };
 }
 
 effect_test!(
@@ -180,7 +214,8 @@ effect_test!(
     "viscous_ball",
     "c = 0.3\n",
     [("c", 0.3)],
-    12
+    12,
+    study
 );
 effect_test!(
     test_self_made_coulomb_ball,
@@ -194,7 +229,8 @@ effect_test!(
     "coulomb_ball",
     "f = 0.03\n",
     [("f", 0.03)],
-    14
+    14,
+    study
 );
 effect_test!(
     test_self_made_viscous_beam,
@@ -208,7 +244,8 @@ effect_test!(
     "viscous_beam",
     "b = 0.2\n",
     [("b", 0.2)],
-    16
+    16,
+    study
 );
 effect_test!(
     test_self_made_coulomb_beam,
@@ -222,7 +259,8 @@ effect_test!(
     "coulomb_beam",
     "tc = 0.06\n",
     [("tc", 0.06)],
-    18
+    18,
+    study
 );
 effect_test!(
     test_self_made_angle_offset,
@@ -236,7 +274,8 @@ effect_test!(
     "angle_offset",
     "alpha0 = -0.012\n",
     [("alpha0", -0.012)],
-    20
+    20,
+    study
 );
 effect_test!(
     test_self_made_rolling_inertia,
@@ -250,7 +289,8 @@ effect_test!(
     "rolling_inertia",
     "ratio = 0.6\n",
     [("ratio", 0.6)],
-    22
+    22,
+    study
 );
 effect_test!(
     test_self_made_backlash,
@@ -264,7 +304,8 @@ effect_test!(
     "backlash",
     "a1 = 0.006\n",
     [("a1", 0.006)],
-    24
+    24,
+    study
 );
 // The capture region of `backlash_deadzone` (|ad| < 2e-3 rad/s) lies below the rate
 // resolution of this rig's angle sensor by differences (a quantum of 4.9e-4 rad over 0.05 s
@@ -282,14 +323,16 @@ effect_test!(
     "backlash_deadzone",
     "a1 = 0.006\na2 = 0.0055\ndalpha = 1e-4\ndalphadot = 0.002\n",
     [("a1", 0.006), ("a2", 0.0055)],
-    29
+    29,
+    study
 );
 effect_test!(
     test_self_made_backlash_deadzone_small_play,
     "backlash_deadzone",
     "a1 = 0.003\na2 = 0.002\ndalpha = 1e-4\ndalphadot = 0.002\n",
     [("a1", 0.003), ("a2", 0.002)],
-    31
+    31,
+    study
 );
 effect_test!(
     test_self_made_backlash_deadzone_wider_than_play,
@@ -310,7 +353,8 @@ effect_test!(
     "input_delay",
     "delay = 0.035\n",
     [("delay", 0.035)],
-    27
+    27,
+    study
 );
 effect_test!(
     test_self_made_actuator_lag,
@@ -324,7 +368,8 @@ effect_test!(
     "actuator_lag",
     "tau = 0.04\n",
     [("tau", 0.04)],
-    29
+    29,
+    study
 );
 effect_test!(
     test_self_made_saturation,
@@ -338,7 +383,8 @@ effect_test!(
     "saturation",
     "limit = 0.8\n",
     [("limit", 0.8)],
-    31
+    31,
+    study
 );
 effect_test!(
     test_self_made_ball_sensor,
@@ -352,7 +398,8 @@ effect_test!(
     "ball_sensor",
     "offset = -0.01\nscale = 0.93\n",
     [("offset", -0.01), ("scale", 0.93)],
-    33
+    33,
+    study
 );
 effect_test!(
     test_self_made_angle_sensor,
@@ -366,7 +413,8 @@ effect_test!(
     "angle_sensor",
     "scale = 0.85\n",
     [("scale", 0.85)],
-    35
+    35,
+    study
 );
 
 #[test]

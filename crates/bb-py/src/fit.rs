@@ -5,21 +5,29 @@ use crate::*;
 /// Progress of a long fit that honours Ctrl-C (the signal is checked between candidates)
 /// and passes every progress line to an optional Python callable.
 pub(crate) struct SignalCheck {
-    /// `progress(line: str)`, called with every line `bb fit` prints.
+    /// `progress(done: int, total: int, message: str)`, called with every line `bb fit`
+    /// prints.
     callback: Option<Py<PyAny>>,
     /// What the callback raised: the fit stops and this is raised.
     error: Option<PyErr>,
+    /// The last counts given.
+    counts: (usize, usize),
 }
 
 impl bb_core::fit::Progress for SignalCheck {
     fn message(&mut self, line: &str) {
+        let (done, total) = self.counts;
+        self.step(done, total, line);
+    }
+    fn step(&mut self, done: usize, total: usize, line: &str) {
+        self.counts = (done, total);
         if self.error.is_some() {
             return;
         }
         if let Some(cb) = self.callback.as_ref() {
             let error = &mut self.error;
             Python::attach(|py| {
-                if let Err(e) = cb.call1(py, (line,)) {
+                if let Err(e) = cb.call1(py, (done, total, line)) {
                     *error = Some(e);
                 }
             });
@@ -32,28 +40,55 @@ impl bb_core::fit::Progress for SignalCheck {
 
 /// The measured-data loop on a manifest (FORMATS.md section 5): the fit report (section 7).
 ///
-/// `progress`, if given, is called with one string per step (the lines `bb fit` prints:
-/// the declared model, every candidate tried with its round, delta BIC, cross-validated
-/// cost and an estimate of the time left, every effect added). An exception it raises stops
-/// the fit and is raised here.
+/// `validate`, if given, is the manifest of a second log of the same rig: every step's
+/// model (the declared one, then the model after each added effect) is evaluated on it, in
+/// the report's `"validation"` section (`steps`, each with `label`, `effects`, `metrics` per
+/// output and `weighted_cost`).
+///
+/// `progress`, if given, is called as `progress(done, total, message)` for every step:
+/// `message` is the line `bb fit` prints (the declared model, every candidate tried with its
+/// round, delta BIC, cross-validated cost and an estimate of the time left, every effect
+/// added); `done` counts the candidate fits made, `total` the ones the search makes if it
+/// stops after the current round (it grows when an effect is added). An exception it
+/// raises stops the fit and is raised here.
 #[pyfunction]
-#[pyo3(signature = (manifest, *, horizon_s=None, progress=None))]
+#[pyo3(signature = (manifest, *, validate=None, progress=None, horizon_s=None))]
 pub(crate) fn fit(
     py: Python<'_>,
     manifest: PathBuf,
-    horizon_s: Option<f64>,
+    validate: Option<PathBuf>,
     progress: Option<Py<PyAny>>,
+    horizon_s: Option<f64>,
 ) -> PyResult<Py<PyAny>> {
     let mut check = SignalCheck {
         callback: progress,
         error: None,
+        counts: (0, 0),
     };
     let report = run_detached(py, || {
         let mut data = bb_core::measured::MeasuredData::load(&manifest)?;
+        let mut other = match &validate {
+            None => None,
+            Some(p) => Some(bb_core::measured::MeasuredData::load(p)?),
+        };
         if let Some(h) = horizon_s {
             data = data.with_horizon(h)?;
+            other = other.map(|v| v.with_horizon(h)).transpose()?;
         }
-        bb_core::fit::fit(&data, bb_core::fit::SearchOptions::default(), &mut check)
+        let outcome = bb_core::fit::fit_validated(
+            &data,
+            other.as_ref(),
+            bb_core::fit::SearchOptions::default(),
+            &mut check,
+        )?;
+        serde_json::to_value(&outcome.report).map_err(|e| {
+            bb_core::Error::Data(bb_core::error::DataError::Invalid {
+                file: manifest.display().to_string(),
+                line: None,
+                column: None,
+                message: format!("the report could not be written as JSON: {e}"),
+            })
+        })
     });
     if let Some(e) = check.error.take() {
         return Err(e);

@@ -1,4 +1,5 @@
-//! `bb fit MANIFEST --out report.json [--plot report.svg]`: the measured-data loop.
+//! `bb fit MANIFEST --out report.json [--plot report.svg] [--validate OTHER]`: the
+//! measured-data loop.
 
 use crate::output::write_all_or_nothing;
 use std::path::PathBuf;
@@ -18,6 +19,10 @@ pub struct Args {
     /// Plots of the residual before and after, its autocorrelation, measured vs predicted (SVG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// A second log of the same rig (its manifest): every step's model (declared, then after
+    /// each added effect) is evaluated on it, in the report's `validation` section.
+    #[arg(long, value_name = "OTHER_MANIFEST")]
+    pub validate: Option<PathBuf>,
 }
 
 /// Run the loop; progress goes to stderr, the report to `--out` (and stdout without it).
@@ -26,9 +31,21 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if let Some(h) = a.horizon {
         data = data.with_horizon(h)?;
     }
+    // Loaded (and checked) before the fit, so a bad validation log fails at once.
+    let validate = match &a.validate {
+        None => None,
+        Some(p) => {
+            let mut v = bb_core::measured::MeasuredData::load(p)?;
+            if let Some(h) = a.horizon {
+                v = v.with_horizon(h)?;
+            }
+            Some(v)
+        }
+    };
     let mut progress = |line: &str| eprintln!("{line}");
-    let outcome = bb_core::fit::fit_with_series(
+    let outcome = bb_core::fit::fit_validated(
         &data,
+        validate.as_ref(),
         bb_core::fit::SearchOptions::default(),
         &mut progress,
     )?;

@@ -25,8 +25,8 @@ use crate::scenario::file::PlantSpec;
 use lm::{golden_section, levenberg_marquardt, LmOptions};
 use predict::{BeamTrack, WindowFit, WindowModel};
 pub use report::{
-    Bic, FitReport, FoundEffect, Intervals, Model, Params, PlantParameters, Rejected,
-    ResidualTests, Tried,
+    Bic, FitReport, FoundEffect, Intervals, Model, Params, PlantParameters, Rejected, Removed,
+    ResidualTests, Tried, Validation, ValidationStep,
 };
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -547,6 +547,9 @@ struct Search<'a, 'b> {
     path: std::cell::RefCell<Option<FitPath>>,
 }
 
+/// The members of a fitted set: candidate indices and their parameter values.
+type Members = Vec<(usize, Vec<f64>)>;
+
 /// A candidate fit's path: its parameters and the per-window costs at every evaluation.
 type FitPath = Vec<(Vec<f64>, Vec<f64>)>;
 
@@ -991,6 +994,14 @@ fn correlation(a: &[f64], b: &[f64]) -> f64 {
 pub trait Progress {
     /// One line of progress.
     fn message(&mut self, line: &str);
+    /// One line of progress with the count of candidate fits done and the count the search
+    /// makes if it stops after the round it is in (the total grows by a round's candidates
+    /// each time an effect is added; with a validation log, one evaluation per step is
+    /// added at the end). The default passes the line to [`Progress::message`].
+    fn step(&mut self, done: usize, total: usize, line: &str) {
+        let _ = (done, total);
+        self.message(line);
+    }
     /// Asked between candidate fits: `true` stops the fit with [`Error::Interrupted`].
     fn cancelled(&mut self) -> bool {
         false
@@ -1004,6 +1015,19 @@ impl Progress for () {
 impl<F: FnMut(&str)> Progress for F {
     fn message(&mut self, line: &str) {
         self(line)
+    }
+}
+
+/// A fit's progress with its counts (see [`Progress::step`]).
+struct Counted<'p> {
+    inner: &'p mut dyn Progress,
+    done: usize,
+    total: usize,
+}
+
+impl Counted<'_> {
+    fn say(&mut self, line: &str) {
+        self.inner.step(self.done, self.total, line);
     }
 }
 
@@ -1075,6 +1099,26 @@ pub fn fit_with_series(
     opts: SearchOptions,
     progress: &mut dyn Progress,
 ) -> Result<FitOutcome> {
+    fit_validated(data, None, opts, progress)
+}
+
+/// [`fit_with_series`], and every step's model (the declared one, then after each added
+/// effect, with that step's joint fit) evaluated on `validate`, a second log of the same rig:
+/// the report's `validation` section.
+pub fn fit_validated(
+    data: &MeasuredData,
+    validate: Option<&MeasuredData>,
+    opts: SearchOptions,
+    progress: &mut dyn Progress,
+) -> Result<FitOutcome> {
+    if let Some(v) = validate {
+        check_same_rig(data, v)?;
+    }
+    let mut progress = Counted {
+        inner: progress,
+        done: 0,
+        total: 0,
+    };
     let horizon = data.horizon_s;
     let ev = Evaluator::new(data, horizon);
     let plant = crate::scenario::resolve::resolve_plant(&ev.plant_spec)?;
@@ -1095,7 +1139,7 @@ pub fn fit_with_series(
     };
     let mut base_bic = search.score(&[], &base)?;
     let before = ev.metrics(&base.r);
-    progress.message(&format!(
+    progress.say(&format!(
         "declared model: {} windows of {} s, {} residuals; fit {}",
         base.inner.len(),
         horizon,
@@ -1163,7 +1207,7 @@ pub fn fit_with_series(
         let start: Vec<f64> = search.cands[pi].params.iter().map(|p| p.neutral).collect();
         current = search.fit(vec![(pi, start)], &base.inner, true)?;
         chosen = current.members.clone();
-        progress.message(&format!(
+        progress.say(&format!(
             "uncertain plant parameters: {}; fit {}",
             fmt_params(&search.cands[pi], &current.members[0].1),
             fmt_metrics(&ev.metrics(&current.eval.r))
@@ -1173,6 +1217,14 @@ pub fn fit_with_series(
     let mut found: Vec<FoundEffect> = Vec::new();
     let mut rejected: Vec<Rejected> = Vec::new();
     let mut tried: Vec<Tried> = Vec::new();
+    let mut removed: Vec<Removed> = Vec::new();
+    // Kinds the backward step took out: not tried again.
+    let mut gone: Vec<usize> = Vec::new();
+    // Every step's model, for the validation log: (label, members).
+    let mut steps: Vec<(String, Members)> = vec![("declared".into(), vec![])];
+    if plant_index.is_some() {
+        steps.push(("uncertain plant parameters".into(), current.members.clone()));
+    }
     loop {
         if chosen.len() >= opts.max_effects + n_plant {
             break;
@@ -1182,14 +1234,22 @@ pub fn fit_with_series(
         // Progress only: the time taken so far gives the estimate of the round's rest.
         let t_round = std::time::Instant::now();
         let n_round = (0..search.cands.len())
-            .filter(|ci| !chosen.iter().any(|(c, _)| c == ci) && !search.cands[*ci].is_plant())
+            .filter(|ci| {
+                !chosen.iter().any(|(c, _)| c == ci)
+                    && !search.cands[*ci].is_plant()
+                    && !gone.contains(ci)
+            })
             .count();
+        progress.total = progress.done + n_round;
         let mut n_done = 0usize;
         for ci in 0..search.cands.len() {
-            if chosen.iter().any(|(c, _)| *c == ci) || search.cands[ci].is_plant() {
+            if chosen.iter().any(|(c, _)| *c == ci)
+                || search.cands[ci].is_plant()
+                || gone.contains(&ci)
+            {
                 continue;
             }
-            if progress.cancelled() {
+            if progress.inner.cancelled() {
                 return Err(Error::Interrupted);
             }
             let kind = search.cands[ci].name();
@@ -1209,9 +1269,10 @@ pub fn fit_with_series(
                     ));
                     paths.insert(ci, path);
                     n_done += 1;
+                    progress.done += 1;
                     let spent = t_round.elapsed().as_secs_f64();
                     let left = spent / n_done as f64 * (n_round - n_done) as f64;
-                    progress.message(&format!(
+                    progress.say(&format!(
                         "  [round {}, {n_done}/{n_round}, {spent:.0} s, about {left:.0} s left] tried {kind:<18} {}  delta BIC {:+.1}",
                         chosen.len() + 1 - n_plant,
                         fmt_params(&search.cands[ci], &fs.members.last().expect("member").1),
@@ -1220,7 +1281,8 @@ pub fn fit_with_series(
                     round.push((ci, fs));
                 }
                 Err(Error::Scenario(e)) => {
-                    progress.message(&format!("  skipped {kind}: {e}"));
+                    progress.done += 1;
+                    progress.say(&format!("  skipped {kind}: {e}"));
                 }
                 Err(e) => return Err(e),
             }
@@ -1260,7 +1322,7 @@ pub fn fit_with_series(
             })
             .collect();
         for (i, (ci, fs)) in round.iter().enumerate().take(5) {
-            progress.message(&format!(
+            progress.say(&format!(
                 "  best {}: {:<18} delta BIC {:+.1}, cross-validated {:+.1}, 95 % interval {} neutral",
                 i + 1,
                 search.cands[*ci].name(),
@@ -1352,7 +1414,7 @@ pub fn fit_with_series(
         let cand = &search.cands[best_c];
         let sig = signatures[best_c];
         chosen = joint.members.clone();
-        progress.message(&format!(
+        progress.say(&format!(
             "added {} {}  (delta BIC {:.1})",
             cand.name(),
             fmt_params(cand, &joint.members.last().expect("member").1),
@@ -1393,6 +1455,102 @@ pub fn fit_with_series(
             ci95: Intervals::new(),
         });
         current = joint;
+        let label = steps.last().map_or(String::new(), |(l, _)| {
+            if l == "declared" || l == "uncertain plant parameters" {
+                format!("+ {}", cand.name())
+            } else {
+                format!("{l} + {}", cand.name())
+            }
+        });
+        steps.push((label, current.members.clone()));
+        // The backward step: an effect added earlier may be redundant now that a later one
+        // explains what it did (greedy forward selection takes, say, a rolling inertia for
+        // the slowing that dry ball friction causes, before the friction itself is found).
+        // Each earlier effect is taken out in turn and the rest refitted jointly; the one
+        // whose removal costs least is taken out if it no longer brings the margin an effect
+        // needs to be added. Repeated until none is; removed kinds are not tried again.
+        loop {
+            let effect_members: Vec<usize> = (0..current.members.len())
+                .filter(|&i| !search.cands[current.members[i].0].is_plant())
+                .collect();
+            if effect_members.len() < 2 {
+                break;
+            }
+            let newest = *effect_members.last().expect("two effects");
+            let mut best_drop: Option<(usize, FittedSet)> = None;
+            for &i in &effect_members {
+                if i == newest {
+                    continue;
+                }
+                if progress.inner.cancelled() {
+                    return Err(Error::Interrupted);
+                }
+                let mut reduced = current.members.clone();
+                reduced.remove(i);
+                // A band in the reduced set is judged on the beam track the reduced set
+                // implies (without a band, no track is used).
+                let reduced_specs = search.specs(&reduced);
+                if reduced_specs.iter().any(|e| e.kind.is_band()) {
+                    ev.set_track_effects(&reduced_specs);
+                }
+                let fs = search.fit(reduced, &current.eval.inner, true)?;
+                ev.set_track_effects(&search.specs(&current.members));
+                let kind = search.cands[current.members[i].0].name();
+                progress.say(&format!(
+                    "  without {kind}: delta BIC {:+.1}",
+                    fs.bic - current.bic
+                ));
+                if fs.bic - current.bic < opts.min_delta_bic
+                    && best_drop.as_ref().is_none_or(|(_, b)| fs.bic < b.bic)
+                {
+                    best_drop = Some((i, fs));
+                }
+            }
+            let Some((i, fs)) = best_drop else {
+                break;
+            };
+            ev.set_track_effects(&search.specs(&fs.members));
+            let (ci, p) = current.members[i].clone();
+            let cand = &search.cands[ci];
+            let later: Vec<&str> = current.members[i + 1..]
+                .iter()
+                .filter(|(c, _)| !search.cands[*c].is_plant())
+                .map(|(c, _)| search.cands[*c].name())
+                .collect();
+            let d = fs.bic - current.bic;
+            progress.say(&format!(
+                "removed {} {}  (taking it out changes BIC by {:+.1})",
+                cand.name(),
+                fmt_params(cand, &p),
+                d
+            ));
+            removed.push(Removed {
+                delta_bic: round2(d, 1),
+                kind: cand.name().into(),
+                params: params_of(cand, &p),
+                reason: format!(
+                    "once {} was added, taking it out changes BIC by only {:+.1} (an effect must lower BIC by {} to be added): what it explained, the later effects explain",
+                    later.join(", "),
+                    d,
+                    opts.min_delta_bic
+                ),
+                round: effect_members.len(),
+            });
+            let pos = effect_members
+                .iter()
+                .position(|&m| m == i)
+                .expect("an effect member");
+            found.remove(pos);
+            gone.push(ci);
+            current = fs;
+            chosen = current.members.clone();
+            let label = format!(
+                "{} - {}",
+                steps.last().map_or("", |(l, _)| l.as_str()),
+                cand.name()
+            );
+            steps.push((label, current.members.clone()));
+        }
     }
     // Parameters and intervals of the final joint fit, in the order the effects were added.
     let mut offset = 0;
@@ -1431,7 +1589,38 @@ pub fn fit_with_series(
         k += 1;
     }
     let after = ev.metrics(&current.eval.r);
-    progress.message(&format!("fitted model: fit {}", fmt_metrics(&after)));
+    let validation = match validate {
+        None => None,
+        Some(other) => {
+            progress.total = progress.done + steps.len();
+            let mut out = Vec::with_capacity(steps.len());
+            for (label, members) in &steps {
+                if progress.inner.cancelled() {
+                    return Err(Error::Interrupted);
+                }
+                let effects = ev.effects(&search.specs(members));
+                let names = effects.iter().map(|s| s.kind.name().to_string()).collect();
+                let model_ev =
+                    Evaluator::for_model(other, search.plant(members)?, effects, horizon);
+                let e = model_ev.evaluate(&[], None)?;
+                let m = model_ev.metrics(&e.r);
+                progress.done += 1;
+                progress.say(&format!("validation log, {label}: fit {}", fmt_metrics(&m)));
+                out.push(ValidationStep {
+                    effects: names,
+                    label: label.clone(),
+                    metrics: m,
+                    weighted_cost: e.rss,
+                });
+            }
+            Some(Validation {
+                horizon_s: horizon,
+                manifest: other.manifest.display().to_string(),
+                steps: out,
+            })
+        }
+    };
+    progress.say(&format!("fitted model: fit {}", fmt_metrics(&after)));
     let added_specs = search.specs(&current.members);
     let model = Model {
         plant: search.plant(&current.members)?,
@@ -1468,6 +1657,7 @@ pub fn fit_with_series(
         effects: found,
         after,
         rejected,
+        removed,
         tried,
         bic: Bic {
             declared: round2(base_bic, 1),
@@ -1479,8 +1669,51 @@ pub fn fit_with_series(
             after: resid_tests(&current.eval.r),
         },
         model,
+        validation,
     };
     Ok(FitOutcome { report, series })
+}
+
+/// A validation log must come from the same rig: the same plant family, an output the fit
+/// also weighs.
+fn check_same_rig(data: &MeasuredData, other: &MeasuredData) -> Result<()> {
+    let bad = |message: String| {
+        Error::Data(crate::error::DataError::Invalid {
+            file: other.manifest.display().to_string(),
+            line: None,
+            column: None,
+            message,
+        })
+    };
+    let kind = |p: &PlantSpec| p.family();
+    if kind(&data.file.plant) != kind(&other.file.plant) {
+        return Err(bad(format!(
+            "plant.model: the validation log is of a \"{}\" plant, the fitted log of a \"{}\" plant (a validation log must come from the same rig)",
+            kind(&other.file.plant),
+            kind(&data.file.plant)
+        )));
+    }
+    if !other
+        .outputs
+        .iter()
+        .any(|o| data.outputs.iter().any(|d| d.name == o.name))
+    {
+        return Err(bad(format!(
+            "signals.outputs: the validation log measures {:?}, none of the fitted log's outputs {:?}",
+            other.outputs.iter().map(|o| o.name.as_str()).collect::<Vec<_>>(),
+            data.outputs.iter().map(|o| o.name.as_str()).collect::<Vec<_>>()
+        )));
+    }
+    let per = (data.horizon_s / other.ts).round() as usize;
+    if per < 2 || other.t.len() < 2 * per {
+        return Err(bad(format!(
+            "the fit's horizon of {} s needs at least 2 samples per window and 2 windows; the validation log has {} samples at {} s",
+            data.horizon_s,
+            other.t.len(),
+            other.ts
+        )));
+    }
+    Ok(())
 }
 
 fn round2(v: f64, d: i32) -> f64 {

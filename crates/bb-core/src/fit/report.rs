@@ -38,12 +38,43 @@ pub struct FitReport {
     pub plant_parameters: Option<PlantParameters>,
     /// Candidates of the last round, which did not lower BIC enough.
     pub rejected: Vec<Rejected>,
+    /// Effects added in an earlier round and taken out again once later ones made them
+    /// redundant (the backward step).
+    pub removed: Vec<Removed>,
     /// Residual tests of the declared and the fitted model, per output.
     pub residual_tests: ResidualTests,
     /// Every candidate of every accepted round.
     pub tried: Vec<Tried>,
+    /// Every step's model evaluated on a second log of the same rig (`bb fit --validate`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validation: Option<Validation>,
     /// Noise scale weighting each output's residuals.
     pub weights: BTreeMap<String, f64>,
+}
+
+/// Every step's model on a validation log (not used by the fit).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Validation {
+    /// Prediction horizon (s), the fit's.
+    pub horizon_s: f64,
+    /// The validation log's manifest.
+    pub manifest: String,
+    /// The declared model, then (with `[fit] uncertain`) the fitted plant, then the model after
+    /// each added effect, with that step's joint fit.
+    pub steps: Vec<ValidationStep>,
+}
+
+/// One step's model on the validation log.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ValidationStep {
+    /// The model's effects (declared ones first).
+    pub effects: Vec<String>,
+    /// `declared`, `uncertain plant parameters`, `+ KIND`, `+ KIND + KIND2`, `... - KIND` (taken out), ...
+    pub label: String,
+    /// Error metric per output on the validation log.
+    pub metrics: BTreeMap<String, OutputMetric>,
+    /// Weighted sum of squared prediction errors on the validation log (the fit's cost).
+    pub weighted_cost: f64,
 }
 
 /// BIC of the declared and the fitted model.
@@ -94,6 +125,22 @@ pub struct Rejected {
     pub reason: String,
     /// Correlation of the declared residual with its signature.
     pub signature_r: f64,
+}
+
+/// An effect the backward step took out again.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Removed {
+    /// BIC change of taking it out (the rest refitted jointly; below the margin an effect
+    /// must bring to be added).
+    pub delta_bic: f64,
+    /// `kind`.
+    pub kind: String,
+    /// Its parameters when it was taken out.
+    pub params: Params,
+    /// Why it was taken out.
+    pub reason: String,
+    /// The round after which it was taken out.
+    pub round: usize,
 }
 
 /// A candidate of an accepted round.

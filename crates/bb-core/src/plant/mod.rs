@@ -48,6 +48,16 @@ pub enum PlantSpec {
 }
 
 impl PlantSpec {
+    /// The family's name as written in `[plant] model`.
+    pub fn family(&self) -> &'static str {
+        match self {
+            PlantSpec::He2007(_) => "he2007",
+            PlantSpec::BeamAngle(_) => "beam_angle",
+            PlantSpec::Hauser(_) => "hauser",
+            PlantSpec::Yu2009(_) => "yu2009",
+        }
+    }
+
     /// Validate the keys and fill the defaults.
     pub fn resolve(&self) -> Result<PlantModel> {
         match self {

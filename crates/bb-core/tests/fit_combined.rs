@@ -1,0 +1,292 @@
+//! The measured-data loop on self-made logs with two and three undeclared effects at once
+//! (issue "A fit you can trust", item 3): every injected kind must be found, nothing else,
+//! each value within 25 % of the truth.
+//!
+//! Each log is the engine in the shared null manifest's closed loop (its plant, controller,
+//! noise and quantisation), 2,400 samples, as the shared logs are. A second log of the same
+//! rig (another noise seed) is the validation log of every step (`bb fit --validate`).
+//!
+//! A fit with three effects makes four rounds over the catalogue, minutes of CPU: these cases
+//! are a study run outside CI,
+//! `cargo test --release -p bb-core --test fit_combined -- --ignored --nocapture --test-threads 1`,
+//! which prints one row of the table of the README per case (`BB_STUDY_OUT=DIR` also writes
+//! each case's report there).
+
+use bb_core::fit::{fit_validated, SearchOptions};
+use bb_core::measured::MeasuredData;
+use serde_json::Value;
+use std::path::PathBuf;
+use std::time::Instant;
+
+mod common;
+
+/// One injected effect: its `[[effect]]` keys as TOML and its parameters' truth.
+struct Injected {
+    kind: &'static str,
+    toml: &'static str,
+    truth: &'static [(&'static str, f64)],
+}
+
+fn dir_for(label: &str, seed: u64) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "bbsim-combined-{label}-{seed}-{}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn combined(effects: &[Injected], seed: u64) {
+    let label: Vec<&str> = effects.iter().map(|e| e.kind).collect();
+    let label = label.join("+");
+    let toml: String = effects
+        .iter()
+        .map(|e| format!("[[effect]]\nkind = \"{}\"\n{}\n", e.kind, e.toml))
+        .collect();
+    let dir = dir_for(&label, seed);
+    let vdir = dir_for(&format!("{label}-val"), seed + 1000);
+    let manifest = common::make_log(&dir, &toml, seed, 120.0);
+    let val = common::make_log(&vdir, &toml, seed + 1000, 120.0);
+    let data = MeasuredData::load(&manifest).unwrap();
+    let val = MeasuredData::load(&val).unwrap();
+    let t0 = Instant::now();
+    let cpu0 = cpu_seconds();
+    let outcome = fit_validated(&data, Some(&val), SearchOptions::default(), &mut ()).unwrap();
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds() - cpu0;
+    let report = serde_json::to_value(&outcome.report).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&vdir);
+
+    let found = report["effects"].as_array().unwrap();
+    let mut cells = Vec::new();
+    for f in found {
+        let kind = f["kind"].as_str().unwrap();
+        // The round it was added in: the last in which it was a candidate.
+        let cv = report["tried"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|t| t["kind"] == kind)
+            .max_by_key(|t| t["round"].as_u64().unwrap())
+            .map_or(f64::NAN, |t| t["cv_delta"].as_f64().unwrap());
+        let params: Vec<String> = f["params"]
+            .as_object()
+            .unwrap()
+            .iter()
+            .map(|(k, v)| {
+                let truth = effects
+                    .iter()
+                    .find(|e| e.kind == kind)
+                    .and_then(|e| e.truth.iter().find(|(n, _)| n == k));
+                match truth {
+                    Some((_, t)) => format!("{k} {:.4} ({t})", v.as_f64().unwrap()),
+                    None => format!("{k} {:.4}", v.as_f64().unwrap()),
+                }
+            })
+            .collect();
+        cells.push(format!(
+            "{kind} {} [dBIC {:.0}, CV {:.0}]",
+            params.join(", "),
+            f["delta_bic"].as_f64().unwrap(),
+            cv
+        ));
+    }
+    let steps = report["validation"]["steps"].as_array().unwrap();
+    let val_rmse: Vec<String> = steps
+        .iter()
+        .map(|s| format!("{:.3}", s["metrics"]["x"]["rmse"].as_f64().unwrap() * 1e3))
+        .collect();
+    eprintln!(
+        "| {} | {} | x fit % {:.2} -> {:.2} | validation x rmse (mm) by step {} | {wall:.0} s wall, {cpu:.0} s CPU |",
+        label,
+        cells.join("; "),
+        report["before"]["x"]["fit_percent"].as_f64().unwrap(),
+        report["after"]["x"]["fit_percent"].as_f64().unwrap(),
+        val_rmse.join(" -> "),
+    );
+    for r in report["removed"].as_array().unwrap() {
+        eprintln!(
+            "    removed after round {}: {} {} (taking it out: dBIC {:+.1})",
+            r["round"], r["kind"], r["params"], r["delta_bic"]
+        );
+    }
+    if let Ok(d) = std::env::var("BB_STUDY_OUT") {
+        let p = PathBuf::from(d).join(format!("{label}.json"));
+        std::fs::write(&p, serde_json::to_string_pretty(&report).unwrap()).unwrap();
+    }
+    if let Some(r) = report["rejected"].as_array() {
+        if let Some(best) = r.first() {
+            eprintln!(
+                "    best rejected in the last round: {} dBIC {:+.1} CV {:+.1} ({})",
+                best["kind"], best["delta_bic"], best["cv_delta"], best["reason"]
+            );
+        }
+    }
+    check(&report, effects, &label);
+}
+
+fn check(report: &Value, effects: &[Injected], label: &str) {
+    let found = report["effects"].as_array().unwrap();
+    let kinds: Vec<&str> = found.iter().map(|f| f["kind"].as_str().unwrap()).collect();
+    for e in effects {
+        let f = found
+            .iter()
+            .find(|f| f["kind"] == e.kind)
+            .unwrap_or_else(|| panic!("{label}: {} not found (found {kinds:?})", e.kind));
+        for (name, want) in e.truth {
+            let got = f["params"][*name].as_f64().unwrap();
+            assert!(
+                ((got - want) / want).abs() < 0.25,
+                "{label}: {} {name} = {got}, truth {want}",
+                e.kind
+            );
+        }
+    }
+    assert_eq!(
+        kinds.len(),
+        effects.len(),
+        "{label}: found {kinds:?}, injected {}",
+        effects.len()
+    );
+}
+
+/// CPU seconds of this process (user + system), from /proc.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let after = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = after.split_whitespace().collect();
+    let tick = 100.0;
+    let get = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (get(11) + get(12)) / tick
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_angle_offset_input_delay() {
+    combined(
+        &[
+            Injected {
+                kind: "angle_offset",
+                toml: "alpha0 = -0.006",
+                truth: &[("alpha0", -0.006)],
+            },
+            Injected {
+                kind: "input_delay",
+                toml: "delay = 0.02",
+                truth: &[("delay", 0.02)],
+            },
+        ],
+        101,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_coulomb_beam_backlash() {
+    combined(
+        &[
+            Injected {
+                kind: "coulomb_beam",
+                toml: "tc = 0.02",
+                truth: &[("tc", 0.02)],
+            },
+            Injected {
+                kind: "backlash",
+                toml: "a1 = 0.003",
+                truth: &[("a1", 0.003)],
+            },
+        ],
+        102,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_rolling_inertia_viscous_beam() {
+    combined(
+        &[
+            Injected {
+                kind: "rolling_inertia",
+                toml: "ratio = 2.0",
+                truth: &[("ratio", 2.0)],
+            },
+            Injected {
+                kind: "viscous_beam",
+                toml: "b = 0.1",
+                truth: &[("b", 0.1)],
+            },
+        ],
+        103,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_viscous_ball_actuator_lag_ball_sensor() {
+    combined(
+        &[
+            Injected {
+                kind: "viscous_ball",
+                toml: "c = 0.15",
+                truth: &[("c", 0.15)],
+            },
+            Injected {
+                kind: "actuator_lag",
+                toml: "tau = 0.02",
+                truth: &[("tau", 0.02)],
+            },
+            Injected {
+                kind: "ball_sensor",
+                toml: "offset = 0.005\nscale = 1.05",
+                truth: &[("offset", 0.005), ("scale", 1.05)],
+            },
+        ],
+        104,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_backlash_deadzone_viscous_ball() {
+    combined(
+        &[
+            Injected {
+                kind: "backlash_deadzone",
+                toml: "a1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002",
+                truth: &[("a1", 0.006), ("a2", 0.004)],
+            },
+            Injected {
+                kind: "viscous_ball",
+                toml: "c = 0.1",
+                truth: &[("c", 0.1)],
+            },
+        ],
+        105,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_angle_offset_coulomb_ball_saturation() {
+    combined(
+        &[
+            Injected {
+                kind: "angle_offset",
+                toml: "alpha0 = 0.008",
+                truth: &[("alpha0", 0.008)],
+            },
+            Injected {
+                kind: "coulomb_ball",
+                toml: "f = 0.02",
+                truth: &[("f", 0.02)],
+            },
+            Injected {
+                kind: "saturation",
+                toml: "limit = 0.7",
+                truth: &[("limit", 0.7)],
+            },
+        ],
+        106,
+    );
+}
