@@ -78,3 +78,62 @@ pub fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> anyhow::Result<()> 
     }
     Ok(())
 }
+
+/// The file a path names, for comparing paths: the canonical path of the file, or of its
+/// folder joined with its name when the file does not exist yet.
+fn identity(path: &Path) -> PathBuf {
+    if let Ok(c) = path.canonicalize() {
+        return c;
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    match (dir.canonicalize(), path.file_name()) {
+        (Ok(d), Some(n)) => d.join(n),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// Checked before any work: no output is an input or another output, none is a folder, and
+/// every output's folder is writable (a temporary file is created there and removed).
+/// `inputs` and `outputs` are (option or role, path) pairs, named in the error.
+pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> anyhow::Result<()> {
+    for (i, (name, p)) in outputs.iter().enumerate() {
+        if p.is_dir() {
+            anyhow::bail!("{name} {}: is a folder, not a file", p.display());
+        }
+        let id = identity(p);
+        for (input, q) in inputs {
+            if identity(q) == id {
+                anyhow::bail!(
+                    "{name} {}: is the {input} itself; refusing to overwrite an input",
+                    p.display()
+                );
+            }
+        }
+        for (other, q) in &outputs[..i] {
+            if identity(q) == id {
+                anyhow::bail!(
+                    "{other} and {name} both name {}: each output needs a file of its own",
+                    p.display()
+                );
+            }
+        }
+        // Writable (a folder that does not exist yet is created when the outputs are written).
+        let dir = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if dir.is_dir() {
+            tempfile::NamedTempFile::new_in(&dir).with_context(|| {
+                format!(
+                    "{name} {}: cannot write into {}",
+                    p.display(),
+                    dir.display()
+                )
+            })?;
+        }
+    }
+    Ok(())
+}

@@ -228,14 +228,18 @@ fn test_df_verify_table_and_outputs() {
 }
 
 #[test]
-fn test_df_without_band_is_an_analysis_error() {
+fn test_df_without_band_is_bad_input() {
     let dir = tempfile::tempdir().unwrap();
     let good = std::fs::read_to_string(scenario("he2007_kd1_backlash.toml")).unwrap();
     let text = good.replace("[[effect]]\nkind = \"backlash\"\na1 = 0.007\n", "");
     let p = write(dir.path(), "noband.toml", &text);
     let out = bb().arg("df").arg(&p).output().unwrap();
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no backlash"));
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("effect") && stderr.contains("no backlash"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -354,4 +358,185 @@ fn test_fit_validate_with_another_rig_is_refused_before_the_fit() {
     assert!(!report.exists(), "a report was written");
     // Refused before the search (which takes tens of seconds), not after it.
     assert!(!stderr.contains("tried"), "the fit ran: {stderr}");
+}
+
+/// Issue "Hostile input": outputs that would destroy an input or each other are refused
+/// before anything runs, and nothing is written.
+#[test]
+fn test_outputs_that_are_inputs_or_each_other_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(scenario("he2007_kd1_backlash.toml")).unwrap();
+    let sc = write(dir.path(), "x.toml", &good);
+    let sc_s = sc.to_str().unwrap();
+    let run = |args: &[&str]| {
+        let out = bb().args(args).output().unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run(&["run", sc_s, "--out", sc_s]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--out") && err.contains("scenario itself"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&sc).unwrap(),
+        good,
+        "the scenario was overwritten"
+    );
+    let o = dir.path().join("o.csv");
+    let (code, err) = run(&[
+        "run",
+        sc_s,
+        "--out",
+        o.to_str().unwrap(),
+        "--summary",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--out and --summary both name"), "{err}");
+    let (code, err) = run(&[
+        "run",
+        sc_s,
+        "--out",
+        o.to_str().unwrap(),
+        "--summary",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--summary") && err.contains("folder"), "{err}");
+    assert!(!o.exists(), "o.csv written although the command failed");
+    // The same file by another spelling.
+    let other = format!("{}/./x.toml", dir.path().display());
+    let (code, err) = run(&["run", sc_s, "--summary", &other]);
+    assert_eq!(code, Some(2), "{err}");
+    // bb fit: the report onto the manifest's own log.
+    let shared =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/synthetic/null");
+    let (code, err) = run(&[
+        "fit",
+        shared.join("fit.toml").to_str().unwrap(),
+        "--out",
+        shared.join("fit.csv").to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("log itself"), "{err}");
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(leftovers.len(), 1, "{leftovers:?}");
+}
+
+/// A scenario's relative `reference.path` is the scenario folder's file, from any working
+/// directory, with or without `--set`.
+#[test]
+fn test_reference_path_resolves_against_the_scenario_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(scenario("he2007_kd1_backlash.toml")).unwrap();
+    let start = good.find("[reference]").unwrap();
+    let end = good[start + 1..]
+        .find("\n[")
+        .map_or(good.len(), |e| start + 2 + e);
+    let text = format!(
+        "{}[reference]\nkind = \"file\"\npath = \"ref.csv\"\n\n{}",
+        &good[..start],
+        &good[end..]
+    );
+    std::fs::write(dir.path().join("ref.csv"), "t,value\n0,0.1\n10,0.05\n").unwrap();
+    let p = write(dir.path(), "fileref.toml", &text);
+    let elsewhere = tempfile::tempdir().unwrap();
+    // A decoy of the same name in the working directory must not be read.
+    std::fs::write(elsewhere.path().join("ref.csv"), "t,value\n0,0.3\n").unwrap();
+    for set in [None, Some("sim.log_dt=0.01")] {
+        let mut cmd = bb();
+        cmd.current_dir(elsewhere.path()).arg("run").arg(&p);
+        if let Some(s) = set {
+            cmd.args(["--set", s]);
+        }
+        let out = cmd.output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{set:?}: {stderr}\n{text}");
+        let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let x = summary["final_state"][0].as_f64().unwrap();
+        assert!(
+            (x - 0.05).abs() < 0.03,
+            "{set:?}: the ball went to {x}, not the folder's reference"
+        );
+    }
+}
+
+/// Typos and silently changed values are errors that name the field.
+#[test]
+fn test_typos_and_dropped_values_are_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let shared =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/synthetic/null");
+    std::fs::copy(shared.join("fit.csv"), dir.path().join("fit.csv")).unwrap();
+    let m = std::fs::read_to_string(shared.join("fit.toml"))
+        .unwrap()
+        .replace("[fit]", "[fit]\ncandidates = [\"viscous_bal\"]");
+    let p = write(dir.path(), "fit.toml", &m);
+    let out = bb().args(["fit", p.to_str().unwrap()]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("fit.candidates[0]") && err.contains("viscous_bal"),
+        "{err}"
+    );
+
+    let sweep = scenario("he2007_kd1_deadzone_square_sweep.toml");
+    let sweep = sweep.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["--param", "effect.0.a2=0.0065~-0.001", "--samples", "3"],
+            "standard deviation",
+        ),
+        (
+            vec![
+                "--param",
+                "effect.0.a2=0.006:0.007",
+                "--samples",
+                "3",
+                "--segment",
+                "0",
+            ],
+            "--segment",
+        ),
+        (
+            vec!["--param", "effect.0.a2=0.006:0.007:1", "--grid"],
+            "N >= 2",
+        ),
+        (
+            vec!["--param", "effect.0.a2=0.006:0.007:3:9", "--grid"],
+            "fields",
+        ),
+    ] {
+        let out = bb()
+            .args(["sweep", sweep, "--quiet"])
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let out = bb()
+        .args([
+            "run",
+            scenario("he2007_kd1_backlash.toml").to_str().unwrap(),
+            "--set",
+            "analysis.limit_cycle.window=[40.0, 120.0, 5.0]",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("window") && err.contains("exactly two"),
+        "{err}"
+    );
 }

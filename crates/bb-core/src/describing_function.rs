@@ -522,28 +522,31 @@ pub struct DfReport {
 
 /// Describing-function analysis of a scenario's band against its state-feedback loop.
 pub fn analyse(sc: &crate::scenario::Scenario) -> Result<DfReport> {
-    let band = sc.rig.effects.band.ok_or_else(|| AnalysisError::Singular {
-        what: "describing function".into(),
-        message: "the scenario has no backlash or backlash_deadzone effect".into(),
+    // What the analysis needs from the scenario is bad input when missing (exit code 2),
+    // not a failed analysis.
+    let band = sc.rig.effects.band.ok_or_else(|| {
+        crate::error::invalid(
+            "effect",
+            "the describing function needs a band: the scenario has no backlash or backlash_deadzone effect",
+        )
     })?;
-    let info = sc
-        .controller_info
-        .as_ref()
-        .ok_or_else(|| AnalysisError::Singular {
-            what: "describing function".into(),
-            message: "the scenario has no state-feedback controller".into(),
-        })?;
+    let info = sc.controller_info.as_ref().ok_or_else(|| {
+        crate::error::invalid(
+            "controller",
+            "the describing function needs a sampled linear state feedback: the scenario has no controller",
+        )
+    })?;
     let el = Element::from_band(band);
     let ts = match (info.sample_time, info.k.is_empty()) {
         (Some(ts), false) => ts,
         _ => {
-            return Err(AnalysisError::Singular {
-                what: "describing function".into(),
-                message: format!(
+            return Err(crate::error::invalid(
+                "controller.kind",
+                format!(
                     "the loop is analysed for a sampled linear state feedback, not for \"{}\"",
                     info.kind
                 ),
-            }
+            )
             .into())
         }
     };

@@ -39,6 +39,16 @@ pub struct SignalsSpec {
     pub outputs: BTreeMap<String, String>,
 }
 
+/// `uncertain = { KEY = [lo, hi], ... }`, each bound pair exactly two numbers.
+fn bounds_map<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<BTreeMap<String, [f64; 2]>>, D::Error> {
+    #[derive(Deserialize)]
+    struct Two(#[serde(deserialize_with = "crate::scenario::file::exactly_two")] [f64; 2]);
+    let m: Option<BTreeMap<String, Two>> = Option::deserialize(d)?;
+    Ok(m.map(|m| m.into_iter().map(|(k, v)| (k, v.0)).collect()))
+}
+
 /// `[fit]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -50,7 +60,11 @@ pub struct FitSpec {
     pub candidates: Option<Vec<String>>,
     /// Plant parameters known only within bounds, fitted with the effects:
     /// `uncertain = { J = [0.1, 0.2], input_gain = [0.4, 0.6] }`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "bounds_map"
+    )]
     pub uncertain: Option<BTreeMap<String, [f64; 2]>>,
 }
 
@@ -184,6 +198,37 @@ impl MeasuredData {
         }
         let horizon_s = crate::error::check_positive("fit.horizon_s", file.fit.horizon_s)
             .map_err(|e| in_manifest(&name, e.into()))?;
+        // `[fit] candidates`: every name a kind of the catalogue (or registered) that the fit
+        // can try on this rig; a typo would otherwise try nothing and report "no effect".
+        for (i, k) in file.fit.candidates.iter().flatten().enumerate() {
+            let field = format!("fit.candidates[{i}]");
+            let Some(kind) = crate::effects::EffectKind::from_name(k) else {
+                let known: Vec<&str> = crate::effects::EffectKind::all()
+                    .iter()
+                    .map(|k| k.name())
+                    .collect();
+                return Err(data_err(
+                    &name,
+                    None,
+                    None,
+                    format!(
+                        "{field}: unknown effect kind \"{k}\" (known: {})",
+                        known.join(", ")
+                    ),
+                ));
+            };
+            if let Err(why) = kind.def().applies_to(&rig.plant) {
+                return Err(data_err(
+                    &name,
+                    None,
+                    None,
+                    format!("{field}: \"{k}\" cannot be tried on this plant: {why}"),
+                ));
+            }
+            if file.effect.iter().any(|e| e.kind == kind) {
+                return Err(data_err(&name, None, None, format!("{field}: \"{k}\" is already declared in [[effect]]: it is part of the model, not a candidate")));
+            }
+        }
         let sensors = match &file.sensors {
             None => Sensors::default(),
             Some(ss) => {
@@ -440,6 +485,14 @@ impl MeasuredData {
         self.horizon_s = horizon_s;
         self.file.fit.horizon_s = horizon_s;
         Ok(self)
+    }
+
+    /// The CSV log the manifest names (its `[data] file`, relative to the manifest).
+    pub fn csv_path(&self) -> PathBuf {
+        self.manifest
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&self.file.data.file)
     }
 
     /// The measured output of `role`, if logged.

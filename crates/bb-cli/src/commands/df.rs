@@ -25,6 +25,11 @@ pub struct Args {
 
 /// Run the analysis.
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let outputs: Vec<(&str, &std::path::Path)> = [("--json", &a.json), ("--plot", &a.plot)]
+        .into_iter()
+        .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
+        .collect();
+    crate::output::check_outputs(&[("scenario", &a.scenario)], &outputs)?;
     let sc = super::apply_overrides(super::load_scenario(&a.scenario)?, &a.set)?;
     let rep = bb_core::describing_function::analyse(&sc)?;
     let mut out = serde_json::json!({

@@ -31,6 +31,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if let Some(h) = a.horizon {
         data = data.with_horizon(h)?;
     }
+    let mut inputs: Vec<(&str, std::path::PathBuf)> = vec![
+        ("manifest", a.manifest.clone()),
+        ("manifest's log", data.csv_path()),
+    ];
     // Loaded (and checked) before the fit, so a bad validation log fails at once.
     let validate = match &a.validate {
         None => None,
@@ -39,9 +43,18 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             if let Some(h) = a.horizon {
                 v = v.with_horizon(h)?;
             }
+            inputs.push(("validation manifest", p.clone()));
+            inputs.push(("validation log", v.csv_path()));
             Some(v)
         }
     };
+    let inputs: Vec<(&str, &std::path::Path)> =
+        inputs.iter().map(|(n, p)| (*n, p.as_path())).collect();
+    let outputs: Vec<(&str, &std::path::Path)> = [("--out", &a.out), ("--plot", &a.plot)]
+        .into_iter()
+        .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
+        .collect();
+    crate::output::check_outputs(&inputs, &outputs)?;
     let mut progress = |line: &str| eprintln!("{line}");
     let outcome = bb_core::fit::fit_validated(
         &data,

@@ -21,6 +21,16 @@ pub struct Args {
 /// Evaluate the declared and the fitted model on the log.
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let data = bb_core::measured::MeasuredData::load(&a.manifest)?;
+    if let Some(out) = &a.out {
+        crate::output::check_outputs(
+            &[
+                ("manifest", &a.manifest),
+                ("manifest's log", &data.csv_path()),
+                ("model", &a.model),
+            ],
+            &[("--out", out)],
+        )?;
+    }
     let text = std::fs::read_to_string(&a.model).map_err(|source| bb_core::Error::Io {
         path: a.model.display().to_string(),
         source,

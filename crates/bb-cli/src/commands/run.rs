@@ -30,6 +30,16 @@ pub struct Args {
 
 /// Run the scenario; outputs are written only once everything has been computed.
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let outputs: Vec<(&str, &std::path::Path)> = [
+        ("--out", &a.out),
+        ("--log", &a.log),
+        ("--summary", &a.summary),
+        ("--plot", &a.plot),
+    ]
+    .into_iter()
+    .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
+    .collect();
+    crate::output::check_outputs(&[("scenario", &a.scenario)], &outputs)?;
     let sc = super::apply_overrides(super::load_scenario(&a.scenario)?, &a.set)?;
     let res = bb_core::sim::simulate(&sc)?;
     let summary = bb_core::analysis::summarize(&sc, &res);

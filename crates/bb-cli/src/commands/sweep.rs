@@ -63,14 +63,23 @@ fn parse_param(s: &str, grid: bool) -> anyhow::Result<SweepParam> {
             .ok_or_else(|| bad(format!("{path}: \"{t}\" is not a finite number")))
     };
     let draw = if let Some((m, sd)) = spec.split_once('~') {
-        Draw::Normal {
-            mean: num(m)?,
-            std: num(sd)?,
+        let std = num(sd)?;
+        if std <= 0.0 {
+            return Err(bad(format!(
+                "{path}: the standard deviation of MEAN~STD must be > 0, got {std}"
+            )));
         }
+        Draw::Normal { mean: num(m)?, std }
     } else if spec.contains(':') {
         let parts: Vec<&str> = spec.split(':').collect();
+        if parts.len() > 3 {
+            return Err(bad(format!(
+                "{path}: \"{spec}\" has {} fields; use LO:HI, or LO:HI:N with --grid",
+                parts.len()
+            )));
+        }
         let (lo, hi) = (num(parts[0])?, num(parts.get(1).copied().unwrap_or(""))?);
-        if !(hi > lo) {
+        if hi <= lo {
             return Err(bad(format!("{path}: range {lo}:{hi} is empty")));
         }
         match (parts.get(2), grid) {
@@ -79,9 +88,14 @@ fn parse_param(s: &str, grid: bool) -> anyhow::Result<SweepParam> {
                     .trim()
                     .parse()
                     .map_err(|_| bad(format!("{path}: \"{n}\" is not a count")))?;
+                if n < 2 {
+                    return Err(bad(format!(
+                        "{path}: a grid LO:HI:N needs N >= 2 points, got {n}"
+                    )));
+                }
                 Draw::Values(
-                    (0..n.max(2))
-                        .map(|i| lo + (hi - lo) * i as f64 / (n.max(2) - 1) as f64)
+                    (0..n)
+                        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
                         .collect(),
                 )
             }
@@ -141,6 +155,11 @@ fn csv_row(r: &SweepRow, nseg: usize) -> String {
 
 /// Run the sweep.
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let outputs: Vec<(&str, &std::path::Path)> = [("--out", &a.out), ("--plot", &a.plot)]
+        .into_iter()
+        .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
+        .collect();
+    crate::output::check_outputs(&[("scenario", &a.scenario)], &outputs)?;
     let sc = super::load_scenario(&a.scenario)?;
     let params: Vec<SweepParam> = a
         .params
@@ -158,6 +177,16 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         .reference
         .half_period()
         .map_or(0, |h| (sc.sim.t_end / h + 1e-9).floor() as usize);
+    if a.segment == 0 || (nseg > 0 && a.segment > nseg) {
+        return Err(bb_core::Error::Scenario(bb_core::error::invalid(
+            "--segment",
+            format!(
+                "must be a half period of the run, 1 to {nseg}, got {}",
+                a.segment
+            ),
+        ))
+        .into());
+    }
     let total = bb_core::sweep::plan_size(&params, plan)?;
     // Stream into a temporary file next to the output; it becomes the output only at the end.
     let mut tmp = match &a.out {

@@ -38,6 +38,19 @@ pub struct ScenarioFile {
     pub analysis: Option<AnalysisSpec>,
 }
 
+/// `[a, b]` read from a list of exactly two numbers (serde alone reads the first two of a
+/// longer list and drops the rest).
+pub(crate) fn exactly_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let v: Vec<f64> = Vec::deserialize(d)?;
+    match v[..] {
+        [a, b] => Ok([a, b]),
+        _ => Err(serde::de::Error::custom(format!(
+            "expected a list of exactly two numbers, got {} ({v:?})",
+            v.len()
+        ))),
+    }
+}
+
 /// A pole: a real number or a `[re, im]` pair (rad/s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -302,5 +315,6 @@ pub struct LimitCycleSpec {
     /// State name (`alpha`, `x`, ...).
     pub signal: String,
     /// Time window `[t0, t1]` (s).
+    #[serde(deserialize_with = "exactly_two")]
     pub window: [f64; 2],
 }

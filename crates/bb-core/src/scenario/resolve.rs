@@ -77,6 +77,9 @@ pub struct Scenario {
     pub sensors: Sensors,
     /// Limit-cycle analysis, if requested.
     pub limit_cycle: Option<LimitCycleOptions>,
+    /// Folder that relative paths inside the scenario (`reference.path`, `input.path`) are
+    /// resolved against: the scenario file's folder (`None`: the working directory).
+    pub base_dir: Option<PathBuf>,
 }
 
 /// Validate a `[plant]` table (see [`PlantSpec::resolve`]).
@@ -217,8 +220,8 @@ impl Scenario {
                     source_name: format!("{} (after overrides)", self.name),
                     message: e.to_string().trim_end().to_string(),
                 })?;
-        let mut sc = Scenario::from_file(file, &self.name, None)?;
-        // Tables read from files stay as they were resolved (relative paths are not re-read).
+        // Relative paths resolve against the scenario's folder, as when it was loaded.
+        let mut sc = Scenario::from_file(file, &self.name, self.base_dir.as_deref())?;
         if sc.input.is_none() {
             sc.input = self.input.clone();
         }
@@ -527,6 +530,7 @@ impl Scenario {
             sim,
             sensors,
             limit_cycle,
+            base_dir: base_dir.map(Path::to_path_buf),
         })
     }
 }
