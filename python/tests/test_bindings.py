@@ -228,13 +228,20 @@ def test_linearize_he2007():
 
 def test_fit_honours_ctrl_c():
     import _thread
+    import signal
 
+    # A suite started in the background (`cmd &` in a script) inherits SIGINT ignored, and
+    # then interrupt_main does nothing: install Python's own handler for the test.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, _thread.interrupt_main)
     timer.start()
     t0 = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        bbcore.fit(SHARED / "data" / "synthetic" / "null" / "fit.toml")
-    timer.cancel()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            bbcore.fit(SHARED / "data" / "synthetic" / "null" / "fit.toml")
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     # Stopped at the next candidate, well before the whole fit (about 7 s) is done.
     assert time.perf_counter() - t0 < 5.0
 

@@ -540,3 +540,105 @@ fn test_typos_and_dropped_values_are_errors() {
         "{err}"
     );
 }
+
+/// Sizes derived from input are checked before anything is allocated (exit 2 naming the
+/// field, the size and the setting that raises the budget); a run over its step budget
+/// ends with exit 1 naming the time reached.
+#[test]
+fn test_budgets_instead_of_aborts() {
+    let sc = scenario("he2007_kd1_backlash.toml");
+    let sc = sc.to_str().unwrap();
+    for (set, field, setting) in [
+        (
+            "controller.sample_time=1e-308",
+            "controller.sample_time",
+            "sim.max_points",
+        ),
+        ("sim.log_dt=1e-300", "sim.log_dt", "sim.max_points"),
+        ("sim.t_end=1e9", "sim.t_end", "sim.max_points"),
+        ("sim.log_dt=1e-7", "sim.log_dt", "sim.max_points"),
+        (
+            "controller.sample_time=1e-9",
+            "controller.sample_time",
+            "sim.max_points",
+        ),
+        ("sim.h_max=1e-12", "sim.h_max", "sim.max_steps"),
+        ("sim.rtol=1e-300", "sim.rtol", ">= 1e-14"),
+    ] {
+        for cmd in ["run", "check"] {
+            let t0 = std::time::Instant::now();
+            let out = bb().args([cmd, sc, "--set", set]).output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{cmd} {set}: {err}");
+            assert!(
+                err.contains(field) && err.contains(setting),
+                "{cmd} {set}: {err}"
+            );
+            assert!(!err.contains("panicked"), "{err}");
+            assert!(
+                t0.elapsed().as_secs_f64() < 10.0,
+                "{cmd} {set}: not refused up front"
+            );
+        }
+    }
+    let out = bb()
+        .args(["run", sc, "--set", "sim.max_steps=500"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("step budget of 500")
+            && err.contains("sim.max_steps")
+            && err.contains("at t = "),
+        "{err}"
+    );
+    let sq = scenario("he2007_kd1_deadzone_square.toml");
+    let out = bb()
+        .args([
+            "check",
+            sq.to_str().unwrap(),
+            "--set",
+            "reference.period=1e-300",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("reference.period"), "{err}");
+}
+
+/// Absurd plant values or sample times once hung in the eigenvalues of the sampled loop
+/// (nalgebra's Schur iteration has no cap): now `bb check` ends at once.
+#[test]
+fn test_absurd_plant_values_do_not_hang_the_pole_computation() {
+    let sc = scenario("he2007_kd1_backlash.toml");
+    for set in [
+        "plant.g=1e9",
+        "plant.m=1e20",
+        "plant.m=1e-308",
+        "plant.J=1e308",
+        "controller.sample_time=1000",
+    ] {
+        let t0 = std::time::Instant::now();
+        let out = bb()
+            .args(["check", sc.to_str().unwrap(), "--set", set])
+            .output()
+            .unwrap();
+        let all = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            matches!(out.status.code(), Some(0) | Some(2)),
+            "{set}: {all}"
+        );
+        assert!(!all.contains("panicked"), "{set}: {all}");
+        assert!(
+            t0.elapsed().as_secs_f64() < 10.0,
+            "{set}: took {:?}",
+            t0.elapsed()
+        );
+    }
+}

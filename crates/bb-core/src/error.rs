@@ -44,6 +44,20 @@ pub enum IntegrationError {
         /// Rejected step (s).
         h: f64,
     },
+    /// The run's step budget (`sim.max_steps`) is spent.
+    #[error(
+        "the step budget of {max} steps is spent at t = {t} s (last step {h:e} s); \
+         tighter tolerances, a smaller h_max or dt, or a stiff or chattering model need more: \
+         sim.max_steps raises the budget"
+    )]
+    StepBudget {
+        /// Time reached (s).
+        t: f64,
+        /// The last step (s).
+        h: f64,
+        /// The budget.
+        max: u64,
+    },
     /// Too many mode switches inside one controller sample: the hybrid model chatters.
     #[error(
         "more than {max} events within the sample ending at t = {t_sample_end} s \
@@ -148,6 +162,16 @@ pub enum AnalysisError {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Build a [`ScenarioError::Invalid`].
+/// A number as a person reads it in a message: plain between 1e-4 and 1e6, else `1.2e-308`.
+pub fn num(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// An invalid scenario value at `path` with `message`.
 pub fn invalid(path: impl Into<String>, message: impl Into<String>) -> ScenarioError {
     ScenarioError::Invalid {
         path: path.into(),

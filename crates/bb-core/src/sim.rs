@@ -405,7 +405,7 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
             ..SimResponse::default()
         },
     };
-    let mut stats = StepStats::default();
+    let mut stats = StepStats::with_budget(opts.max_steps);
     let mut ws = Workspace::default();
     let mut queue: VecDeque<(f64, f64)> = VecDeque::new();
     let mut events: Vec<EventRecord> = Vec::new();

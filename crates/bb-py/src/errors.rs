@@ -65,6 +65,7 @@ fn attributes(e: &bb_core::Error) -> Vec<(&'static str, Attr)> {
         bb_core::Error::Integration(ie) => {
             let t = match ie {
                 IntegrationError::StepSizeTooSmall { t, .. }
+                | IntegrationError::StepBudget { t, .. }
                 | IntegrationError::EventChattering { t, .. }
                 | IntegrationError::NonFinite { t, .. }
                 | IntegrationError::BallLeftBeam { t, .. }

@@ -1,4 +1,4 @@
-//! `bb check SCENARIO`: validate and print the resolved scenario.
+//! `bb check SCENARIO [--set PATH=VALUE]`: validate and print the resolved scenario.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -8,11 +8,14 @@ use std::process::ExitCode;
 pub struct Args {
     /// Scenario file (TOML).
     pub scenario: PathBuf,
+    /// Override a parameter by dotted path, as in `bb run` (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
 }
 
 /// Print what the scenario resolves to.
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    let sc = super::load_scenario(&a.scenario)?;
+    let sc = super::apply_overrides(super::load_scenario(&a.scenario)?, &a.set)?;
     println!("scenario: {}", sc.name);
     println!("plant: {:?}", sc.rig.plant);
     println!("effects: {:?}", sc.rig.effects);
@@ -33,7 +36,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             .iter()
             .map(|p| format!("{:.4}{:+.4}j", p.re, p.im))
             .collect();
-        println!("closed-loop poles (s-plane): {}", poles.join(", "));
+        if c.closed_loop_poles_s.iter().any(|p| !p.re.is_finite()) {
+            println!("closed-loop poles (s-plane): not computable (the sampled loop matrix is not finite or its eigenvalues do not converge: check the plant's parameters and the sample time)");
+        } else {
+            println!("closed-loop poles (s-plane): {}", poles.join(", "));
+        }
     }
     println!("sim: {:?}", sc.sim);
     println!("sensors: {:?}", sc.sensors);

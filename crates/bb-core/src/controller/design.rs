@@ -42,6 +42,19 @@ pub fn poly_from_roots(roots: &[Complex64]) -> Result<Vec<f64>> {
     Ok(c.iter().map(|v| v.re).collect())
 }
 
+/// Eigenvalues of a square matrix by a Schur decomposition with an iteration cap: `None`
+/// when an entry is not finite or the iteration does not converge (nalgebra's own
+/// `complex_eigenvalues` iterates without a cap and never returns on such matrices, e.g. the
+/// exponential of a plant with g = 1e9 over a sample).
+pub fn eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex64>> {
+    if m.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let n = m.nrows().max(1);
+    nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, 1000 * n)
+        .map(|s| s.complex_eigenvalues().iter().copied().collect())
+}
+
 /// Closed-loop poles of `Ad - Bd K` in the s-plane (`s = ln(z) / Ts`), sorted by decreasing
 /// real part.
 pub fn closed_loop_poles_s(
@@ -53,7 +66,9 @@ pub fn closed_loop_poles_s(
     let n = ad.nrows();
     let kr = DMatrix::from_row_slice(1, n, k);
     let acl = ad - bd * kr;
-    let z = acl.complex_eigenvalues();
+    let Some(z) = eigenvalues(&acl) else {
+        return vec![Complex64::new(f64::NAN, f64::NAN); n];
+    };
     let mut s: Vec<Complex64> = z.iter().map(|z| z.ln() / ts).collect();
     s.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
     s

@@ -395,7 +395,8 @@ fn law_poles(rig: &Rig, law: &Law, x0: &State, r: &RefSample) -> Vec<Complex64> 
             j[(row, c)] = d[row];
         }
     }
-    let mut p: Vec<Complex64> = j.complex_eigenvalues().iter().copied().collect();
+    let mut p: Vec<Complex64> =
+        design::eigenvalues(&j).unwrap_or_else(|| vec![Complex64::new(f64::NAN, f64::NAN); n]);
     p.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
     p
 }

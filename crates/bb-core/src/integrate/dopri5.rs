@@ -196,6 +196,7 @@ impl Integrator for Dopri5 {
             }
             if err <= 1.0 {
                 stats.steps += 1;
+                stats.check_budget(tn, hs)?;
                 check_finite(tn, &y1, n)?;
                 let ydiff = y1 - x;
                 let bspl = k1 * hs - ydiff;

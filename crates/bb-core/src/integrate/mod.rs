@@ -148,6 +148,29 @@ pub struct StepStats {
     pub rhs_evals: u64,
     /// Located events (mode switches and resets).
     pub events: u64,
+    /// Step budget: the solve fails with [`IntegrationError::StepBudget`] once `steps`
+    /// exceeds it (`None`: no budget). Not part of the run summary.
+    #[serde(skip)]
+    pub max_steps: Option<u64>,
+}
+
+impl StepStats {
+    /// Counters starting at zero with a step budget.
+    pub fn with_budget(max_steps: u64) -> StepStats {
+        StepStats {
+            max_steps: Some(max_steps),
+            ..StepStats::default()
+        }
+    }
+
+    /// Err once the accepted steps exceed the budget (`t`: time reached, `h`: last step).
+    #[inline]
+    pub fn check_budget(&self, t: f64, h: f64) -> Result<(), IntegrationError> {
+        match self.max_steps {
+            Some(max) if self.steps > max => Err(IntegrationError::StepBudget { t, h, max }),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// Why [`Integrator::advance`] returned.

@@ -57,6 +57,7 @@ impl Integrator for Rk4 {
             let f1 = sys.rhs(tn, &y1);
             stats.rhs_evals += 4;
             stats.steps += 1;
+            stats.check_budget(tn, h)?;
             let dense = Dense::Hermite {
                 t0: t,
                 h,

@@ -276,6 +276,14 @@ pub struct SimSpec {
     /// Events allowed within one sample before the run fails as chattering (default 1000).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_events_per_sample: Option<usize>,
+    /// Integrator steps a run may take before it fails, naming the time reached (default
+    /// 1e8: about half a minute of dopri5 on one core).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<u64>,
+    /// Logged points and controller samples a run may hold in memory (default 1e7, about
+    /// 1 GB of log); checked before the run starts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_points: Option<u64>,
 }
 
 /// `[sensors]`: quantisation and noise of the measured outputs.

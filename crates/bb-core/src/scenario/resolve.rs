@@ -22,7 +22,14 @@ pub struct SimOptions {
     pub log_dt: f64,
     /// Chattering limit: events allowed within one sample.
     pub max_events_per_sample: usize,
+    /// Step budget of a run (`sim.max_steps`).
+    pub max_steps: u64,
 }
+
+/// Default of `sim.max_steps`.
+pub const DEFAULT_MAX_STEPS: u64 = 100_000_000;
+/// Default of `sim.max_points`.
+pub const DEFAULT_MAX_POINTS: u64 = 10_000_000;
 
 /// Quantisation and noise of the measured positions (`[sensors]`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -413,6 +420,15 @@ impl Scenario {
                 if s.dt.is_some() {
                     return Err(invalid("sim.dt", "only used with integrator = \"rk4\"").into());
                 }
+                // Below about 1e-14 a relative tolerance asks for more than double
+                // precision holds: the step size collapses and the run never ends.
+                if let Some(r) = s.rtol.filter(|r| *r < 1e-14) {
+                    return Err(invalid(
+                        "sim.rtol",
+                        format!("must be >= 1e-14 (double precision resolves about 1e-16 relative), got {r:e}"),
+                    )
+                    .into());
+                }
                 IntegratorModel::Dopri5(Dopri5 {
                     rtol: opt_pos("sim.rtol", s.rtol, 1e-8)?,
                     atol: opt_pos("sim.atol", s.atol, 1e-10)?,
@@ -456,11 +472,107 @@ impl Scenario {
             Some(n) => n,
             None => 1000,
         };
+        // Budgets, checked before anything is allocated or run.
+        use crate::error::num;
+        let sample_time_field = if file.input.is_some() {
+            "input.sample_time"
+        } else if controller_info
+            .as_ref()
+            .is_some_and(|i| i.sample_time.is_some())
+        {
+            "controller.sample_time"
+        } else {
+            "sim.log_dt"
+        };
+        let max_steps = match s.max_steps {
+            Some(0) => return Err(invalid("sim.max_steps", "must be >= 1, got 0").into()),
+            Some(n) => n,
+            None => DEFAULT_MAX_STEPS,
+        };
+        let max_points = match s.max_points {
+            Some(0) => return Err(invalid("sim.max_points", "must be >= 1, got 0").into()),
+            Some(n) => n,
+            None => DEFAULT_MAX_POINTS,
+        };
+        let over = |count: f64, budget: u64| !(count <= budget as f64);
+        let n_log = t_end / log_dt + 1.0;
+        if over(n_log, max_points) {
+            let field = if s.log_dt.is_some() {
+                "sim.log_dt"
+            } else {
+                "sim.t_end"
+            };
+            return Err(invalid(
+                field,
+                format!(
+                    "sim.t_end = {} s logged every {} s is {n_log:.3e} points, over the budget of {max_points} (sim.max_points raises it)",
+                    num(t_end),
+                    num(log_dt)
+                ),
+            )
+            .into());
+        }
+        let n_smp = t_end / sample_time;
+        if over(n_smp, max_points) {
+            return Err(invalid(
+                sample_time_field,
+                format!(
+                    "a sample time of {} s over sim.t_end = {} s is {n_smp:.3e} samples, over the budget of {max_points} (sim.max_points raises it)",
+                    num(sample_time),
+                    num(t_end)
+                ),
+            )
+            .into());
+        }
+        if let IntegratorModel::Dopri5(Dopri5 { h_max, .. }) = &integrator {
+            let n = t_end / h_max;
+            if over(n, max_steps) {
+                return Err(invalid(
+                    "sim.h_max",
+                    format!(
+                        "sim.h_max = {} s over sim.t_end = {} s is at least {n:.3e} steps, over the budget of {max_steps} (sim.max_steps raises it)",
+                        num(*h_max),
+                        num(t_end)
+                    ),
+                )
+                .into());
+            }
+        }
+        if let Some(h) = reference.half_period() {
+            let n = t_end / h;
+            if over(n, max_points) {
+                return Err(invalid(
+                    "reference.period",
+                    format!(
+                        "a period of {} s over sim.t_end = {} s is {n:.3e} half periods, over the budget of {max_points} (sim.max_points raises it)",
+                        num(2.0 * h),
+                        num(t_end)
+                    ),
+                )
+                .into());
+            }
+        }
+        if let IntegratorModel::Rk4(Rk4 { dt }) = &integrator {
+            let dt = *dt;
+            let n = t_end / dt;
+            if over(n, max_steps) {
+                return Err(invalid(
+                    "sim.dt",
+                    format!(
+                        "sim.dt = {} s over sim.t_end = {} s is {n:.3e} steps, over the budget of {max_steps} (sim.max_steps raises it)",
+                        num(dt),
+                        num(t_end)
+                    ),
+                )
+                .into());
+            }
+        }
         let sim = SimOptions {
             t_end,
             integrator,
             log_dt,
             max_events_per_sample,
+            max_steps,
         };
 
         let sensors = match &file.sensors {
