@@ -593,6 +593,46 @@ fn test_budgets_instead_of_aborts() {
             && err.contains("at t = "),
         "{err}"
     );
+    // Sweeps: a count of runs over the budget is refused before a file is opened.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("sw.csv");
+    let sw = scenario("he2007_kd1_deadzone_square_sweep.toml");
+    for args in [
+        vec![
+            "--param",
+            "effect.0.a2=0.006:0.0072",
+            "--samples",
+            "100000000000",
+        ],
+        vec!["--param", "effect.0.a2=0.006:0.0072:100000000000", "--grid"],
+        vec![
+            "--param",
+            "effect.0.a2=0.006:0.0072:100000",
+            "--param",
+            "effect.0.a1=0.0065:0.0075:100000",
+            "--grid",
+        ],
+    ] {
+        let out = bb()
+            .args([
+                "sweep",
+                sw.to_str().unwrap(),
+                "--quiet",
+                "--out",
+                csv.to_str().unwrap(),
+            ])
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("--max-samples"), "{args:?}: {err}");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            0,
+            "a file was left"
+        );
+    }
     let sq = scenario("he2007_kd1_deadzone_square.toml");
     let out = bb()
         .args([

@@ -42,6 +42,9 @@ pub struct Args {
     /// the second, the first step reversal).
     #[arg(long, default_value_t = 2)]
     pub segment: usize,
+    /// Largest number of runs a sweep may make (a grid's product or --samples).
+    #[arg(long, default_value_t = 100_000_000)]
+    pub max_samples: u64,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -51,7 +54,7 @@ fn bad(msg: String) -> anyhow::Error {
     bb_core::Error::Scenario(bb_core::error::invalid("--param", msg)).into()
 }
 
-fn parse_param(s: &str, grid: bool) -> anyhow::Result<SweepParam> {
+fn parse_param(s: &str, grid: bool, max_samples: u64) -> anyhow::Result<SweepParam> {
     let (path, spec) = s
         .split_once('=')
         .ok_or_else(|| bad(format!("expected PATH=SPEC, got \"{s}\"")))?;
@@ -91,6 +94,11 @@ fn parse_param(s: &str, grid: bool) -> anyhow::Result<SweepParam> {
                 if n < 2 {
                     return Err(bad(format!(
                         "{path}: a grid LO:HI:N needs N >= 2 points, got {n}"
+                    )));
+                }
+                if n as u64 > max_samples {
+                    return Err(bad(format!(
+                        "{path}: {n} grid points, over the budget of {max_samples} runs (--max-samples raises it)"
                     )));
                 }
                 Draw::Values(
@@ -164,7 +172,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let params: Vec<SweepParam> = a
         .params
         .iter()
-        .map(|p| parse_param(p, a.grid))
+        .map(|p| parse_param(p, a.grid, a.max_samples))
         .collect::<anyhow::Result<_>>()?;
     let plan = match (a.grid, a.samples, a.lhs) {
         (true, None, false) => Plan::Grid,
@@ -188,6 +196,17 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         .into());
     }
     let total = bb_core::sweep::plan_size(&params, plan)?;
+    if total as f64 > a.max_samples as f64 {
+        let what = if a.grid { "the grid" } else { "--samples" };
+        return Err(bb_core::Error::Scenario(bb_core::error::invalid(
+            what,
+            format!(
+                "{total} runs, over the budget of {} (--max-samples raises it)",
+                a.max_samples
+            ),
+        ))
+        .into());
+    }
     // Stream into a temporary file next to the output; it becomes the output only at the end.
     let mut tmp = match &a.out {
         Some(p) => {

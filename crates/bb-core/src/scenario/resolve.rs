@@ -494,7 +494,7 @@ impl Scenario {
             Some(n) => n,
             None => DEFAULT_MAX_POINTS,
         };
-        let over = |count: f64, budget: u64| !(count <= budget as f64);
+        let over = |count: f64, budget: u64| count.is_nan() || count > budget as f64;
         let n_log = t_end / log_dt + 1.0;
         if over(n_log, max_points) {
             let field = if s.log_dt.is_some() {
