@@ -682,3 +682,64 @@ fn test_absurd_plant_values_do_not_hang_the_pole_computation() {
         );
     }
 }
+
+/// A model of another plant family is refused by `bb predict`; a log whose ball position
+/// lies beyond the beam's end gets a warning naming the likely unit.
+#[test]
+fn test_predict_mismatches_are_named() {
+    let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+    let dir = tempfile::tempdir().unwrap();
+    let model = write(
+        dir.path(),
+        "model.json",
+        r#"{"model": {"plant": {"model": "he2007", "equations": "linear", "m": 0.27, "r": 0.02,
+            "Ib": 4.32e-5, "Iw": 0.1402, "g": 9.8, "J": 0.1402, "input_gain": 0.49}, "effect": []}}"#,
+    );
+    let out = bb()
+        .args([
+            "predict",
+            shared.join("daisy/fit.toml").to_str().unwrap(),
+            "--model",
+            model.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("model.plant.model") && err.contains("beam_angle"),
+        "{err}"
+    );
+    // The null log with x written in mm.
+    let text = std::fs::read_to_string(shared.join("synthetic/null/fit.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let xi = header.iter().position(|h| *h == "x").unwrap();
+    let mut csv = header.join(",") + "\n";
+    for l in lines {
+        let mut f: Vec<String> = l.split(',').map(String::from).collect();
+        f[xi] = (f[xi].parse::<f64>().unwrap() * 1000.0).to_string();
+        csv += &(f.join(",") + "\n");
+    }
+    std::fs::write(dir.path().join("fit.csv"), csv).unwrap();
+    std::fs::copy(
+        shared.join("synthetic/null/fit.toml"),
+        dir.path().join("fit.toml"),
+    )
+    .unwrap();
+    let out = bb()
+        .args([
+            "predict",
+            dir.path().join("fit.toml").to_str().unwrap(),
+            "--model",
+            model.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("warning: signals.outputs.x") && err.contains("in mm?"),
+        "{err}"
+    );
+}

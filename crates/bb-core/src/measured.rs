@@ -133,6 +133,44 @@ pub struct MeasuredData {
     pub sensors: Sensors,
     /// `[fit] horizon_s`.
     pub horizon_s: f64,
+    /// What looks wrong but is not an error, e.g. a position beyond the beam's end (a log in
+    /// mm?), in words naming the signal.
+    pub warnings: Vec<String>,
+}
+
+/// Warnings about the units of the logged positions: a ball beyond the beam's end or a beam
+/// angle beyond a quarter turn is not this rig; the likely unit is named.
+fn unit_warnings(rig: &Rig, outputs: &[Output]) -> Vec<String> {
+    let mut w = Vec::new();
+    for o in outputs {
+        let peak = o.values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        match o.role {
+            Some(crate::plant::Role::Ball) => {
+                let lim = rig.plant.x_limit();
+                if lim.is_finite() && peak > 1.05 * lim {
+                    let unit = if peak > 100.0 * lim {
+                        " (in mm? the model is in m)"
+                    } else if peak > 10.0 * lim {
+                        " (in cm? the model is in m)"
+                    } else {
+                        ""
+                    };
+                    w.push(format!(
+                        "signals.outputs.{}: |{}| reaches {peak} m, beyond the beam's end at {lim} m{unit}",
+                        o.name, o.column
+                    ));
+                }
+            }
+            Some(crate::plant::Role::Beam) if peak > std::f64::consts::FRAC_PI_2 => {
+                w.push(format!(
+                    "signals.outputs.{}: |{}| reaches {peak} rad, beyond a quarter turn (in degrees? the model is in rad)",
+                    o.name, o.column
+                ));
+            }
+            _ => {}
+        }
+    }
+    w
 }
 
 fn data_err(
@@ -459,6 +497,7 @@ impl MeasuredData {
         if n < 2 * per {
             return Err(data_err(&cname, None, None, format!("{n} samples: fewer than two horizons of {per} samples (fit.horizon_s = {horizon_s} s)")));
         }
+        let warnings = unit_warnings(&rig, &outputs);
         Ok(MeasuredData {
             manifest: manifest.to_path_buf(),
             file,
@@ -470,6 +509,7 @@ impl MeasuredData {
             outputs,
             sensors,
             horizon_s,
+            warnings,
         })
     }
 

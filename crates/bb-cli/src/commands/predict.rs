@@ -21,6 +21,9 @@ pub struct Args {
 /// Evaluate the declared and the fitted model on the log.
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let data = bb_core::measured::MeasuredData::load(&a.manifest)?;
+    for w in &data.warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(out) = &a.out {
         crate::output::check_outputs(
             &[

@@ -1123,6 +1123,9 @@ pub fn fit_validated(
     let ev = Evaluator::new(data, horizon);
     let plant = crate::scenario::resolve::resolve_plant(&ev.plant_spec)?;
     let cands = candidates(data, &plant);
+    for w in &data.warnings {
+        progress.say(&format!("warning: {w}"));
+    }
     let mut base = ev.evaluate(&[], None)?;
     let n_resid = base.r.len();
     let mut cands = cands;
@@ -1670,6 +1673,7 @@ pub fn fit_validated(
         },
         model,
         validation,
+        warnings: data.warnings.clone(),
     };
     Ok(FitOutcome { report, series })
 }
@@ -1766,6 +1770,16 @@ pub fn predict(data: &MeasuredData, model: &Value) -> Result<Value> {
             .ok_or_else(|| bad("model.plant", "missing".into()))?,
     )
     .map_err(|e| bad("model.plant", e.to_string()))?;
+    if plant.family() != data.file.plant.family() {
+        return Err(bad(
+            "model.plant.model",
+            format!(
+                "the model is of a \"{}\" plant, the log's manifest declares a \"{}\" plant: a model is evaluated on a log of the same rig",
+                plant.family(),
+                data.file.plant.family()
+            ),
+        ));
+    }
     let effects: Vec<EffectSpec> = match m.get("effect") {
         None | Some(Value::Null) => Vec::new(),
         Some(v) => {

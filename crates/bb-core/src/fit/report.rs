@@ -48,6 +48,8 @@ pub struct FitReport {
     /// Every step's model evaluated on a second log of the same rig (`bb fit --validate`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub validation: Option<Validation>,
+    /// What looked wrong in the log without being an error (units), as `bb fit` printed it.
+    pub warnings: Vec<String>,
     /// Noise scale weighting each output's residuals.
     pub weights: BTreeMap<String, f64>,
 }
