@@ -2,6 +2,7 @@
 //! call -> writers; no numerics live here.
 
 mod commands;
+mod interrupt;
 mod output;
 mod plot;
 mod reproduce;
@@ -41,6 +42,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    interrupt::install();
     let result = match cli.command {
         Command::Run(a) => commands::run::run(a),
         Command::Check(a) => commands::check::run(a),
@@ -52,6 +54,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
+        Err(_) if interrupt::requested() => {
+            eprintln!("interrupted: nothing written");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(commands::exit_code(&e))

@@ -743,3 +743,45 @@ fn test_predict_mismatches_are_named() {
         "{err}"
     );
 }
+
+/// SIGTERM (as `timeout` sends) or Ctrl-C during a streamed sweep: exit 130, and neither
+/// the output nor its temporary file is left behind.
+#[cfg(unix)]
+#[test]
+fn test_sweep_stopped_by_a_signal_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("sw.csv");
+    let sw = scenario("he2007_kd1_deadzone_square_sweep.toml");
+    for signal in ["-TERM", "-INT"] {
+        let mut child = bb()
+            .args([
+                "sweep",
+                sw.to_str().unwrap(),
+                "--param",
+                "effect.0.a2=0.006:0.0072",
+                "--samples",
+                "1000000",
+                "--quiet",
+                "--out",
+                csv.to_str().unwrap(),
+            ])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        let killed = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(130), "{signal}: {err}");
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name())
+            .collect();
+        assert!(left.is_empty(), "{signal}: left behind {left:?}");
+    }
+}

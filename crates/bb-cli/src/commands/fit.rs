@@ -25,6 +25,18 @@ pub struct Args {
     pub validate: Option<PathBuf>,
 }
 
+/// Progress lines to stderr; a Ctrl-C (or SIGTERM) stops the fit between candidates.
+struct CliProgress;
+
+impl bb_core::fit::Progress for CliProgress {
+    fn message(&mut self, line: &str) {
+        eprintln!("{line}");
+    }
+    fn cancelled(&mut self) -> bool {
+        crate::interrupt::requested()
+    }
+}
+
 /// Run the loop; progress goes to stderr, the report to `--out` (and stdout without it).
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let mut data = bb_core::measured::MeasuredData::load(&a.manifest)?;
@@ -55,7 +67,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
         .collect();
     crate::output::check_outputs(&inputs, &outputs)?;
-    let mut progress = |line: &str| eprintln!("{line}");
+    let mut progress = CliProgress;
+    crate::interrupt::cancellable();
     let outcome = bb_core::fit::fit_validated(
         &data,
         validate.as_ref(),

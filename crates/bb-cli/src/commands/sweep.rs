@@ -216,6 +216,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         }
         None => None,
     };
+    crate::interrupt::cancellable();
     let bar = if a.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -269,9 +270,19 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         },
         |done, _| {
             bar.set_position(done as u64);
-            ControlFlow::Continue(())
+            if crate::interrupt::requested() {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
         },
     )?;
+    if crate::interrupt::requested() {
+        // The streamed temporary file is dropped (removed) here; nothing is written.
+        drop(tmp);
+        bar.finish_and_clear();
+        return Err(bb_core::Error::Interrupted.into());
+    }
     bar.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
     eprintln!(
