@@ -7,6 +7,15 @@ fn bb() -> Command {
     Command::new(env!("CARGO_BIN_EXE_bb"))
 }
 
+/// Run `bb` with `args`: its exit code and stderr.
+fn bb_stderr(args: &[&str]) -> (Option<i32>, String) {
+    let out = bb().args(args).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 fn scenario(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenarios")
@@ -335,19 +344,15 @@ fn test_fit_validate_with_another_rig_is_refused_before_the_fit() {
     let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
     let dir = tempfile::tempdir().unwrap();
     let report = dir.path().join("report.json");
-    let out = bb()
-        .args([
-            "fit",
-            shared.join("synthetic/null/fit.toml").to_str().unwrap(),
-            "--validate",
-            shared.join("daisy/fit.toml").to_str().unwrap(),
-            "--out",
-            report.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
+    let (code, stderr) = bb_stderr(&[
+        "fit",
+        shared.join("synthetic/null/fit.toml").to_str().unwrap(),
+        "--validate",
+        shared.join("daisy/fit.toml").to_str().unwrap(),
+        "--out",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "stderr: {stderr}");
     assert!(
         stderr.contains("plant.model")
             && stderr.contains("beam_angle")
@@ -368,14 +373,7 @@ fn test_outputs_that_are_inputs_or_each_other_are_refused() {
     let good = std::fs::read_to_string(scenario("he2007_kd1_backlash.toml")).unwrap();
     let sc = write(dir.path(), "x.toml", &good);
     let sc_s = sc.to_str().unwrap();
-    let run = |args: &[&str]| {
-        let out = bb().args(args).output().unwrap();
-        (
-            out.status.code(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-        )
-    };
-    let (code, err) = run(&["run", sc_s, "--out", sc_s]);
+    let (code, err) = bb_stderr(&["run", sc_s, "--out", sc_s]);
     assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains("--out") && err.contains("scenario itself"),
@@ -387,7 +385,7 @@ fn test_outputs_that_are_inputs_or_each_other_are_refused() {
         "the scenario was overwritten"
     );
     let o = dir.path().join("o.csv");
-    let (code, err) = run(&[
+    let (code, err) = bb_stderr(&[
         "run",
         sc_s,
         "--out",
@@ -397,7 +395,7 @@ fn test_outputs_that_are_inputs_or_each_other_are_refused() {
     ]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("--out and --summary both name"), "{err}");
-    let (code, err) = run(&[
+    let (code, err) = bb_stderr(&[
         "run",
         sc_s,
         "--out",
@@ -410,12 +408,12 @@ fn test_outputs_that_are_inputs_or_each_other_are_refused() {
     assert!(!o.exists(), "o.csv written although the command failed");
     // The same file by another spelling.
     let other = format!("{}/./x.toml", dir.path().display());
-    let (code, err) = run(&["run", sc_s, "--summary", &other]);
+    let (code, err) = bb_stderr(&["run", sc_s, "--summary", &other]);
     assert_eq!(code, Some(2), "{err}");
     // bb fit: the report onto the manifest's own log.
     let shared =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/synthetic/null");
-    let (code, err) = run(&[
+    let (code, err) = bb_stderr(&[
         "fit",
         shared.join("fit.toml").to_str().unwrap(),
         "--out",
@@ -480,9 +478,8 @@ fn test_typos_and_dropped_values_are_errors() {
         .unwrap()
         .replace("[fit]", "[fit]\ncandidates = [\"viscous_bal\"]");
     let p = write(dir.path(), "fit.toml", &m);
-    let out = bb().args(["fit", p.to_str().unwrap()]).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    let (code, err) = bb_stderr(&["fit", p.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains("fit.candidates[0]") && err.contains("viscous_bal"),
         "{err}"
@@ -567,9 +564,8 @@ fn test_budgets_instead_of_aborts() {
     ] {
         for cmd in ["run", "check"] {
             let t0 = std::time::Instant::now();
-            let out = bb().args([cmd, sc, "--set", set]).output().unwrap();
-            let err = String::from_utf8_lossy(&out.stderr);
-            assert_eq!(out.status.code(), Some(2), "{cmd} {set}: {err}");
+            let (code, err) = bb_stderr(&[cmd, sc, "--set", set]);
+            assert_eq!(code, Some(2), "{cmd} {set}: {err}");
             assert!(
                 err.contains(field) && err.contains(setting),
                 "{cmd} {set}: {err}"
@@ -581,12 +577,8 @@ fn test_budgets_instead_of_aborts() {
             );
         }
     }
-    let out = bb()
-        .args(["run", sc, "--set", "sim.max_steps=500"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    let (code, err) = bb_stderr(&["run", sc, "--set", "sim.max_steps=500"]);
+    assert_eq!(code, Some(1), "{err}");
     assert!(
         err.contains("step budget of 500")
             && err.contains("sim.max_steps")
@@ -634,17 +626,13 @@ fn test_budgets_instead_of_aborts() {
         );
     }
     let sq = scenario("he2007_kd1_deadzone_square.toml");
-    let out = bb()
-        .args([
-            "check",
-            sq.to_str().unwrap(),
-            "--set",
-            "reference.period=1e-300",
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    let (code, err) = bb_stderr(&[
+        "check",
+        sq.to_str().unwrap(),
+        "--set",
+        "reference.period=1e-300",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("reference.period"), "{err}");
 }
 
@@ -695,17 +683,13 @@ fn test_predict_mismatches_are_named() {
         r#"{"model": {"plant": {"model": "he2007", "equations": "linear", "m": 0.27, "r": 0.02,
             "Ib": 4.32e-5, "Iw": 0.1402, "g": 9.8, "J": 0.1402, "input_gain": 0.49}, "effect": []}}"#,
     );
-    let out = bb()
-        .args([
-            "predict",
-            shared.join("daisy/fit.toml").to_str().unwrap(),
-            "--model",
-            model.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    let (code, err) = bb_stderr(&[
+        "predict",
+        shared.join("daisy/fit.toml").to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains("model.plant.model") && err.contains("beam_angle"),
         "{err}"
@@ -727,17 +711,13 @@ fn test_predict_mismatches_are_named() {
         dir.path().join("fit.toml"),
     )
     .unwrap();
-    let out = bb()
-        .args([
-            "predict",
-            dir.path().join("fit.toml").to_str().unwrap(),
-            "--model",
-            model.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(0), "{err}");
+    let (code, err) = bb_stderr(&[
+        "predict",
+        dir.path().join("fit.toml").to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
     assert!(
         err.contains("warning: signals.outputs.x") && err.contains("in mm?"),
         "{err}"
@@ -753,7 +733,7 @@ fn test_sweep_stopped_by_a_signal_leaves_nothing() {
     let csv = dir.path().join("sw.csv");
     let sw = scenario("he2007_kd1_deadzone_square_sweep.toml");
     for signal in ["-TERM", "-INT"] {
-        let mut child = bb()
+        let child = bb()
             .args([
                 "sweep",
                 sw.to_str().unwrap(),

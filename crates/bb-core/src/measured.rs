@@ -515,6 +515,14 @@ impl MeasuredData {
 
     /// The same data with another prediction horizon (checked like `[fit] horizon_s`).
     pub fn with_horizon(mut self, horizon_s: f64) -> Result<MeasuredData> {
+        self.check_horizon(horizon_s)?;
+        self.horizon_s = horizon_s;
+        self.file.fit.horizon_s = horizon_s;
+        Ok(self)
+    }
+
+    /// Whether windows of `horizon_s` fit this log: at least 2 samples each, 2 windows.
+    pub fn check_horizon(&self, horizon_s: f64) -> Result<()> {
         let name = self.manifest.display().to_string();
         crate::error::check_positive("fit.horizon_s", horizon_s)
             .map_err(|e| in_manifest(&name, e.into()))?;
@@ -522,9 +530,17 @@ impl MeasuredData {
         if per < 2 || self.t.len() < 2 * per {
             return Err(data_err(&name, None, None, format!("horizon {horizon_s} s: needs at least 2 samples per window and 2 windows ({} samples at {} s)", self.t.len(), self.ts)));
         }
-        self.horizon_s = horizon_s;
-        self.file.fit.horizon_s = horizon_s;
-        Ok(self)
+        Ok(())
+    }
+
+    /// [`MeasuredData::load`], then [`MeasuredData::with_horizon`] when a horizon is given
+    /// (`bb fit --horizon`, `bbcore.fit(horizon_s=...)`).
+    pub fn load_with_horizon(manifest: &Path, horizon_s: Option<f64>) -> Result<MeasuredData> {
+        let data = MeasuredData::load(manifest)?;
+        match horizon_s {
+            Some(h) => data.with_horizon(h),
+            None => Ok(data),
+        }
     }
 
     /// The CSV log the manifest names (its `[data] file`, relative to the manifest).

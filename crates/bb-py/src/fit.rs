@@ -66,15 +66,12 @@ pub(crate) fn fit(
         counts: (0, 0),
     };
     let report = run_detached(py, || {
-        let mut data = bb_core::measured::MeasuredData::load(&manifest)?;
-        let mut other = match &validate {
-            None => None,
-            Some(p) => Some(bb_core::measured::MeasuredData::load(p)?),
-        };
-        if let Some(h) = horizon_s {
-            data = data.with_horizon(h)?;
-            other = other.map(|v| v.with_horizon(h)).transpose()?;
-        }
+        let data = bb_core::measured::MeasuredData::load_with_horizon(&manifest, horizon_s)?;
+        // The fit's horizon is used on the validation log.
+        let other = validate
+            .as_deref()
+            .map(bb_core::measured::MeasuredData::load)
+            .transpose()?;
         let outcome = bb_core::fit::fit_validated(
             &data,
             other.as_ref(),

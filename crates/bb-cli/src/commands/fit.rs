@@ -39,22 +39,17 @@ impl bb_core::fit::Progress for CliProgress {
 
 /// Run the loop; progress goes to stderr, the report to `--out` (and stdout without it).
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    let mut data = bb_core::measured::MeasuredData::load(&a.manifest)?;
-    if let Some(h) = a.horizon {
-        data = data.with_horizon(h)?;
-    }
+    let data = bb_core::measured::MeasuredData::load_with_horizon(&a.manifest, a.horizon)?;
     let mut inputs: Vec<(&str, std::path::PathBuf)> = vec![
         ("manifest", a.manifest.clone()),
         ("manifest's log", data.csv_path()),
     ];
-    // Loaded (and checked) before the fit, so a bad validation log fails at once.
+    // Loaded (and checked) before the fit, so a bad validation log fails at once; the fit's
+    // horizon is used on it.
     let validate = match &a.validate {
         None => None,
         Some(p) => {
-            let mut v = bb_core::measured::MeasuredData::load(p)?;
-            if let Some(h) = a.horizon {
-                v = v.with_horizon(h)?;
-            }
+            let v = bb_core::measured::MeasuredData::load(p)?;
             inputs.push(("validation manifest", p.clone()));
             inputs.push(("validation log", v.csv_path()));
             Some(v)

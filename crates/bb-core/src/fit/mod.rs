@@ -618,6 +618,16 @@ fn blocked_cv(path: &FitPath, earlier: &[f64]) -> f64 {
 }
 
 impl Search<'_, '_> {
+    /// A step of the search named by its added effects: `+ viscous_ball + input_delay`.
+    fn step_label(&self, members: &[(usize, Vec<f64>)]) -> String {
+        members
+            .iter()
+            .filter(|(c, _)| !self.cands[*c].is_plant())
+            .map(|(c, _)| format!("+ {}", self.cands[*c].name()))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+
     fn specs(&self, members: &[(usize, Vec<f64>)]) -> Vec<EffectSpec> {
         members
             .iter()
@@ -1236,22 +1246,18 @@ pub fn fit_validated(
         let mut paths: BTreeMap<usize, FitPath> = BTreeMap::new();
         // Progress only: the time taken so far gives the estimate of the round's rest.
         let t_round = std::time::Instant::now();
-        let n_round = (0..search.cands.len())
+        // The round's candidates: not chosen, not taken out, not the plant pseudo-candidate.
+        let in_round: Vec<usize> = (0..search.cands.len())
             .filter(|ci| {
                 !chosen.iter().any(|(c, _)| c == ci)
                     && !search.cands[*ci].is_plant()
                     && !gone.contains(ci)
             })
-            .count();
+            .collect();
+        let n_round = in_round.len();
         progress.total = progress.done + n_round;
         let mut n_done = 0usize;
-        for ci in 0..search.cands.len() {
-            if chosen.iter().any(|(c, _)| *c == ci)
-                || search.cands[ci].is_plant()
-                || gone.contains(&ci)
-            {
-                continue;
-            }
+        for &ci in &in_round {
             if progress.inner.cancelled() {
                 return Err(Error::Interrupted);
             }
@@ -1458,14 +1464,7 @@ pub fn fit_validated(
             ci95: Intervals::new(),
         });
         current = joint;
-        let label = steps.last().map_or(String::new(), |(l, _)| {
-            if l == "declared" || l == "uncertain plant parameters" {
-                format!("+ {}", cand.name())
-            } else {
-                format!("{l} + {}", cand.name())
-            }
-        });
-        steps.push((label, current.members.clone()));
+        steps.push((search.step_label(&current.members), current.members.clone()));
         // The backward step: an effect added earlier may be redundant now that a later one
         // explains what it did (greedy forward selection takes, say, a rolling inertia for
         // the slowing that dry ball friction causes, before the friction itself is found).
@@ -1547,12 +1546,7 @@ pub fn fit_validated(
             gone.push(ci);
             current = fs;
             chosen = current.members.clone();
-            let label = format!(
-                "{} - {}",
-                steps.last().map_or("", |(l, _)| l.as_str()),
-                cand.name()
-            );
-            steps.push((label, current.members.clone()));
+            steps.push((search.step_label(&current.members), current.members.clone()));
         }
     }
     // Parameters and intervals of the final joint fit, in the order the effects were added.
@@ -1708,16 +1702,8 @@ fn check_same_rig(data: &MeasuredData, other: &MeasuredData) -> Result<()> {
             data.outputs.iter().map(|o| o.name.as_str()).collect::<Vec<_>>()
         )));
     }
-    let per = (data.horizon_s / other.ts).round() as usize;
-    if per < 2 || other.t.len() < 2 * per {
-        return Err(bad(format!(
-            "the fit's horizon of {} s needs at least 2 samples per window and 2 windows; the validation log has {} samples at {} s",
-            data.horizon_s,
-            other.t.len(),
-            other.ts
-        )));
-    }
-    Ok(())
+    // The fit's windows on the validation log.
+    other.check_horizon(data.horizon_s)
 }
 
 fn round2(v: f64, d: i32) -> f64 {

@@ -71,7 +71,8 @@ pub struct Validation {
 pub struct ValidationStep {
     /// The model's effects (declared ones first).
     pub effects: Vec<String>,
-    /// `declared`, `uncertain plant parameters`, `+ KIND`, `+ KIND + KIND2`, `... - KIND` (taken out), ...
+    /// `declared`, `uncertain plant parameters`, then the step's added effects, `+ KIND + KIND2`
+    /// (a step the backward step took lists what is left)
     pub label: String,
     /// Error metric per output on the validation log.
     pub metrics: BTreeMap<String, OutputMetric>,

@@ -494,78 +494,73 @@ impl Scenario {
             Some(n) => n,
             None => DEFAULT_MAX_POINTS,
         };
-        let over = |count: f64, budget: u64| count.is_nan() || count > budget as f64;
-        let n_log = t_end / log_dt + 1.0;
-        if over(n_log, max_points) {
-            let field = if s.log_dt.is_some() {
+        // `what` over sim.t_end is `count` `unit`s: an error naming `field` over the budget.
+        let within = |field: &str,
+                      what: String,
+                      count: f64,
+                      unit: &str,
+                      budget: u64,
+                      setting: &str|
+         -> Result<()> {
+            if count.is_nan() || count > budget as f64 {
+                return Err(invalid(
+                    field,
+                    format!(
+                        "{what} over sim.t_end = {} s is {count:.3e} {unit}, over the budget of {budget} ({setting} raises it)",
+                        num(t_end)
+                    ),
+                )
+                .into());
+            }
+            Ok(())
+        };
+        within(
+            if s.log_dt.is_some() {
                 "sim.log_dt"
             } else {
                 "sim.t_end"
-            };
-            return Err(invalid(
-                field,
-                format!(
-                    "sim.t_end = {} s logged every {} s is {n_log:.3e} points, over the budget of {max_points} (sim.max_points raises it)",
-                    num(t_end),
-                    num(log_dt)
-                ),
-            )
-            .into());
-        }
-        let n_smp = t_end / sample_time;
-        if over(n_smp, max_points) {
-            return Err(invalid(
-                sample_time_field,
-                format!(
-                    "a sample time of {} s over sim.t_end = {} s is {n_smp:.3e} samples, over the budget of {max_points} (sim.max_points raises it)",
-                    num(sample_time),
-                    num(t_end)
-                ),
-            )
-            .into());
-        }
-        if let IntegratorModel::Dopri5(Dopri5 { h_max, .. }) = &integrator {
-            let n = t_end / h_max;
-            if over(n, max_steps) {
-                return Err(invalid(
-                    "sim.h_max",
-                    format!(
-                        "sim.h_max = {} s over sim.t_end = {} s is at least {n:.3e} steps, over the budget of {max_steps} (sim.max_steps raises it)",
-                        num(*h_max),
-                        num(t_end)
-                    ),
-                )
-                .into());
-            }
-        }
+            },
+            format!("logging every {} s", num(log_dt)),
+            t_end / log_dt + 1.0,
+            "points",
+            max_points,
+            "sim.max_points",
+        )?;
+        within(
+            sample_time_field,
+            format!("a sample time of {} s", num(sample_time)),
+            t_end / sample_time,
+            "samples",
+            max_points,
+            "sim.max_points",
+        )?;
         if let Some(h) = reference.half_period() {
-            let n = t_end / h;
-            if over(n, max_points) {
-                return Err(invalid(
-                    "reference.period",
-                    format!(
-                        "a period of {} s over sim.t_end = {} s is {n:.3e} half periods, over the budget of {max_points} (sim.max_points raises it)",
-                        num(2.0 * h),
-                        num(t_end)
-                    ),
-                )
-                .into());
-            }
+            within(
+                "reference.period",
+                format!("a period of {} s", num(2.0 * h)),
+                t_end / h,
+                "half periods",
+                max_points,
+                "sim.max_points",
+            )?;
         }
-        if let IntegratorModel::Rk4(Rk4 { dt }) = &integrator {
-            let dt = *dt;
-            let n = t_end / dt;
-            if over(n, max_steps) {
-                return Err(invalid(
-                    "sim.dt",
-                    format!(
-                        "sim.dt = {} s over sim.t_end = {} s is {n:.3e} steps, over the budget of {max_steps} (sim.max_steps raises it)",
-                        num(dt),
-                        num(t_end)
-                    ),
-                )
-                .into());
-            }
+        match &integrator {
+            IntegratorModel::Dopri5(Dopri5 { h_max, .. }) => within(
+                "sim.h_max",
+                format!("sim.h_max = {} s", num(*h_max)),
+                t_end / h_max,
+                "steps or more",
+                max_steps,
+                "sim.max_steps",
+            )?,
+            IntegratorModel::Rk4(Rk4 { dt }) => within(
+                "sim.dt",
+                format!("sim.dt = {} s", num(*dt)),
+                t_end / dt,
+                "steps",
+                max_steps,
+                "sim.max_steps",
+            )?,
         }
         let sim = SimOptions {
             t_end,
