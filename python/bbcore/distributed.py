@@ -17,11 +17,13 @@ from typing import Any
 import numpy as np
 
 from . import _bbcore
+from ._specs import to_engine
 
 
-def _run_chunk(toml_text: str, params: dict[str, Any], samples: int | None, seed: int, start: int, stop: int) -> dict[str, Any]:
+def _run_chunk(toml_text: str, params: dict[str, Any], samples: int | None, seed: int, start: int, stop: int,
+               lhs: bool = False) -> dict[str, Any]:
     scenario = _bbcore.Scenario.from_toml(toml_text)
-    return _bbcore.sweep(scenario, params, samples=samples, seed=seed, threads=1, start=start, stop=stop)
+    return _bbcore.sweep(scenario, params, samples=samples, seed=seed, threads=1, start=start, stop=stop, lhs=lhs)
 
 
 def _plan_size(params: dict[str, Any], samples: int | None) -> int:
@@ -29,7 +31,7 @@ def _plan_size(params: dict[str, Any], samples: int | None) -> int:
         return int(samples)
     n = 1
     for v in params.values():
-        n *= len(np.atleast_1d(np.asarray(v, dtype=float)))
+        n *= len(v[1])
     return n
 
 
@@ -41,17 +43,20 @@ def sweep(
     samples: int | None = None,
     seed: int = 0,
     chunk: int | None = None,
+    lhs: bool = False,
 ) -> dict[str, Any]:
-    """Run :func:`bbcore.sweep` on a Dask ``distributed.Client``; same rows as locally."""
-    # Plain Python containers travel cheaply; arrays become lists.
-    params = {k: (tuple(v) if isinstance(v, tuple) else list(np.asarray(v, dtype=float))) for k, v in params.items()}
+    """Run :func:`bbcore.sweep` on a Dask ``distributed.Client``; same rows as locally.
+    ``params`` as in :func:`bbcore.sweep` (``bbcore.Uniform``, ``Normal``, ``Values``,
+    ``Grid``, a ``(lo, hi)`` tuple)."""
+    # The engine's tagged tuples: plain Python containers travel cheaply.
+    params = {k: to_engine(k, v, samples) for k, v in params.items()}
     total = _plan_size(params, samples)
     if chunk is None:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         chunk = max(1, -(-total // (4 * n_workers)))
     text = scenario.to_toml()
     futures = [
-        client.submit(_run_chunk, text, params, samples, seed, start, min(start + chunk, total), pure=False)
+        client.submit(_run_chunk, text, params, samples, seed, start, min(start + chunk, total), lhs, pure=False)
         for start in range(0, total, chunk)
     ]
     parts = client.gather(futures)

@@ -56,6 +56,7 @@ pub mod effects;
 pub mod error;
 pub mod fit;
 pub mod integrate;
+pub mod linear;
 pub mod measured;
 pub mod plant;
 pub mod rig;

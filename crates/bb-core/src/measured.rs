@@ -16,7 +16,9 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DataSpec {
-    /// CSV file, relative to the manifest.
+    /// CSV file, relative to the manifest (may be left out when the data is given in
+    /// memory: [`MeasuredData::from_manifest_text`]).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub file: String,
     /// Column of the time stamps (s); omit it and give `sample_time`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -212,6 +214,113 @@ fn noise_from_data(v: &[f64]) -> f64 {
     d[d.len() / 2] / 0.6745 / 6f64.sqrt()
 }
 
+/// The `wanted` columns of a CSV log, in order; every cell a finite number.
+fn read_csv_columns(csv_path: &Path, cname: &str, wanted: &[String]) -> Result<Vec<Vec<f64>>> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .from_path(csv_path)
+        .map_err(|e| match e.into_kind() {
+            csv::ErrorKind::Io(source) => Error::Io {
+                path: cname.to_string(),
+                source,
+            },
+            other => data_err(cname, None, None, format!("{other:?}")),
+        })?;
+    let headers: Vec<String> = rdr
+        .headers()
+        .map_err(|e| data_err(cname, Some(1), None, e.to_string()))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let index: Vec<usize> = wanted
+        .iter()
+        .map(|c| {
+            headers.iter().position(|h| h == c).ok_or_else(|| {
+                data_err(
+                    cname,
+                    Some(1),
+                    Some(c),
+                    format!("missing column (the header has: {})", headers.join(", ")),
+                )
+            })
+        })
+        .collect::<Result<_>>()?;
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
+    for (row, rec) in rdr.records().enumerate() {
+        let line = row + 2;
+        let rec = rec.map_err(|e| data_err(cname, Some(line), None, e.to_string()))?;
+        for (j, (cn, ci)) in wanted.iter().zip(&index).enumerate() {
+            let cell = rec
+                .get(*ci)
+                .ok_or_else(|| data_err(cname, Some(line), Some(cn), "missing cell (short row)"))?;
+            let v: f64 = cell.parse().map_err(|_| {
+                data_err(
+                    cname,
+                    Some(line),
+                    Some(cn),
+                    format!("not a number: \"{cell}\""),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(data_err(
+                    cname,
+                    Some(line),
+                    Some(cn),
+                    format!("not a finite number: {cell}"),
+                ));
+            }
+            columns[j].push(v);
+        }
+    }
+    Ok(columns)
+}
+
+/// The `wanted` columns of a log held in memory, in order: every one present, all of one
+/// length, every value finite.
+fn memory_columns(
+    map: &BTreeMap<String, Vec<f64>>,
+    cname: &str,
+    wanted: &[String],
+) -> Result<Vec<Vec<f64>>> {
+    let have: Vec<&str> = map.keys().map(String::as_str).collect();
+    let mut columns = Vec::with_capacity(wanted.len());
+    for c in wanted {
+        let v = map.get(c).ok_or_else(|| {
+            data_err(
+                cname,
+                None,
+                Some(c),
+                format!("missing column (the data has: {})", have.join(", ")),
+            )
+        })?;
+        if let Some(first) = columns.first().map(|f: &Vec<f64>| f.len()) {
+            if v.len() != first {
+                return Err(data_err(
+                    cname,
+                    None,
+                    Some(c),
+                    format!(
+                        "{} samples, but column \"{}\" has {first}: the columns of a log have one length",
+                        v.len(),
+                        wanted[0]
+                    ),
+                ));
+            }
+        }
+        if let Some((k, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(data_err(
+                &format!("{cname} row {k}"),
+                None,
+                Some(c),
+                format!("not a finite number: {x}"),
+            ));
+        }
+        columns.push(v.clone());
+    }
+    Ok(columns)
+}
+
 impl MeasuredData {
     /// Load a manifest and its log, checking everything listed in FORMATS.md section 5.
     pub fn load(manifest: &Path) -> Result<MeasuredData> {
@@ -220,6 +329,23 @@ impl MeasuredData {
             path: name.clone(),
             source,
         })?;
+        MeasuredData::from_manifest_text(&text, manifest, None)
+    }
+
+    /// A manifest given as TOML text, with its log either in the CSV its `[data] file` names
+    /// (relative to `manifest`'s folder; `columns` = `None`) or in memory: `columns` maps each
+    /// column name of `[signals]` (and `[data] time_column`) to its samples, and `[data] file`
+    /// may be left empty. `manifest` names the manifest in messages (`<manifest>` for one that
+    /// is not a file). Checked exactly as [`MeasuredData::load`] checks a file: a missing
+    /// column, columns of different lengths, a non-finite value or a gap in the time stamps is
+    /// an error naming the column and the row.
+    pub fn from_manifest_text(
+        text: &str,
+        manifest: &Path,
+        columns: Option<&BTreeMap<String, Vec<f64>>>,
+    ) -> Result<MeasuredData> {
+        let name = manifest.display().to_string();
+        let text = text.to_string();
         let file: ManifestFile = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
@@ -319,46 +445,14 @@ impl MeasuredData {
             ));
         }
 
-        // The CSV log.
-        let csv_path = manifest
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(&file.data.file);
-        let cname = csv_path.display().to_string();
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .trim(csv::Trim::All)
-            .from_path(&csv_path)
-            .map_err(|e| match e.into_kind() {
-                csv::ErrorKind::Io(source) => Error::Io {
-                    path: cname.clone(),
-                    source,
-                },
-                other => data_err(&cname, None, None, format!("{other:?}")),
-            })?;
-        let headers: Vec<String> = rdr
-            .headers()
-            .map_err(|e| data_err(&cname, Some(1), None, e.to_string()))?
-            .iter()
-            .map(str::to_string)
-            .collect();
-        let col = |c: &str| -> Result<usize> {
-            headers.iter().position(|h| h == c).ok_or_else(|| {
-                data_err(
-                    &cname,
-                    Some(1),
-                    Some(c),
-                    format!("missing column (the header has: {})", headers.join(", ")),
-                )
-            })
-        };
-        let mut wanted: Vec<(String, usize)> = Vec::new();
+        // The log's columns: the wanted names in order (time, input, reference, outputs).
+        let mut wanted: Vec<String> = Vec::new();
         if let Some(tc) = &file.data.time_column {
-            wanted.push((tc.clone(), col(tc)?));
+            wanted.push(tc.clone());
         }
-        wanted.push((file.signals.input.clone(), col(&file.signals.input)?));
+        wanted.push(file.signals.input.clone());
         if let Some(rc) = &file.signals.reference {
-            wanted.push((rc.clone(), col(rc)?));
+            wanted.push(rc.clone());
         }
         let mut out_cols: Vec<(String, usize, String)> = Vec::new();
         for (state, c) in &file.signals.outputs {
@@ -371,35 +465,40 @@ impl MeasuredData {
                     .unwrap_or(0),
                 c.clone(),
             ));
-            wanted.push((c.clone(), col(c)?));
+            wanted.push(c.clone());
         }
-        let mut columns: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
-        for (row, rec) in rdr.records().enumerate() {
-            let line = row + 2;
-            let rec = rec.map_err(|e| data_err(&cname, Some(line), None, e.to_string()))?;
-            for (j, (cn, ci)) in wanted.iter().enumerate() {
-                let cell = rec.get(*ci).ok_or_else(|| {
-                    data_err(&cname, Some(line), Some(cn), "missing cell (short row)")
-                })?;
-                let v: f64 = cell.parse().map_err(|_| {
-                    data_err(
-                        &cname,
-                        Some(line),
-                        Some(cn),
-                        format!("not a number: \"{cell}\""),
-                    )
-                })?;
-                if !v.is_finite() {
+        let (cname, mut columns, line_of) = match columns {
+            None => {
+                if file.data.file.trim().is_empty() {
                     return Err(data_err(
-                        &cname,
-                        Some(line),
-                        Some(cn),
-                        format!("not a finite number: {cell}"),
+                        &name,
+                        None,
+                        None,
+                        "data.file: missing (name the CSV log, or pass the data in memory)",
                     ));
                 }
-                columns[j].push(v);
+                let csv_path = manifest
+                    .parent()
+                    .unwrap_or(Path::new("."))
+                    .join(&file.data.file);
+                let cname = csv_path.display().to_string();
+                let cols = read_csv_columns(&csv_path, &cname, &wanted)?;
+                // Row k of the data is line k + 2 of the file (after the header).
+                (cname, cols, 2usize)
             }
-        }
+            Some(map) => {
+                let cname = "<data>".to_string();
+                (cname.clone(), memory_columns(map, &cname, &wanted)?, 0usize)
+            }
+        };
+        // Where row k (0-based) is: a line of the CSV, or a row of the data in memory.
+        let at = |k: usize| -> (String, Option<usize>) {
+            if line_of == 0 {
+                (format!("{cname} row {k}"), None)
+            } else {
+                (cname.clone(), Some(k + line_of))
+            }
+        };
         let n = columns[0].len();
         let mut idx = 0;
         let (t, ts) = if let Some(tc) = &file.data.time_column {
@@ -412,9 +511,10 @@ impl MeasuredData {
             let ts_est = span / (n - 1) as f64;
             for k in 1..n {
                 if t[k] <= t[k - 1] {
+                    let (f, l) = at(k);
                     return Err(data_err(
-                        &cname,
-                        Some(k + 2),
+                        &f,
+                        l,
                         Some(tc),
                         format!(
                             "time stamp {} does not increase (previous {})",
@@ -428,9 +528,10 @@ impl MeasuredData {
             for k in 1..n {
                 let dt = t[k] - t[k - 1];
                 if (dt - ts).abs() > 0.01 * ts {
+                    let (f, l) = at(k);
                     return Err(data_err(
-                        &cname,
-                        Some(k + 2),
+                        &f,
+                        l,
                         Some(tc),
                         format!("irregular time stamps: step {dt} s from {} to {} (sample time {ts} s, 1 % jitter allowed): a gap in the log?", t[k - 1], t[k]),
                     ));

@@ -35,19 +35,101 @@ pub(crate) fn describing_function(
     Ok(d.unbind())
 }
 
-/// The linear model of a scenario's rig at the origin, `(A, B, C, D)` as numpy arrays
-/// (ready for `control.ss`): smooth effects included, memory effects left out.
+fn mat<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let rows: Vec<Vec<f64>> = (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect();
+    if rows.is_empty() || m.ncols() == 0 {
+        return Ok(PyArray2::zeros(py, [m.nrows(), m.ncols()], false));
+    }
+    PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// The linear model of a scenario's rig at an operating point, as a dict: `A B C D` (numpy),
+/// `state_names`, `input_name`, `output_names`, `state` and `input` of the point, `reference`
+/// (the set point of an equilibrium, else None), `residual` (largest |dx/dt| left there) and
+/// `closed_loop` (`A B dt K`, or None without a controller or at a given point).
+///
+/// `at`: None, the closed loop's equilibrium for the scenario's reference at t = 0; a number,
+/// the equilibrium for that set point (m); `"origin"`; or `{"state": [...], "input": u}`.
+/// Memory effects (band, dry friction) and delays are left out.
 #[pyfunction]
+#[pyo3(signature = (scenario, at=None))]
 pub(crate) fn linearize<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyScenario>,
-) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-    let (a, b, c, d) = scenario.get().inner.rig.linearize();
-    let conv = |m: &nalgebra::DMatrix<f64>| -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let rows: Vec<Vec<f64>> = (0..m.nrows())
-            .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
-            .collect();
-        PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))
+    at: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use bb_core::linear::At;
+    let sc = &scenario.get().inner;
+    let n = sc.rig.nx();
+    let at = match at {
+        None => At::Equilibrium(None),
+        Some(v) => {
+            if let Ok(r) = v.extract::<f64>() {
+                At::Equilibrium(Some(r))
+            } else if let Ok(s) = v.extract::<String>() {
+                if s != "origin" {
+                    return Err(PyValueError::new_err(format!(
+                        "at = {s:?}: give None (the equilibrium), a set point in m, \"origin\" or {{\"state\": [...], \"input\": u}}"
+                    )));
+                }
+                At::Point {
+                    state: vec![0.0; n],
+                    input: 0.0,
+                }
+            } else if let Ok(d) = v.cast::<PyDict>() {
+                for k in d.keys() {
+                    let k: String = k.extract()?;
+                    if k != "state" && k != "input" {
+                        return Err(PyValueError::new_err(format!(
+                            "at: unknown key {k:?} (give \"state\" and \"input\")"
+                        )));
+                    }
+                }
+                let state: Vec<f64> = match d.get_item("state")? {
+                    Some(s) => s.extract().map_err(|_| {
+                        PyValueError::new_err("at[\"state\"]: a sequence of numbers is needed")
+                    })?,
+                    None => return Err(PyValueError::new_err("at: \"state\" is missing")),
+                };
+                let input: f64 = match d.get_item("input")? {
+                    Some(u) => u
+                        .extract()
+                        .map_err(|_| PyValueError::new_err("at[\"input\"]: a number is needed"))?,
+                    None => 0.0,
+                };
+                At::Point { state, input }
+            } else {
+                return Err(PyValueError::new_err(
+                    "at: give None (the equilibrium), a set point in m, \"origin\" or {\"state\": [...], \"input\": u}",
+                ));
+            }
+        }
     };
-    pyo3::types::PyTuple::new(py, [conv(&a)?, conv(&b)?, conv(&c)?, conv(&d)?])
+    let lm = run_detached(py, || bb_core::linear::linearize(sc, &at))?;
+    let d = PyDict::new(py);
+    d.set_item("A", mat(py, &lm.a)?)?;
+    d.set_item("B", mat(py, &lm.b)?)?;
+    d.set_item("C", mat(py, &lm.c)?)?;
+    d.set_item("D", mat(py, &lm.d)?)?;
+    d.set_item("state_names", lm.state_names)?;
+    d.set_item("input_name", lm.input_name)?;
+    d.set_item("output_names", lm.output_names)?;
+    d.set_item("state", lm.point.state.into_pyarray(py))?;
+    d.set_item("input", lm.point.input)?;
+    d.set_item("reference", lm.point.reference)?;
+    d.set_item("residual", lm.point.residual)?;
+    match lm.closed_loop {
+        Some(cl) => {
+            let c = PyDict::new(py);
+            c.set_item("A", mat(py, &cl.a)?)?;
+            c.set_item("B", mat(py, &cl.b)?)?;
+            c.set_item("dt", cl.dt)?;
+            c.set_item("K", cl.k.into_pyarray(py))?;
+            d.set_item("closed_loop", c)?;
+        }
+        None => d.set_item("closed_loop", py.None())?,
+    }
+    Ok(d)
 }

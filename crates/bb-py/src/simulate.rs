@@ -2,17 +2,32 @@
 
 use crate::*;
 
-/// Result of [`simulate`]: arrays indexed (signal, time).
+/// Result of [`simulate`]: arrays indexed (signal, time), logged every `sim.log_dt`.
 #[pyclass(name = "SimResult", module = "bbcore", frozen)]
 pub(crate) struct PySimResult {
+    /// Log times (s), shape (n,).
     #[pyo3(get)]
     time: Py<PyAny>,
+    /// States (SI units: m, m/s, rad, rad/s; `state_names` gives the order), shape
+    /// (n_states, n).
     #[pyo3(get)]
     states: Py<PyAny>,
+    /// Controller output (or open-loop input) held at the log times, in the plant's input
+    /// units (he2007: N m per `input_gain`; yu2009: V), shape (n,).
     #[pyo3(get)]
     inputs: Py<PyAny>,
+    /// Input reaching the plant at the log times (after `input_delay`, before saturation
+    /// and actuator lag), shape (n,).
+    #[pyo3(get)]
+    applied: Py<PyAny>,
+    /// Reference of the ball position at the log times (m), shape (n,).
+    #[pyo3(get)]
+    x_ref: Py<PyAny>,
+    /// Angle the ball sees (rad): the band's output plus `angle_offset`, shape (n,).
     #[pyo3(get)]
     theta: Py<PyAny>,
+    /// Mode codes (`bbcore.Mode`): bits 0-1 the band (0 hold, 1 contact+, 2 contact-,
+    /// 3 Omega), bit 2 beam stuck, bit 3 ball stuck; shape (n,), uint8.
     #[pyo3(get)]
     modes: Py<PyAny>,
     /// Built into Python objects on first access (a sweep of runs rarely reads them).
@@ -20,6 +35,7 @@ pub(crate) struct PySimResult {
     events: pyo3::sync::PyOnceLock<Py<PyAny>>,
     summary_raw: serde_json::Value,
     summary: pyo3::sync::PyOnceLock<Py<PyAny>>,
+    /// Names of the states, in the order of `states`' rows.
     #[pyo3(get)]
     state_names: Vec<String>,
     /// The controller law's own signals at the log times (`Hd`, `Vd` of IDA-PBC, ...).
@@ -29,7 +45,8 @@ pub(crate) struct PySimResult {
 
 #[pymethods]
 impl PySimResult {
-    /// Every located event: dicts with `t`, `guard`, `from`, `to`.
+    /// Every located event, in time order: dicts with `t` (s), `guard` (the guard's name),
+    /// `from` and `to` (mode codes, `bbcore.Mode`).
     #[getter]
     fn events(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.events
@@ -48,6 +65,17 @@ impl PySimResult {
             .map(|v| v.clone_ref(py))
     }
 
+    /// The run as a pandas DataFrame, one row per log time: `t` (s), the state names, `x_ref`
+    /// (m), `u` (the applied input), `u_cmd` (the controller's output), `theta` (rad), `mode`
+    /// (categorical, `bbcore.Mode` names) and the law's signals. Needs pandas.
+    fn to_pandas(slf: &Bound<'_, Self>) -> PyResult<Py<PyAny>> {
+        let py = slf.py();
+        Ok(py
+            .import("bbcore._frames")?
+            .call_method1("sim_frame", (slf,))?
+            .unbind())
+    }
+
     /// The run summary (FORMATS.md section 8).
     #[getter]
     fn summary(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
@@ -57,7 +85,10 @@ impl PySimResult {
     }
 }
 
-/// Simulate a scenario.
+/// Simulate a scenario: the sampled-data loop with its hybrid plant, every mode switch
+/// located, from `[initial]` to `sim.t_end`. Raises `IntegrationError` when the run cannot be
+/// continued (the ball leaves the beam, a step budget is spent). The GIL is released while
+/// it runs.
 #[pyfunction]
 pub(crate) fn simulate(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyResult<PySimResult> {
     let sc = &scenario.get().inner;
@@ -79,6 +110,8 @@ pub(crate) fn simulate(py: Python<'_>, scenario: &Bound<'_, PyScenario>) -> PyRe
         time: r.time.into_pyarray(py).into_any().unbind(),
         states: states.into_any().unbind(),
         inputs: r.inputs.into_pyarray(py).into_any().unbind(),
+        applied: r.applied.into_pyarray(py).into_any().unbind(),
+        x_ref: r.reference.into_pyarray(py).into_any().unbind(),
         theta: r.theta.into_pyarray(py).into_any().unbind(),
         modes: r.modes.into_pyarray(py).into_any().unbind(),
         events_raw: r.events,

@@ -2,11 +2,49 @@
 
 use crate::*;
 
-/// Sweep scenario parameters by dotted path: `{"effect.0.a2": (lo, hi)}` draws uniformly
-/// (`samples` draws), a list or array gives values (their grid when no `samples`).
+/// One parameter's spec: `(lo, hi)` uniform; `("uniform", lo, hi)`, `("normal", mean,
+/// std)`, `("values", [v, ...])` (what `bbcore.Uniform`, `Normal`, `Values` and `Grid` pass);
+/// a list or array: values.
+fn param_draw(path: &str, v: &Bound<'_, PyAny>) -> PyResult<(bb_core::sweep::Draw, bool)> {
+    use bb_core::sweep::Draw;
+    let bad = |what: String| PyValueError::new_err(format!("params[{path:?}]: {what}"));
+    if let Ok((tag, a, b)) = v.extract::<(String, f64, f64)>() {
+        return match tag.as_str() {
+            "uniform" => Ok((Draw::Uniform { lo: a, hi: b }, false)),
+            "normal" => Ok((Draw::Normal { mean: a, std: b }, false)),
+            _ => Err(bad(format!(
+                "unknown draw {tag:?} (uniform, normal, values)"
+            ))),
+        };
+    }
+    if let Ok((tag, vals)) = v.extract::<(String, Vec<f64>)>() {
+        return match tag.as_str() {
+            "values" => Ok((Draw::Values(vals), true)),
+            _ => Err(bad(format!(
+                "unknown draw {tag:?} (uniform, normal, values)"
+            ))),
+        };
+    }
+    if let Ok((lo, hi)) = v.extract::<(f64, f64)>() {
+        if v.cast::<pyo3::types::PyTuple>().is_ok() {
+            return Ok((Draw::Uniform { lo, hi }, false));
+        }
+    }
+    if let Ok(vals) = v.extract::<Vec<f64>>() {
+        return Ok((Draw::Values(vals), true));
+    }
+    Err(bad(
+        "give bbcore.Uniform(lo, hi), bbcore.Normal(mean, std), bbcore.Values([...]), bbcore.Grid(lo, hi, n), (low, high) or an array of values".into(),
+    ))
+}
+
+/// Sweep scenario parameters by dotted path. Each parameter: `(lo, hi)` or
+/// `("uniform", lo, hi)` draws uniformly, `("normal", mean, std)` normally, `("values",
+/// [...])` or a sequence gives values. With `samples`, that many draws (a Latin hypercube with
+/// `lhs=True`; values are drawn from); without, the grid of every parameter's values.
 /// Returns a dict of numpy arrays (FORMATS.md section 11).
 #[pyfunction]
-#[pyo3(signature = (scenario, params, *, samples=None, seed=0, threads=None, start=None, stop=None, keep_trajectories=false))]
+#[pyo3(signature = (scenario, params, *, samples=None, seed=0, threads=None, start=None, stop=None, keep_trajectories=false, lhs=false))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn sweep<'py>(
     py: Python<'py>,
@@ -18,33 +56,31 @@ pub(crate) fn sweep<'py>(
     start: Option<usize>,
     stop: Option<usize>,
     keep_trajectories: bool,
+    lhs: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let range = match (start, stop) {
         (None, None) => None,
         (a, b) => Some((a.unwrap_or(0), b.unwrap_or(usize::MAX))),
     };
-    use bb_core::sweep::{Draw, Plan, SweepOptions, SweepParam};
+    use bb_core::sweep::{Plan, SweepOptions, SweepParam};
     let mut ps = Vec::new();
     let mut all_values = true;
     for (k, v) in params.iter() {
         let path: String = k.extract()?;
-        let draw = if let Ok((lo, hi)) = v.extract::<(f64, f64)>() {
-            all_values = false;
-            Draw::Uniform { lo, hi }
-        } else if let Ok(vals) = v.extract::<Vec<f64>>() {
-            Draw::Values(vals)
-        } else {
-            return Err(PyValueError::new_err(format!(
-                "params[{path:?}]: give (low, high) or a sequence of values"
-            )));
-        };
+        let (draw, is_values) = param_draw(&path, &v)?;
+        all_values &= is_values;
         ps.push(SweepParam { path, draw });
     }
-    let plan = match samples {
-        Some(n) => Plan::Random { samples: n },
-        None if all_values => Plan::Grid,
-        None => return Err(PyValueError::new_err("uniform ranges need samples=")),
-    };
+    let plan =
+        match (samples, lhs) {
+            (Some(n), false) => Plan::Random { samples: n },
+            (Some(n), true) => Plan::LatinHypercube { samples: n },
+            (None, true) => return Err(PyValueError::new_err("lhs=True needs samples=")),
+            (None, false) if all_values => Plan::Grid,
+            (None, false) => return Err(PyValueError::new_err(
+                "uniform and normal draws need samples= (a grid needs values for every parameter)",
+            )),
+        };
     let sc = &scenario.get().inner;
     let rows = run_detached(py, || {
         let mut rows = Vec::new();
@@ -156,4 +192,21 @@ pub(crate) fn sweep<'py>(
             .into_pyarray(py),
     )?;
     Ok(out)
+}
+
+/// The value of a parameter at which a binary outcome switches: `(cut, misclassified,
+/// outcome_below)`, or None with fewer than two finite values.
+#[pyfunction]
+pub(crate) fn threshold(
+    values: Vec<f64>,
+    outcome: Vec<bool>,
+) -> PyResult<Option<(f64, usize, bool)>> {
+    if values.len() != outcome.len() {
+        return Err(PyValueError::new_err(format!(
+            "threshold: {} values but {} outcomes",
+            values.len(),
+            outcome.len()
+        )));
+    }
+    Ok(bb_core::sweep::threshold(&values, &outcome))
 }

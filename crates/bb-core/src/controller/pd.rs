@@ -209,15 +209,27 @@ pub(super) fn resolve(
         compensation,
         plant,
     });
-    // Poles of the simplified model about the set-point; the full model's equilibrium
-    // is offset by the uncompensated weight, so no poles are given for it.
+    // Poles about the equilibrium for the set point r* = 0.3 m: the simplified model rests
+    // at the set point; the full model's equilibrium is offset by the uncompensated weight
+    // (found by Newton), and without one no poles are given.
     let ts = opt_sample_time(spec.sample_time)?;
     let r0 = 0.3;
     let mut x0 = State::zeros();
     x0[0] = r0;
-    let (m, mut info) = law_model(rig, law, ts, None, x0, r0)?;
     if plant.equations == YuEquations::Full {
-        info.closed_loop_poles_s.clear();
+        let rs = [r0, 0.0, 0.0, 0.0, 0.0];
+        match crate::linear::equilibrium_with(rig, r0, |x| law.u(x, &rs)) {
+            Ok(p) => {
+                for (i, v) in p.state.iter().enumerate() {
+                    x0[i] = *v;
+                }
+            }
+            Err(_) => {
+                let (m, mut info) = law_model(rig, law, ts, None, x0, r0)?;
+                info.closed_loop_poles_s.clear();
+                return Ok((m, info));
+            }
+        }
     }
-    Ok((m, info))
+    law_model(rig, law, ts, None, x0, r0)
 }

@@ -47,6 +47,29 @@ impl StateFeedback {
     }
 }
 
+impl StateFeedback {
+    /// The output held at a steady state: `m.y` measured positions, the rates taken as
+    /// exact (the true rates for `velocity_source = "state"`, else through the sensor scale),
+    /// whatever the velocity estimate's memory.
+    pub fn static_output(&self, m: &Measurement, r: f64) -> f64 {
+        let mut s = m.y;
+        if self.velocity_source == VelocitySource::State {
+            for &(_, v) in &self.pairs {
+                s[v] = m.truth[v];
+            }
+        }
+        s[0] -= r;
+        let mut u = 0.0;
+        for (i, ki) in self.k.iter().enumerate() {
+            u -= ki * s[i];
+        }
+        if self.feedforward == Feedforward::Gravity {
+            u += self.ff_per_m * r;
+        }
+        u
+    }
+}
+
 impl Controller for StateFeedback {
     fn period(&self) -> f64 {
         self.ts

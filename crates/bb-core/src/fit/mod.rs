@@ -1048,6 +1048,8 @@ pub struct FitSeries {
     pub t: Vec<f64>,
     /// Index of the window of each sample.
     pub window: Vec<usize>,
+    /// The logged input at each sample.
+    pub u: Vec<f64>,
     /// Per output: (name, measured, predicted by the declared model, predicted by the fitted model).
     pub outputs: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)>,
 }
@@ -1074,6 +1076,7 @@ fn series(ev: &Evaluator, before: &[f64], after: &[f64]) -> FitSeries {
         for i in 0..per {
             out.t.push(data.t[k0 + i]);
             out.window.push(w);
+            out.u.push(data.u[k0 + i]);
         }
     }
     for (o, output) in data.outputs.iter().enumerate() {
@@ -1741,6 +1744,12 @@ fn fmt_metrics(m: &BTreeMap<String, OutputMetric>) -> String {
 /// Evaluate the declared model of `data` (before) and a fitted `model` (after, the `model`
 /// section of a fit report) on `data`: `{ "horizon_s", "before", "after" }`.
 pub fn predict(data: &MeasuredData, model: &Value) -> Result<Value> {
+    predict_with_series(data, model).map(|(v, _)| v)
+}
+
+/// [`predict`], with the series behind it: measured, predicted by the declared model and by
+/// `model`, per output (for the compare and residual plots).
+pub fn predict_with_series(data: &MeasuredData, model: &Value) -> Result<(Value, FitSeries)> {
     let bad = |what: &str, e: String| {
         Error::Data(crate::error::DataError::Invalid {
             file: "model".into(),
@@ -1777,10 +1786,14 @@ pub fn predict(data: &MeasuredData, model: &Value) -> Result<Value> {
     let before = declared.evaluate(&[], None)?;
     let fitted = Evaluator::for_model(data, plant, effects, horizon);
     let after = fitted.evaluate(&[], None)?;
-    Ok(json!({
-        "manifest": data.manifest.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
-        "horizon_s": horizon,
-        "before": declared.metrics(&before.r),
-        "after": fitted.metrics(&after.r),
-    }))
+    let series = series(&declared, &before.r, &after.r);
+    Ok((
+        json!({
+            "manifest": data.manifest.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+            "horizon_s": horizon,
+            "before": declared.metrics(&before.r),
+            "after": fitted.metrics(&after.r),
+        }),
+        series,
+    ))
 }

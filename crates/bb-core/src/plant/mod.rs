@@ -264,3 +264,70 @@ impl PlantModel {
         self
     }
 }
+
+impl PlantModel {
+    /// The resolved plant as a `[plant]` table: every key the family accepts, defaults
+    /// filled in (what `--set plant.KEY=...` addresses). A derived constant is given by its
+    /// resolved value (yu2009's `k1 k3`, not `J_eq B_eq`); an unbounded `x_limit` is left out.
+    pub fn resolved_spec(&self) -> PlantSpec {
+        let lim = |x: f64| x.is_finite().then_some(x);
+        match self {
+            PlantModel::He2007(p) => PlantSpec::He2007(He2007Spec {
+                equations: Some(
+                    match p.equations {
+                        Equations::Nonlinear => "nonlinear",
+                        Equations::Linear => "linear",
+                    }
+                    .into(),
+                ),
+                m: p.m,
+                r: p.r,
+                ib: p.ib,
+                iw: p.iw,
+                g: Some(p.g),
+                input_gain: Some(p.b),
+                j: Some(p.j),
+                x_limit: lim(p.x_limit),
+            }),
+            PlantModel::BeamAngle(p) => PlantSpec::BeamAngle(BeamAngleSpec {
+                g: Some(p.g),
+                inertia_ratio: Some(p.inertia_ratio),
+                m: p.m,
+                x_limit: lim(p.x_limit),
+            }),
+            PlantModel::Hauser(p) => PlantSpec::Hauser(HauserSpec {
+                equations: Some(
+                    match p.equations {
+                        HauserEquations::Full => "full",
+                        HauserEquations::Approximate => "approximate",
+                    }
+                    .into(),
+                ),
+                l: p.l,
+                g: Some(p.g),
+                x_limit: lim(p.x_limit),
+            }),
+            PlantModel::Yu2009(p) => PlantSpec::Yu2009(Yu2009Spec {
+                equations: Some(
+                    match p.equations {
+                        YuEquations::Full => "full",
+                        YuEquations::Simplified => "simplified",
+                    }
+                    .into(),
+                ),
+                m: p.m,
+                mb: p.mb,
+                l: p.l,
+                d: p.d,
+                g: Some(p.g),
+                k1: Some(p.k1),
+                k2: Some(p.k2),
+                k3: Some(p.k3),
+                k4: Some(p.k4),
+                j_eq: None,
+                b_eq: None,
+                x_limit: lim(p.x_limit),
+            }),
+        }
+    }
+}

@@ -240,6 +240,74 @@ impl Scenario {
         toml::to_string(&self.file).unwrap_or_default()
     }
 
+    /// The scenario as resolved, in the file's TOML keys (what `--set` and
+    /// [`Scenario::with_overrides`] address): the plant's and every effect's keys with their
+    /// defaults filled in, the integrator's settings, the log interval and the budgets; then,
+    /// as comments, what the controller's design resolved to (gain, sample time, poles).
+    /// Loading the text gives the same scenario.
+    pub fn resolved_toml(&self) -> String {
+        let mut f = self.file.clone();
+        f.plant = self.rig.plant.resolved_spec();
+        for (i, e) in f.effect.iter_mut().enumerate() {
+            if let Ok(v) = e.checked_values(&format!("effect.{i}")) {
+                e.values = v;
+            }
+        }
+        let sim = &mut f.sim;
+        match &self.sim.integrator {
+            crate::integrate::IntegratorModel::Rk4(r) => {
+                sim.integrator = Some("rk4".into());
+                sim.dt = Some(r.dt);
+            }
+            crate::integrate::IntegratorModel::Dopri5(d) => {
+                sim.integrator = Some("dopri5".into());
+                sim.rtol = Some(d.rtol);
+                sim.atol = Some(d.atol);
+                sim.h_max = d.h_max.is_finite().then_some(d.h_max);
+            }
+        }
+        sim.log_dt = Some(self.sim.log_dt);
+        sim.max_events_per_sample = Some(self.sim.max_events_per_sample);
+        sim.max_steps = Some(self.sim.max_steps);
+        sim.max_points = Some(sim.max_points.unwrap_or(DEFAULT_MAX_POINTS));
+        let mut out = String::from(
+            "# The scenario as resolved: every key as --set addresses it, defaults filled in.\n",
+        );
+        out.push_str(&toml::to_string(&f).unwrap_or_default());
+        if let Some(c) = &self.controller_info {
+            out.push_str("\n# The controller as designed:\n");
+            match c.sample_time {
+                Some(t) => out.push_str(&format!("#   sample time {t} s\n")),
+                None => out.push_str("#   continuous-time law\n"),
+            }
+            if !c.k.is_empty() {
+                let k: Vec<String> = c.k.iter().map(|v| format!("{v}")).collect();
+                out.push_str(&format!("#   K = [{}]\n", k.join(", ")));
+            }
+            if let Some(d) = &c.design_poles_s {
+                let p: Vec<String> = d
+                    .iter()
+                    .map(|p| format!("{:.6}{:+.6}j", p.re, p.im))
+                    .collect();
+                out.push_str(&format!("#   design poles (s-plane) {}\n", p.join(", ")));
+            }
+            if c.closed_loop_poles_s.iter().any(|p| !p.re.is_finite()) {
+                out.push_str("#   closed-loop poles (s-plane): not computable (the sampled loop matrix is not finite or its eigenvalues do not converge: check the plant's parameters and the sample time)\n");
+            } else if !c.closed_loop_poles_s.is_empty() {
+                let p: Vec<String> = c
+                    .closed_loop_poles_s
+                    .iter()
+                    .map(|p| format!("{:.6}{:+.6}j", p.re, p.im))
+                    .collect();
+                out.push_str(&format!(
+                    "#   closed-loop poles (s-plane) {}\n",
+                    p.join(", ")
+                ));
+            }
+        }
+        out
+    }
+
     /// Validate a parsed file.
     pub fn from_file(file: ScenarioFile, name: &str, base_dir: Option<&Path>) -> Result<Scenario> {
         let plant = resolve_plant(&file.plant)?;
