@@ -100,6 +100,9 @@ fn identity(path: &Path) -> PathBuf {
 /// `inputs` and `outputs` are (option or role, path) pairs, named in the error.
 pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> anyhow::Result<()> {
     for (i, (name, p)) in outputs.iter().enumerate() {
+        if *name == "--plot" {
+            figure_format(name, p)?;
+        }
         if p.is_dir() {
             anyhow::bail!("{name} {}: is a folder, not a file", p.display());
         }
@@ -136,4 +139,95 @@ pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> any
         }
     }
     Ok(())
+}
+
+/// The image format a figure's file name asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FigureFormat {
+    /// `.svg`: the vector drawing.
+    Svg,
+    /// `.png`: the drawing rasterised at twice its size (about 190 dpi).
+    Png,
+}
+
+/// The format of figure `p` from its extension: `.svg` or `.png`, anything else refused.
+pub fn figure_format(name: &str, p: &Path) -> anyhow::Result<FigureFormat> {
+    match p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("svg") => Ok(FigureFormat::Svg),
+        Some("png") => Ok(FigureFormat::Png),
+        other => anyhow::bail!(
+            "{name} {}: a figure is written as .svg or .png{}",
+            p.display(),
+            other.map(|e| format!(", not .{e}")).unwrap_or_default()
+        ),
+    }
+}
+
+/// A figure drawn as SVG, in the format its file name asks for: the SVG itself, or a PNG
+/// rasterised by resvg with the system's fonts (an error when the machine has none, as the
+/// labels would be lost).
+pub fn figure(p: &Path, svg: String) -> anyhow::Result<Vec<u8>> {
+    match figure_format("figure", p)? {
+        FigureFormat::Svg => Ok(svg.into_bytes()),
+        FigureFormat::Png => {
+            svg_to_png(&svg).with_context(|| format!("{}: cannot draw the PNG", p.display()))
+        }
+    }
+}
+
+/// Rasterise an SVG at twice its size.
+pub fn svg_to_png(svg: &str) -> anyhow::Result<Vec<u8>> {
+    use resvg::{tiny_skia, usvg};
+    let mut opt = usvg::Options::default();
+    let db = opt.fontdb_mut();
+    db.load_system_fonts();
+    // The figures ask for the generic "sans-serif": map it to a sans face the machine has.
+    let families: Vec<String> = db
+        .faces()
+        .flat_map(|f| f.families.iter().map(|(n, _)| n.clone()))
+        .collect();
+    let pick = [
+        "DejaVu Sans",
+        "Liberation Sans",
+        "Arial",
+        "Helvetica",
+        "Noto Sans",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .find(|s| families.contains(s))
+    .or_else(|| {
+        families
+            .iter()
+            .find(|f| f.contains("Sans") && !f.contains("Mono"))
+            .cloned()
+    })
+    .or_else(|| families.first().cloned());
+    match pick {
+        Some(f) => db.set_sans_serif_family(f),
+        None => anyhow::bail!(
+            "no system font found for the labels (install one, e.g. DejaVu, or write .svg)"
+        ),
+    }
+    let tree = usvg::Tree::from_str(svg, &opt)?;
+    let scale = 2.0f32;
+    let size = tree.size();
+    let (w, h) = (
+        ((size.width() * scale).ceil() as u32).max(1),
+        ((size.height() * scale).ceil() as u32).max(1),
+    );
+    let mut pixmap = tiny_skia::Pixmap::new(w, h)
+        .ok_or_else(|| anyhow::anyhow!("a {w} x {h} image cannot be allocated"))?;
+    pixmap.fill(tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        tiny_skia::Transform::from_scale(scale, scale),
+        &mut pixmap.as_mut(),
+    );
+    Ok(pixmap.encode_png()?)
 }

@@ -765,3 +765,190 @@ fn test_sweep_stopped_by_a_signal_leaves_nothing() {
         assert!(left.is_empty(), "{signal}: left behind {left:?}");
     }
 }
+
+/// `bb check` prints the resolved scenario as TOML in the file's keys: it loads again to the
+/// same scenario (a fixed point), names every default, and follows `--set`.
+#[test]
+fn test_check_prints_toml_that_loads_to_the_same_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let entries = std::fs::read_dir(scenario("")).unwrap();
+    let mut n = 0;
+    for e in entries {
+        let p = e.unwrap().path();
+        if p.extension().and_then(|x| x.to_str()) != Some("toml") {
+            continue;
+        }
+        let out = bb().arg("check").arg(&p).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            p.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let first = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(
+            !first.contains("{ m:") && !first.contains("Some("),
+            "debug structs: {first}"
+        );
+        let copy = write(dir.path(), p.file_name().unwrap().to_str().unwrap(), &first);
+        // Relative paths inside (reference.path) resolve against the scenario folder.
+        for f in std::fs::read_dir(scenario("")).unwrap() {
+            let f = f.unwrap().path();
+            if f.extension().and_then(|x| x.to_str()) == Some("csv") {
+                std::fs::copy(&f, dir.path().join(f.file_name().unwrap())).unwrap();
+            }
+        }
+        let again = bb().arg("check").arg(&copy).output().unwrap();
+        assert!(
+            again.status.success(),
+            "{}: {}",
+            p.display(),
+            String::from_utf8_lossy(&again.stderr)
+        );
+        assert_eq!(
+            first,
+            String::from_utf8_lossy(&again.stdout),
+            "{}",
+            p.display()
+        );
+        n += 1;
+    }
+    assert!(n >= 10);
+    let out = bb()
+        .args([
+            "check",
+            scenario("he2007_kd1_backlash.toml").to_str().unwrap(),
+            "--set",
+            "effect.0.a1=0.008",
+        ])
+        .output()
+        .unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.contains("a1 = 0.008") && s.contains("rtol = ") && s.contains("x_limit = 0.4"),
+        "{s}"
+    );
+}
+
+/// `--plot` writes a real PNG when the name ends in .png, SVG for .svg, and refuses other
+/// extensions before running; with `--summary FILE` the summary is not printed.
+#[test]
+fn test_plots_png_or_svg_by_extension_and_summary_not_printed_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario("he2007_kd1_deadzone_square.toml");
+    let (png, js) = (dir.path().join("run.png"), dir.path().join("s.json"));
+    let out = bb()
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "--set",
+            "sim.t_end=40",
+            "--plot",
+            png.to_str().unwrap(),
+            "--summary",
+            js.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(bytes.len() > 20_000, "a blank image? {} bytes", bytes.len());
+    let jpg = dir.path().join("run.jpg");
+    let (code, err) = bb_stderr(&["run", sc.to_str().unwrap(), "--plot", jpg.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains(".svg or .png") && err.contains("run.jpg"),
+        "{err}"
+    );
+    assert!(!jpg.exists());
+    // The square-wave figure marks every half period S or O, as the summary says.
+    let svg = dir.path().join("run.svg");
+    let out = bb()
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "--set",
+            "sim.t_end=40",
+            "--plot",
+            svg.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    // The SVG holds each text on a line of its own.
+    let marks: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| *l == "S" || *l == "O")
+        .collect();
+    let want: Vec<&str> = summary["segments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| if s["outcome"] == "settled" { "S" } else { "O" })
+        .collect();
+    assert_eq!(marks, want);
+    assert!(text.contains("x [m]") && text.contains("alpha [rad]"));
+    let negative_zero = text
+        .lines()
+        .map(str::trim)
+        .any(|l| l.starts_with("-0") && l.parse::<f64>() == Ok(0.0));
+    assert!(!negative_zero, "a -0 tick label");
+}
+
+/// `bb predict --plot` draws the compare and residual figure: the three traces with their
+/// fit % and the residual's correlations.
+#[test]
+fn test_predict_plot_is_the_compare_and_resid_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let data =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/synthetic/null");
+    // A model: the manifest's declared plant with a small angle offset.
+    let manifest: toml::Value =
+        toml::from_str(&std::fs::read_to_string(data.join("fit.toml")).unwrap()).unwrap();
+    let model = serde_json::json!({ "model": {
+        "plant": serde_json::to_value(&manifest["plant"]).unwrap(),
+        "effect": [{ "kind": "angle_offset", "alpha0": 0.001 }],
+    }});
+    let rep = write(dir.path(), "rep.json", &model.to_string());
+    let svg = dir.path().join("pred.svg");
+    let out = bb()
+        .args([
+            "predict",
+            data.join("val.toml").to_str().unwrap(),
+            "--model",
+            rep.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let pred: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    let fb = pred["before"]["x"]["fit_percent"].as_f64().unwrap();
+    assert!(
+        text.contains(&format!("declared model: {fb:.1} %")),
+        "fit % missing"
+    );
+    assert!(text.contains("measured") && text.contains("fitted model: "));
+    assert!(
+        text.contains("autocorrelation of the residual of x") && text.contains("cross-correlation")
+    );
+    assert!(text.contains("99 % band"));
+}

@@ -87,7 +87,17 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if let Some(p) = &a.plot {
         files.push((
             p.clone(),
-            crate::plot::nyquist_svg(&sc.name, &rep)?.into_bytes(),
+            crate::output::figure(
+                p,
+                crate::plot::nyquist_svg(
+                    &format!(
+                        "Describing function of {}: the {}, -G(jw) against -1/N(A)",
+                        sc.name,
+                        super::reproduce::describe_band(&rep.nonlinearity)
+                    ),
+                    &rep,
+                )?,
+            )?,
         ));
     }
     write_all_or_nothing(&files)?;

@@ -81,7 +81,19 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if let Some(p) = &a.plot {
         files.push((
             p.clone(),
-            crate::plot::fit_svg(&data, report, &outcome.series)?.into_bytes(),
+            crate::output::figure(
+                p,
+                crate::plot::fit_svg(
+                    &format!(
+                        "Fit of {}: {} s window predictions, declared and fitted model ({})",
+                        data.manifest.display(),
+                        data.horizon_s,
+                        fitted_effects(report)
+                    ),
+                    report,
+                    &outcome.series,
+                )?,
+            )?,
         ));
     }
     write_all_or_nothing(&files)?;
@@ -89,4 +101,35 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         println!("{text}");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The fitted effects of a report, `viscous_ball c = 0.148` ..., or "no effect added".
+pub fn fitted_effects(report: &serde_json::Value) -> String {
+    let list: Vec<String> = report["effects"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|e| {
+                    let params: Vec<String> = e["params"]
+                        .as_object()
+                        .map(|m| {
+                            m.iter()
+                                .filter_map(|(k, v)| v.as_f64().map(|v| format!("{k} = {v:.4}")))
+                                .collect()
+                        })
+                        .unwrap_or_default();
+                    format!(
+                        "{} {}",
+                        e["kind"].as_str().unwrap_or("?"),
+                        params.join(", ")
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    if list.is_empty() {
+        "no effect added".into()
+    } else {
+        list.join("; ")
+    }
 }

@@ -1,4 +1,4 @@
-//! `bb predict MANIFEST --model report.json [--out pred.json]`.
+//! `bb predict MANIFEST --model report.json [--out pred.json] [--plot compare.png]`.
 
 use crate::output::write_all_or_nothing;
 use anyhow::Context;
@@ -16,6 +16,11 @@ pub struct Args {
     /// Where to write `{ horizon_s, before, after }` (JSON).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The compare and residual figure (.svg or .png): measured, declared and fitted
+    /// model's predictions with their fit %, errors, the residual's autocorrelation and its
+    /// cross-correlation with the input.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
 }
 
 /// Evaluate the declared and the fitted model on the log.
@@ -24,16 +29,18 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     for w in &data.warnings {
         eprintln!("warning: {w}");
     }
-    if let Some(out) = &a.out {
-        crate::output::check_outputs(
-            &[
-                ("manifest", &a.manifest),
-                ("manifest's log", &data.csv_path()),
-                ("model", &a.model),
-            ],
-            &[("--out", out)],
-        )?;
-    }
+    let outputs: Vec<(&str, &std::path::Path)> = [("--out", &a.out), ("--plot", &a.plot)]
+        .into_iter()
+        .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
+        .collect();
+    crate::output::check_outputs(
+        &[
+            ("manifest", &a.manifest),
+            ("manifest's log", &data.csv_path()),
+            ("model", &a.model),
+        ],
+        &outputs,
+    )?;
     let text = std::fs::read_to_string(&a.model).map_err(|source| bb_core::Error::Io {
         path: a.model.display().to_string(),
         source,
@@ -48,11 +55,27 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             })
         })
         .context("reading the model")?;
-    let pred = bb_core::fit::predict(&data, &model)?;
+    let (pred, series) = bb_core::fit::predict_with_series(&data, &model)?;
     let out = serde_json::to_string_pretty(&pred)?;
+    let mut files = Vec::new();
     if let Some(p) = &a.out {
-        write_all_or_nothing(&[(p.clone(), out.clone().into_bytes())])?;
+        files.push((p.clone(), out.clone().into_bytes()));
     }
+    if let Some(p) = &a.plot {
+        let m = model.get("model").map_or(&model, |_| &model);
+        let title = format!(
+            "Prediction on {}: {} s windows, the declared model and the model of {} ({})",
+            a.manifest.display(),
+            data.horizon_s,
+            a.model.display(),
+            super::fit::fitted_effects(m)
+        );
+        files.push((
+            p.clone(),
+            crate::output::figure(p, crate::plot::fit_svg(&title, &pred, &series)?)?,
+        ));
+    }
+    write_all_or_nothing(&files)?;
     println!("{out}");
     Ok(ExitCode::SUCCESS)
 }

@@ -63,7 +63,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     for f in &rep.figures {
         files.push((
             a.out.join(format!("{}.svg", f.name)),
-            crate::plot::trajectory_svg(&f.scenario, &f.run, &f.summary)?.into_bytes(),
+            crate::plot::trajectory_svg(&f.scenario, &f.run, &f.summary, &f.caption)?.into_bytes(),
         ));
     }
     for o in &rep.overlays {
@@ -75,7 +75,15 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     for (n, d) in &rep.nyquist {
         files.push((
             a.out.join(format!("fig5_nyquist_{}.svg", n.to_lowercase())),
-            crate::plot::nyquist_svg(n, d)?.into_bytes(),
+            crate::plot::nyquist_svg(
+                &format!(
+                    "He Zhen Fig. 5: describing function of the {} with {}, -G(jw) against -1/N(A)",
+                    describe_band(&d.nonlinearity),
+                    n.replace("Kd", "K_d")
+                ),
+                d,
+            )?
+            .into_bytes(),
         ));
     }
     write_all_or_nothing(&files)?;
@@ -96,4 +104,22 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         start.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// `backlash (a1 = 0.007 rad)` from a describing-function report's `nonlinearity`.
+pub fn describe_band(nl: &serde_json::Value) -> String {
+    let kind = nl["kind"].as_str().unwrap_or("band");
+    let params: Vec<String> = nl
+        .as_object()
+        .map(|m| {
+            m.iter()
+                .filter_map(|(k, v)| v.as_f64().map(|v| format!("{k} = {v} rad")))
+                .collect()
+        })
+        .unwrap_or_default();
+    if params.is_empty() {
+        kind.to_string()
+    } else {
+        format!("{kind} ({})", params.join(", "))
+    }
 }

@@ -17,10 +17,10 @@ pub struct Args {
     /// positions through the sensors), ready for a manifest (FORMATS.md section 5).
     #[arg(long)]
     pub log: Option<PathBuf>,
-    /// Run summary JSON (FORMATS.md section 8).
+    /// Run summary JSON (FORMATS.md section 8); without it the summary is printed.
     #[arg(long)]
     pub summary: Option<PathBuf>,
-    /// Plot of the run (SVG).
+    /// Plot of the run (.svg or .png).
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Override a parameter by dotted path, e.g. `--set effect.0.a2=0.0063` (repeatable).
@@ -66,9 +66,34 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         files.push((p.clone(), summary_json.clone().into_bytes()));
     }
     if let Some(p) = &a.plot {
-        files.push((p.clone(), trajectory_svg(&sc, &res, &summary)?.into_bytes()));
+        files.push((
+            p.clone(),
+            crate::output::figure(p, trajectory_svg(&sc, &res, &summary, &run_title(&sc))?)?,
+        ));
     }
     write_all_or_nothing(&files)?;
-    println!("{summary_json}");
+    // The summary goes to stdout unless it was written to a file.
+    if a.summary.is_none() {
+        println!("{summary_json}");
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What a run shows, for its figure: the scenario, the plant, its effects, the controller.
+pub fn run_title(sc: &bb_core::scenario::Scenario) -> String {
+    let effects: Vec<&str> = sc.file.effect.iter().map(|e| e.kind.name()).collect();
+    let ctrl = sc
+        .controller_info
+        .as_ref()
+        .map_or_else(|| "open loop".to_string(), |c| c.kind.clone());
+    format!(
+        "Simulation of {}: {} plant{}, {ctrl}",
+        sc.name,
+        sc.rig.plant.family(),
+        if effects.is_empty() {
+            String::new()
+        } else {
+            format!(" with {}", effects.join(", "))
+        }
+    )
 }

@@ -315,10 +315,14 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     // The map first: the CSV and the plot become outputs together, or neither does.
     let plot = match &a.plot {
         Some(p) => {
-            let names: Vec<&str> = params.iter().map(|p| p.path.as_str()).collect();
-            let svg = crate::plot::sweep_map_svg(&sc.name, &names, &kept, a.segment)?;
+            let names: Vec<(&str, &str)> = params
+                .iter()
+                .map(|p| (p.path.as_str(), sc.unit_of(&p.path)))
+                .collect();
+            let title = format!("Sweep of {}: {} samples", sc.name, kept.len());
+            let svg = crate::plot::sweep_map_svg(&title, &names, &kept, a.segment)?;
             let mut t = crate::output::temp_next_to(p)?;
-            t.write_all(svg.as_bytes())
+            t.write_all(&crate::output::figure(p, svg)?)
                 .with_context(|| format!("cannot write {}", p.display()))?;
             Some((t, p))
         }

@@ -107,7 +107,7 @@ pub(super) fn rows(
         });
         figures.push(Figure {
             name: name.into(),
-            caption: format!("Fig. 6: IDA-PBC from {}, q1, q2, the input and Hd, Vd along the run (Hd(0) = {:.4} {} the bound 0.1038)", if leaves { "(8, 0, 1, 1)" } else { "(6, 0, 0.5, 1)" }, f(&law, "Hd0"), if leaves { "above" } else { "below" }),
+            caption: format!("Gordillo Fig. 6: IDA-PBC from {}, q1, q2, the input and Hd, Vd along the run (Hd(0) = {:.4} {} the bound 0.1038)", if leaves { "(8, 0, 1, 1)" } else { "(6, 0, 0.5, 1)" }, f(&law, "Hd0"), if leaves { "above" } else { "below" }),
             scenario: sc,
             run,
             summary: s,
@@ -151,7 +151,7 @@ pub(super) fn rows(
         figures.push(Figure {
             name: "gordillo_fig5c_idapbc_ball_at_edge".into(),
             caption:
-                "Fig. 5 (third run): IDA-PBC from rest with the ball at the edge, L = 1, kv = 10"
+                "Gordillo Fig. 5 (third run): IDA-PBC from rest with the ball at the edge, L = 1, kv = 10"
                     .into(),
             scenario: edge,
             run,
@@ -177,7 +177,7 @@ pub(super) fn rows(
         });
         overlays.push(Overlay {
             name: "gordillo_fig5ab_idapbc_vertical_bar".into(),
-            caption: "Fig. 5 (first runs): IDA-PBC from rest with the bar vertical, L = 1, kv = 1, 10, 50: q1 and Hd".into(),
+            caption: "Gordillo Fig. 5 (first runs): IDA-PBC from rest with the bar vertical, L = 1, kv = 1, 10, 50: q1 and Hd".into(),
             panels: vec![
                 ("ball position q1 from the vertical bar".into(), "q1".into(), curves_q1),
                 ("desired energy Hd (non-increasing)".into(), "Hd".into(), curves_hd),
@@ -212,7 +212,7 @@ pub(super) fn rows(
         });
         figures.push(Figure {
             name: "gordillo_fig8_10_ii_oscillation".into(),
-            caption: "Figs. 8-10: I&I oscillator on (4.27): x1 = q1 and x2 = q1d settle on the orbit of amplitude sqrt(mu) (Fig. 9), z1, z2 -> 0 (Fig. 8), phase portrait (x1, x2) (Fig. 10)".into(),
+            caption: "Gordillo Figs. 8-10: I&I oscillator on (4.27): x1 = q1 and x2 = q1d settle on the orbit of amplitude sqrt(mu) (Fig. 9), z1, z2 -> 0 (Fig. 8), phase portrait (x1, x2) (Fig. 10)".into(),
             scenario: ii.clone(),
             run,
             summary: s,

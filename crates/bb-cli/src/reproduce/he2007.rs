@@ -158,7 +158,7 @@ pub(super) fn rows(
         true,
         "pure backlash a1 = 0.007, step 0 -> 0.1 m from rest, cycle on [40, 120] s, dopri5 rtol 1e-10 with located events",
         figures,
-        Some(("fig6_kd1_limit_cycle", "Fig. 6: K_d1 with backlash a1 = 0.007, the self-oscillation of the beam angle")),
+        Some(("fig6_kd1_limit_cycle", "He Zhen Fig. 6: K_d1 with backlash a1 = 0.007, the self-oscillation of the beam angle")),
     )?);
     progress("he2007.c_hybrid_simulation.Kd1_backlash_limit_cycle_rk4_crosscheck");
     {
@@ -182,7 +182,7 @@ pub(super) fn rows(
         false,
         "with pure backlash K_d2 oscillates too (the describing function predicts it as well); K_d2 can only help through how transients approach the deadzone region Omega",
         figures,
-        Some(("kd2_backlash_limit_cycle", "K_d2 with pure backlash: a limit cycle exists, against the paper's claim")),
+        Some(("kd2_backlash_limit_cycle", "He Zhen, K_d2 with pure backlash: a limit cycle exists, against the paper's claim")),
     )?);
 
     // Square-wave runs with the deadzone region (Figs. 7-8).
@@ -214,7 +214,7 @@ pub(super) fn rows(
                 if a2 == 0.0065 {
                     figures.push(Figure {
                         name: format!("fig{}_{}_deadzone_square", if kname == "Kd1" { 7 } else { 8 }, kname.to_lowercase()),
-                        caption: format!("{kname} with backlash + deadzone (a2 = 0.0065), square wave +-0.1 m of period 40 s: {p}"),
+                        caption: format!("He Zhen Fig. {}: {kname} with backlash + deadzone (a2 = 0.0065), square wave +-0.1 m of period 40 s: {p}", if kname == "Kd1" { 7 } else { 8 }),
                         scenario: sc,
                         run,
                         summary: s,

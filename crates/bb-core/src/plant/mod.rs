@@ -118,6 +118,18 @@ impl PlantModel {
         }
     }
 
+    /// Unit of the input, for labels: he2007's `tau` drives a torque `input_gain tau` (N m),
+    /// beam_angle's input is the angle (rad), hauser's a scaled torque, yu2009's a voltage.
+    pub fn input_unit(&self) -> String {
+        match self {
+            PlantModel::He2007(p) if p.b == 1.0 => "N m".into(),
+            PlantModel::He2007(p) => format!("N m / {}", p.b),
+            PlantModel::BeamAngle(_) => "rad".into(),
+            PlantModel::Hauser(_) => "scaled torque".into(),
+            PlantModel::Yu2009(_) => "V".into(),
+        }
+    }
+
     /// Family name as in the scenario file.
     pub fn family(&self) -> &'static str {
         match self {

@@ -308,6 +308,40 @@ impl Scenario {
         out
     }
 
+    /// The unit of a parameter addressed by dotted path (`effect.0.a2` -> `rad`, from the
+    /// catalogue's schema), for labels; `"1"` for a dimensionless gain, `"?"` if unknown.
+    pub fn unit_of(&self, path: &str) -> &'static str {
+        let parts: Vec<&str> = path.split('.').collect();
+        match parts.as_slice() {
+            ["effect", i, key] => i
+                .parse::<usize>()
+                .ok()
+                .and_then(|i| self.file.effect.get(i))
+                .and_then(|e| e.kind.def().params().iter().find(|p| p.name == *key))
+                .map_or("?", |p| p.unit),
+            ["reference", "value" | "amplitude" | "offset"] => "m",
+            ["reference", "period"] | ["controller", "sample_time"] => "s",
+            ["sim", "t_end" | "dt" | "h_max" | "log_dt"] => "s",
+            ["initial", "state", i] => i
+                .parse::<usize>()
+                .ok()
+                .and_then(|i| self.rig.state_names().get(i).copied())
+                .map_or("?", |n| match n {
+                    "x" | "r" | "q1" => "m",
+                    "xd" | "rd" | "q1d" => "m/s",
+                    "alpha" | "q2" => "rad",
+                    "ad" | "q2d" => "rad/s",
+                    _ => "?",
+                }),
+            ["controller", "K", _] | ["controller", "kpm" | "kdm" | "kpb" | "kdb"] => "1",
+            ["plant", "m" | "M" | "mb"] => "kg",
+            ["plant", "g"] => "m/s^2",
+            ["plant", "r" | "L" | "d" | "x_limit"] => "m",
+            ["plant", "J" | "Ib" | "Iw" | "J_eq"] => "kg m^2",
+            _ => "?",
+        }
+    }
+
     /// Validate a parsed file.
     pub fn from_file(file: ScenarioFile, name: &str, base_dir: Option<&Path>) -> Result<Scenario> {
         let plant = resolve_plant(&file.plant)?;
