@@ -205,6 +205,7 @@ def sweep(
     keep_trajectories: bool = False,
     lhs: bool = False,
     as_frame: bool = False,
+    progress: Callable[[int, int], object] | None = None,
 ) -> Any:
     """Sweep scenario parameters by dotted path (``"effect.0.a2"``, ``"controller.K.0"``).
 
@@ -215,6 +216,8 @@ def sweep(
         of every parameter's values.
     seed: every sample draws from its own stream: the same rows whatever ``threads``.
     start, stop: run only those rows of the plan (the unit of :func:`bbcore.distributed.sweep`).
+    progress: ``progress(done, total)`` after every chunk of 256 samples; an exception it
+        raises stops the sweep and is raised here (Ctrl-C stops it too).
 
     Returns a dict of numpy arrays, one row per sample: every parameter, ``lc_detected``,
     ``lc_frequency_rad_s`` (rad/s), ``lc_peak_to_peak`` (rad, of the limit-cycle signal),
@@ -224,7 +227,7 @@ def sweep(
     """
     eng = {k: to_engine(k, v, samples) for k, v in params.items()}
     out = _bbcore.sweep(scenario, eng, samples=samples, seed=seed, threads=threads, start=start,
-                        stop=stop, keep_trajectories=keep_trajectories, lhs=lhs)
+                        stop=stop, keep_trajectories=keep_trajectories, lhs=lhs, progress=progress)
     if not as_frame:
         return out
     try:

@@ -124,6 +124,7 @@ def sweep(
     stop: int | None = None,
     keep_trajectories: bool = False,
     lhs: bool = False,
+    progress: Callable[[int, int], object] | None = None,
 ) -> dict[str, Any]:
     """Sweep parameters by dotted path; a dict of numpy arrays, one row per sample.
 
@@ -135,7 +136,8 @@ def sweep(
     with ``time`` and ``states`` (n_states x n_t), or None where the sample failed.
 
     ``start``/``stop`` run only those samples of the plan (the same rows as in the whole
-    sweep): the unit of work of :func:`bbcore.distributed.sweep`.
+    sweep): the unit of work of :func:`bbcore.distributed.sweep`. ``progress(done, total)``
+    is called after every chunk; an exception it raises stops the sweep.
     """
 
 def threshold(values: list[float], outcome: list[bool]) -> tuple[float, int, bool] | None:

@@ -198,6 +198,15 @@ def test_sweep_specs_are_explicit():
     u = bbcore.sweep(sc, {"effect.0.a2": bbcore.Uniform(0.006, 0.0072)}, samples=16, lhs=True, seed=2)
     strata = np.floor((u["effect.0.a2"] - 0.006) / 0.0012 * 16).astype(int)
     assert sorted(strata.tolist()) == list(range(16))
+    calls = []
+    bbcore.sweep(sc, {"effect.0.a2": bbcore.Uniform(0.006, 0.0072)}, samples=300, progress=lambda d, t: calls.append((d, t)))
+    assert calls[-1] == (300, 300) and len(calls) == 2  # chunks of 256
+
+    def stop(d, t):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        bbcore.sweep(sc, {"effect.0.a2": bbcore.Uniform(0.006, 0.0072)}, samples=300, progress=stop)
     thr = bbcore.threshold(u, "effect.0.a2", segment=2)
     assert 0.0063 < thr < 0.0070
     with pytest.raises(ValueError, match="segment 5"):

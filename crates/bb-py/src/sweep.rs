@@ -44,7 +44,7 @@ fn param_draw(path: &str, v: &Bound<'_, PyAny>) -> PyResult<(bb_core::sweep::Dra
 /// `lhs=True`; values are drawn from); without, the grid of every parameter's values.
 /// Returns a dict of numpy arrays (FORMATS.md section 11).
 #[pyfunction]
-#[pyo3(signature = (scenario, params, *, samples=None, seed=0, threads=None, start=None, stop=None, keep_trajectories=false, lhs=false))]
+#[pyo3(signature = (scenario, params, *, samples=None, seed=0, threads=None, start=None, stop=None, keep_trajectories=false, lhs=false, progress=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn sweep<'py>(
     py: Python<'py>,
@@ -57,6 +57,7 @@ pub(crate) fn sweep<'py>(
     stop: Option<usize>,
     keep_trajectories: bool,
     lhs: bool,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let range = match (start, stop) {
         (None, None) => None,
@@ -82,6 +83,7 @@ pub(crate) fn sweep<'py>(
             )),
         };
     let sc = &scenario.get().inner;
+    let cb_error: std::sync::Mutex<Option<PyErr>> = std::sync::Mutex::new(None);
     let rows = run_detached(py, || {
         let mut rows = Vec::new();
         bb_core::sweep::sweep(
@@ -99,17 +101,27 @@ pub(crate) fn sweep<'py>(
                 rows.extend_from_slice(r);
                 Ok(())
             },
-            |_, _| {
-                // Ctrl-C between chunks.
-                if Python::attach(|py| py.check_signals()).is_err() {
-                    std::ops::ControlFlow::Break(())
-                } else {
+            |done, total| {
+                // Ctrl-C between chunks; the callback (an exception it raises stops the sweep).
+                Python::attach(|py| {
+                    if py.check_signals().is_err() {
+                        return std::ops::ControlFlow::Break(());
+                    }
+                    if let Some(cb) = progress.as_ref() {
+                        if let Err(e) = cb.call1(py, (done, total)) {
+                            *cb_error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                            return std::ops::ControlFlow::Break(());
+                        }
+                    }
                     std::ops::ControlFlow::Continue(())
-                }
+                })
             },
         )?;
         Ok(rows)
     })?;
+    if let Some(e) = cb_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
     py.check_signals()?;
     let out = PyDict::new(py);
     if keep_trajectories {
