@@ -61,6 +61,7 @@ class Grid:
 
     @property
     def values(self) -> tuple[float, ...]:
+        """The grid's values, ``lo`` to ``hi``."""
         return tuple(float(x) for x in np.linspace(self.lo, self.hi, self.n))
 
 

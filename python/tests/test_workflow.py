@@ -251,3 +251,30 @@ def test_nyquist_and_sweep_map_figures(tmp_path):
     fig = bbcore.plot.sweep_map(sw, "effect.0.a2", "effect.0.a1", segment=2)
     fig.savefig(tmp_path / "map.png", dpi=60)
     assert fig.axes[0].get_xlabel().endswith("(rad)")
+
+
+def test_every_public_name_is_documented():
+    import inspect
+
+    import bbcore.distributed
+
+    missing = []
+    for name in bbcore.__all__:
+        obj = getattr(bbcore, name)
+        if name.startswith("__"):
+            continue
+        if not (getattr(obj, "__doc__", None) or "").strip():
+            missing.append(name)
+        if inspect.isclass(obj) and not issubclass(obj, BaseException):
+            for attr, member in vars(obj).items():
+                if attr.startswith("_") or isinstance(member, (int, str)):
+                    continue
+                if not (getattr(member, "__doc__", None) or "").strip():
+                    missing.append(f"{name}.{attr}")
+    for mod in (bbcore.plot, bbcore.distributed):
+        for name in getattr(mod, "__all__", [n for n in dir(mod) if not n.startswith("_")]):
+            obj = getattr(mod, name)
+            if callable(obj) and not (obj.__doc__ or "").strip():
+                missing.append(f"{mod.__name__}.{name}")
+    assert not missing, missing
+    assert (ROOT / "docs" / "FORMATS.md").read_text().count("## 11. Python API") == 1

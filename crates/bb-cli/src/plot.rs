@@ -48,7 +48,9 @@ fn decimate(t: &[f64], y: &[f64], xr: (f64, f64), buckets: usize) -> Vec<Vec<(f6
             continue;
         }
         if b.is_finite() {
-            runs.last_mut().map(|r| r.push((a, b)));
+            if let Some(r) = runs.last_mut() {
+                r.push((a, b));
+            }
         } else if runs.last().is_some_and(|r| !r.is_empty()) {
             runs.push(Vec::new());
         }
@@ -219,7 +221,13 @@ fn panel(
     legend_heading: Option<&str>,
 ) -> anyhow::Result<()> {
     let (w, _) = area.dim_in_pixel();
-    let (left, right) = area.split_horizontally(w.saturating_sub(LEGEND_W));
+    // No legend column when no curve has a label.
+    let has_legend = curves.iter().any(|c| !c.0.is_empty()) || legend_heading.is_some();
+    let (left, right) = area.split_horizontally(if has_legend {
+        w.saturating_sub(LEGEND_W)
+    } else {
+        w
+    });
     let yr = range(curves.iter().flat_map(|(_, t, y, _)| {
         y.iter()
             .zip(t.iter())
@@ -281,6 +289,9 @@ fn panel(
                 ("sans-serif", 15).into_font().color(&m.color),
             )))
             .map_err(err)?;
+    }
+    if !has_legend {
+        return Ok(());
     }
     let entries: Vec<(String, Pen)> = curves
         .iter()
@@ -576,13 +587,13 @@ pub fn trajectory_svg(
             let (a0, a1) = areas[lc_area].split_horizontally(w * 3 / 5);
             let t = match (lc.frequency_rad_s, lc.period_s, lc.detected) {
                 (Some(fr), Some(p), true) => format!(
-                    "limit cycle of {}: {fr:.4} rad/s (period {p:.3} s), {:.5} {} peak to peak",
+                    "limit cycle of {}: {fr:.4} rad/s, {p:.3} s, {:.5} {} p-p",
                     lc.signal,
                     lc.peak_to_peak,
                     unit_of(&lc.signal)
                 ),
                 _ => format!(
-                    "{}: no sustained oscillation in [{}, {}] s ({:.5} {} peak to peak)",
+                    "{}: no sustained oscillation in [{}, {}] s ({:.5} {} p-p)",
                     lc.signal,
                     lc.window[0],
                     lc.window[1],
@@ -595,7 +606,7 @@ pub fn trajectory_svg(
                 &t,
                 "t [s]",
                 &label(&lc.signal),
-                &[(lc.signal.as_str(), &r.time, sig, pen(PALETTE[0]))],
+                &[("", &r.time, sig, pen(PALETTE[0]))],
                 (lc.window[0], lc.window[1]),
                 &[],
                 None,
