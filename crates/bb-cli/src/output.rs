@@ -6,8 +6,9 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-/// The trajectory as CSV: t, x_ref, u, u_applied, states..., theta, mode.
-pub fn trajectory_csv(r: &SimResponse) -> String {
+/// The trajectory as CSV, written row by row to `w`: t, x_ref, u, u_applied, states...,
+/// theta, mode, then the law's signals.
+pub fn write_trajectory_csv(w: &mut impl std::io::Write, r: &SimResponse) -> std::io::Result<()> {
     let mut s = String::from("t,x_ref,u,u_applied");
     for n in &r.state_names {
         s.push(',');
@@ -19,7 +20,9 @@ pub fn trajectory_csv(r: &SimResponse) -> String {
         s.push_str(n);
     }
     s.push('\n');
+    w.write_all(s.as_bytes())?;
     for i in 0..r.time.len() {
+        s.clear();
         let _ = write!(
             s,
             "{},{},{},{}",
@@ -33,8 +36,28 @@ pub fn trajectory_csv(r: &SimResponse) -> String {
             let _ = write!(s, ",{}", sig[i]);
         }
         s.push('\n');
+        w.write_all(s.as_bytes())?;
     }
-    s
+    Ok(())
+}
+
+/// [`write_all_or_nothing`], with outputs already streamed into temporary files next to their
+/// paths: every output is renamed onto its path only once all are written.
+pub fn write_all_or_nothing_streamed(
+    streamed: Vec<(tempfile::NamedTempFile, PathBuf)>,
+    files: &[(PathBuf, Vec<u8>)],
+) -> anyhow::Result<()> {
+    let mut temps = streamed;
+    for (path, bytes) in files {
+        let mut tmp = temp_next_to(path)?;
+        tmp.write_all(bytes)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        temps.push((tmp, path.clone()));
+    }
+    for (tmp, path) in temps {
+        persist(tmp, &path)?;
+    }
+    Ok(())
 }
 
 /// A temporary file in the folder of `path` (created if missing), to be renamed onto it.

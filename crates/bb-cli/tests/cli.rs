@@ -549,6 +549,11 @@ fn test_budgets_instead_of_aborts() {
         (
             "controller.sample_time=1e-308",
             "controller.sample_time",
+            "the range is 1e-6 to 100 s",
+        ),
+        (
+            "controller.sample_time=2e-6",
+            "controller.sample_time",
             "sim.max_points",
         ),
         ("sim.log_dt=1e-300", "sim.log_dt", "sim.max_points"),
@@ -557,7 +562,7 @@ fn test_budgets_instead_of_aborts() {
         (
             "controller.sample_time=1e-9",
             "controller.sample_time",
-            "sim.max_points",
+            "not a plausible sample time",
         ),
         ("sim.h_max=1e-12", "sim.h_max", "sim.max_steps"),
         ("sim.rtol=1e-300", "sim.rtol", ">= 1e-14"),
@@ -951,4 +956,100 @@ fn test_predict_plot_is_the_compare_and_resid_figure() {
         text.contains("autocorrelation of the residual of x") && text.contains("cross-correlation")
     );
     assert!(text.contains("99 % band"));
+}
+
+/// The CLI under mutated scenarios (the mutations of the core's fuzz suite): exit codes in
+/// {0, 1, 2}, no panic, and on failure no output left, temporary or final.
+/// `BB_CLI_FUZZ_CASES` sets the count (default 300).
+#[test]
+fn test_fuzzed_scenarios_leave_no_output_on_failure() {
+    use rand::{Rng, SeedableRng};
+    let n: usize = std::env::var("BB_CLI_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300);
+    let mut bases: Vec<(String, toml::Value)> = std::fs::read_dir(scenario(""))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().and_then(|x| x.to_str()) == Some("toml"))
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                toml::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap(),
+            )
+        })
+        .collect();
+    bases.sort_by(|a, b| a.0.cmp(&b.0));
+    let dir = tempfile::tempdir().unwrap();
+    let (mut ok, mut failed) = (0, 0);
+    for case in 0..n {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7 + case as u64);
+        let (name, base) = &bases[case % bases.len()];
+        let mut v = base.clone();
+        let touched: Vec<String> = (0..rng.gen_range(1..=2))
+            .map(|_| bb_core::test_models::fuzz::mutate(&mut rng, &mut v))
+            .collect();
+        if let Some(toml::Value::Table(sim)) = v.get_mut("sim") {
+            if !touched.iter().any(|p| p.starts_with("sim.max")) {
+                sim.insert("max_steps".into(), toml::Value::Integer(200_000));
+                sim.insert("max_points".into(), toml::Value::Integer(200_000));
+            }
+        }
+        let Ok(text) = toml::to_string(&v) else {
+            continue;
+        };
+        let sc = write(dir.path(), "case.toml", &text);
+        let outs = ["o.csv", "s.json", "p.png"].map(|f| dir.path().join(f));
+        for o in &outs {
+            let _ = std::fs::remove_file(o);
+        }
+        let out = bb()
+            .arg("run")
+            .arg(&sc)
+            .args([
+                "--out",
+                outs[0].to_str().unwrap(),
+                "--summary",
+                outs[1].to_str().unwrap(),
+                "--plot",
+                outs[2].to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let code = out.status.code();
+        assert!(
+            matches!(code, Some(0..=2)),
+            "case {case} ({name}, {touched:?}): exit {code:?}\n{err}"
+        );
+        assert!(
+            !err.contains("panicked"),
+            "case {case} ({name}, {touched:?}): {err}"
+        );
+        if code == Some(0) {
+            ok += 1;
+            assert!(
+                outs.iter().all(|o| o.exists()),
+                "case {case}: an output is missing"
+            );
+        } else {
+            failed += 1;
+            assert!(err.starts_with("error: "), "case {case}: {err}");
+            for o in &outs {
+                assert!(
+                    !o.exists(),
+                    "case {case} ({name}, {touched:?}) failed but left {}",
+                    o.display()
+                );
+            }
+        }
+        let stray: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|f| !["case.toml", "o.csv", "s.json", "p.png"].contains(&f.as_str()))
+            .collect();
+        assert!(stray.is_empty(), "case {case}: left {stray:?}");
+    }
+    println!("{n} fuzzed `bb run` calls: {ok} ran, {failed} failed cleanly");
+    assert!(ok > 0 && failed > 0);
 }

@@ -413,9 +413,20 @@ pub struct Intersection {
 pub fn intersections<G: Fn(f64) -> Option<Complex64>>(
     element: &Element,
     g: G,
-) -> Vec<Intersection> {
+) -> Result<Vec<Intersection>> {
     let a0 = element.threshold().max(1e-12);
+    // Evaluations of N(A, w) the search may make: a numerical describing function costs
+    // 40,000 steps of the element, and a hostile band must not keep the search going for
+    // minutes. The shipped deadzone scenarios use about a third of it.
+    let evals = std::cell::Cell::new(0usize);
+    let numeric = element.df_exact(a0 * 1.5).is_none();
     let f = |la: f64, lw: f64| -> Option<Complex64> {
+        if numeric {
+            if evals.get() >= DF_EVAL_BUDGET {
+                return None;
+            }
+            evals.set(evals.get() + 1);
+        }
         let (a, w) = (la.exp(), lw.exp());
         Some(element.df(a, w) * g(w)? - Complex64::new(1.0, 0.0))
     };
@@ -497,8 +508,23 @@ pub fn intersections<G: Fn(f64) -> Option<Complex64>>(
         }
     }
     out.sort_by(|a, b| a.omega_rad_s.total_cmp(&b.omega_rad_s));
-    out
+    if std::env::var("BB_DF_EVALS").is_ok() {
+        eprintln!("df evaluations: {}", evals.get());
+    }
+    if evals.get() >= DF_EVAL_BUDGET {
+        return Err(crate::error::Error::Analysis(crate::error::AnalysisError::Singular {
+            what: "describing-function intersections".into(),
+            message: format!(
+                "the harmonic-balance search of N(A, w) G(jw) = 1 did not settle within {DF_EVAL_BUDGET} evaluations of the numerical describing function ({} found so far): the band's parameters make N(A, w) ill-conditioned",
+                out.len()
+            ),
+        }));
+    }
+    Ok(out)
 }
+
+/// Largest number of numerical describing-function evaluations of one intersection search.
+pub const DF_EVAL_BUDGET: usize = 6000;
 
 /// Data of a describing-function analysis of a scenario (FORMATS.md section 10).
 #[derive(Debug, Clone, Serialize)]
@@ -551,9 +577,9 @@ pub fn analyse(sc: &crate::scenario::Scenario) -> Result<DfReport> {
         }
     };
     let m = loop_matrices(&sc.rig, &info.k, ts)?;
-    let inter = intersections(&el, |w| m.sampled(w));
-    let cont = intersections(&el, |w| m.continuous(w, 0.0));
-    let half = intersections(&el, |w| m.continuous(w, 0.5 * ts));
+    let inter = intersections(&el, |w| m.sampled(w))?;
+    let cont = intersections(&el, |w| m.continuous(w, 0.0))?;
+    let half = intersections(&el, |w| m.continuous(w, 0.5 * ts))?;
     let nyquist_omega: Vec<f64> = (0..400)
         .map(|i| 0.1 * (1000f64).powf(i as f64 / 399.0))
         .collect();

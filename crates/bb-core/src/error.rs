@@ -211,6 +211,33 @@ pub fn check_nonnegative(path: &str, v: f64) -> Result<f64, ScenarioError> {
     Ok(v)
 }
 
+/// Check that a parameter is finite and physically plausible: within `[lo, hi]` (in
+/// `unit`); the error states the range and what it is the range of.
+pub fn check_plausible(
+    path: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+    what: &str,
+) -> Result<f64, ScenarioError> {
+    if !v.is_finite() {
+        return Err(invalid(path, format!("must be a finite number, got {v}")));
+    }
+    if v < lo || v > hi {
+        return Err(invalid(
+            path,
+            format!(
+                "{} {unit} is not a plausible {what}: the range is {} to {} {unit}",
+                num(v),
+                num(lo),
+                num(hi)
+            ),
+        ));
+    }
+    Ok(v)
+}
+
 /// Check that a parameter is finite.
 pub fn check_finite(path: &str, v: f64) -> Result<f64, ScenarioError> {
     if !v.is_finite() {

@@ -235,8 +235,14 @@ pub fn equilibrium_with(rig: &Rig, r: f64, u: impl Fn(&State) -> f64) -> Result<
                 j[(row, c)] = d[row];
             }
         }
+        if j.iter().any(|v| !v.is_finite()) {
+            break;
+        }
         let rhs = DMatrix::from_fn(n, 1, |i, _| -fx[i]);
-        let svd = j.svd(true, true);
+        // The SVD's iteration is capped (nalgebra's `svd` has no cap).
+        let Some(svd) = j.try_svd(true, true, f64::EPSILON, 200) else {
+            break;
+        };
         let Ok(dx) = svd.solve(&rhs, 1e-12 * svd.singular_values.max().max(1e-300)) else {
             break;
         };

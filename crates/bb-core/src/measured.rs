@@ -233,6 +233,17 @@ fn read_csv_columns(csv_path: &Path, cname: &str, wanted: &[String]) -> Result<V
         .iter()
         .map(str::to_string)
         .collect();
+    if headers.iter().all(|h| h.is_empty()) {
+        return Err(data_err(
+            cname,
+            Some(1),
+            None,
+            format!(
+                "the log is empty: no header line (the manifest names the columns {})",
+                wanted.join(", ")
+            ),
+        ));
+    }
     let index: Vec<usize> = wanted
         .iter()
         .map(|c| {

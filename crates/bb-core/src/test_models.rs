@@ -125,3 +125,145 @@ impl Relay {
         ((self.b + self.h) / (self.b - self.h)).ln()
     }
 }
+
+/// Mutations of TOML inputs for the fuzz suites (the scenario and manifest fuzzers of
+/// `tests/fuzz.rs` and the CLI's): one place of a value changed into a hostile one.
+pub mod fuzz {
+    use rand::Rng;
+    use rand_chacha::ChaCha8Rng;
+    use toml::Value;
+
+    /// A step of a path into a TOML value.
+    #[derive(Debug, Clone)]
+    pub enum Seg {
+        /// A table key.
+        Key(String),
+        /// An array index.
+        Idx(usize),
+    }
+
+    /// Every leaf of a TOML value with its path (tables and arrays are walked).
+    fn leaves(v: &Value, path: &mut Vec<Seg>, out: &mut Vec<Vec<Seg>>) {
+        match v {
+            Value::Table(t) => {
+                for (k, x) in t {
+                    path.push(Seg::Key(k.clone()));
+                    leaves(x, path, out);
+                    path.pop();
+                }
+            }
+            Value::Array(a) => {
+                out.push(path.clone());
+                for (i, x) in a.iter().enumerate() {
+                    path.push(Seg::Idx(i));
+                    leaves(x, path, out);
+                    path.pop();
+                }
+            }
+            _ => out.push(path.clone()),
+        }
+    }
+
+    fn at<'a>(v: &'a mut Value, path: &[Seg]) -> Option<&'a mut Value> {
+        let mut cur = v;
+        for s in path {
+            cur = match (s, cur) {
+                (Seg::Key(k), Value::Table(t)) => t.get_mut(k)?,
+                (Seg::Idx(i), Value::Array(a)) => a.get_mut(*i)?,
+                _ => return None,
+            };
+        }
+        Some(cur)
+    }
+
+    fn dotted(path: &[Seg]) -> String {
+        path.iter()
+            .map(|s| match s {
+                Seg::Key(k) => k.clone(),
+                Seg::Idx(i) => i.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join(".")
+    }
+
+    /// A hostile number near `x`.
+    fn hostile_number(rng: &mut ChaCha8Rng, x: f64) -> Value {
+        match rng.gen_range(0..12) {
+            0 => Value::Float(0.0),
+            1 => Value::Float(-x),
+            2 => Value::Float(f64::NAN),
+            3 => Value::Float(if rng.gen() {
+                f64::INFINITY
+            } else {
+                f64::NEG_INFINITY
+            }),
+            4 => Value::Float(x * 10f64.powi(rng.gen_range(1..300))),
+            5 => Value::Float(x * 10f64.powi(-rng.gen_range(1..300))),
+            6 => Value::Float(if rng.gen() { 1e-308 } else { 1e308 }),
+            7 => Value::Integer(rng.gen_range(-3..4)),
+            8 => Value::Float(x * (1.0 + rng.gen_range(-0.5..0.5))),
+            9 => Value::Integer(i64::MAX),
+            10 => Value::String("0.1".into()),
+            _ => Value::Float(x * rng.gen_range(-10.0..10.0)),
+        }
+    }
+
+    /// Mutate one place of `v` (a number into a hostile one, a key removed or misspelt, a
+    /// string changed, a list emptied, shortened or lengthened); returns the path touched.
+    pub fn mutate(rng: &mut ChaCha8Rng, v: &mut Value) -> String {
+        let mut all = Vec::new();
+        leaves(v, &mut Vec::new(), &mut all);
+        if all.is_empty() {
+            return String::new();
+        }
+        let path = all[rng.gen_range(0..all.len())].clone();
+        let name = dotted(&path);
+        let choice = rng.gen_range(0..10);
+        // Structural mutations of the parent table.
+        if choice == 0 && !path.is_empty() {
+            if let (Some(Seg::Key(k)), Some(Value::Table(t))) =
+                (path.last(), at(v, &path[..path.len() - 1]))
+            {
+                if rng.gen() {
+                    t.remove(k);
+                } else {
+                    // A misspelt key.
+                    let x = t.remove(k).unwrap_or(Value::Integer(1));
+                    t.insert(format!("{k}_"), x);
+                }
+                return name;
+            }
+        }
+        let Some(leaf) = at(v, &path) else {
+            return name;
+        };
+        *leaf = match leaf.clone() {
+            Value::Float(x) => hostile_number(rng, x),
+            Value::Integer(i) => hostile_number(rng, i as f64),
+            Value::String(s) => match rng.gen_range(0..4) {
+                0 => Value::String(format!("{s}x")),
+                1 => Value::String(String::new()),
+                2 => Value::Float(1.0),
+                _ => Value::String(s.chars().rev().collect()),
+            },
+            Value::Boolean(b) => Value::Boolean(!b),
+            Value::Array(mut a) => match rng.gen_range(0..5) {
+                0 => Value::Array(Vec::new()),
+                1 if !a.is_empty() => {
+                    a.pop();
+                    Value::Array(a)
+                }
+                2 if !a.is_empty() => {
+                    let x = a[0].clone();
+                    a.push(x);
+                    Value::Array(a)
+                }
+                3 => Value::Float(25.0),
+                _ => Value::Array(vec![Value::String("a".into()); a.len().max(1)]),
+            },
+            Value::Table(_) => Value::Integer(0),
+            Value::Datetime(_) => Value::Integer(0),
+        };
+        name
+    }
+}

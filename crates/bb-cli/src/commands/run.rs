@@ -1,7 +1,8 @@
 //! `bb run SCENARIO [--out traj.csv] [--summary summary.json] [--plot traj.svg]`.
 
-use crate::output::{trajectory_csv, write_all_or_nothing};
+use crate::output::write_trajectory_csv;
 use crate::plot::trajectory_svg;
+use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -45,8 +46,17 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let summary = bb_core::analysis::summarize(&sc, &res);
     let summary_json = serde_json::to_string_pretty(&summary)?;
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+    // The trajectory streams into a temporary file (no copy of it in memory).
+    let mut streamed = Vec::new();
     if let Some(p) = &a.out {
-        files.push((p.clone(), trajectory_csv(&res).into_bytes()));
+        let tmp = crate::output::temp_next_to(p)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, tmp);
+        write_trajectory_csv(&mut w, &res)
+            .with_context(|| format!("cannot write {}", p.display()))?;
+        let tmp = w
+            .into_inner()
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {}", p.display(), e.error()))?;
+        streamed.push((tmp, p.clone()));
     }
     if let Some(p) = &a.log {
         let names: Vec<&str> = sc
@@ -71,7 +81,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             crate::output::figure(p, trajectory_svg(&sc, &res, &summary, &run_title(&sc))?)?,
         ));
     }
-    write_all_or_nothing(&files)?;
+    crate::output::write_all_or_nothing_streamed(streamed, &files)?;
     // The summary goes to stdout unless it was written to a file.
     if a.summary.is_none() {
         println!("{summary_json}");

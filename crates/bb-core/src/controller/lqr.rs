@@ -92,12 +92,15 @@ fn matrix(path: &str, m: &MatrixSpec, n: usize) -> Result<nalgebra::DMatrix<f64>
             if (&out - out.transpose()).norm() > 1e-12 * out.norm().max(1.0) {
                 return Err(invalid(path, "must be symmetric").into());
             }
-            if out
-                .clone()
-                .symmetric_eigenvalues()
-                .iter()
-                .any(|&e| e < -1e-12 * out.norm().max(1.0))
-            {
+            // The iteration is capped (nalgebra's `symmetric_eigenvalues` has no cap).
+            let eig = nalgebra::linalg::SymmetricEigen::try_new(out.clone(), f64::EPSILON, 1000)
+                .map(|e| e.eigenvalues);
+            let Some(eig) = eig else {
+                return Err(
+                    invalid(path, "its eigenvalues do not converge: check the entries").into(),
+                );
+            };
+            if eig.iter().any(|&e| e < -1e-12 * out.norm().max(1.0)) {
                 return Err(invalid(path, "must be positive semi-definite").into());
             }
         }
@@ -116,7 +119,7 @@ pub(super) fn resolve(
 ) -> Result<(ControllerModel, ControllerInfo)> {
     let n = rig.plant.nx();
     let (r, sample_time) = (&r, &sample_time);
-    let ts = check_positive("controller.sample_time", *sample_time)?;
+    let ts = super::check_sample_time(*sample_time)?;
     let qm = matrix("controller.Q", q, n)?;
     let rm = nalgebra::DMatrix::from_element(1, 1, check_positive("controller.R", *r)?);
     let (a, b) = rig.plant_linear_model();

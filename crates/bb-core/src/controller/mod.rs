@@ -373,9 +373,19 @@ fn hauser_plant(kind: &str, rig: &Rig) -> Result<crate::plant::Hauser> {
 }
 
 fn opt_sample_time(ts: Option<f64>) -> Result<Option<f64>> {
-    ts.map(|t| check_positive("controller.sample_time", t))
-        .transpose()
-        .map_err(Into::into)
+    ts.map(check_sample_time).transpose().map_err(Into::into)
+}
+
+/// `controller.sample_time`: positive and plausible for a ball-and-beam loop (1 us to 100 s).
+pub(crate) fn check_sample_time(ts: f64) -> std::result::Result<f64, crate::error::ScenarioError> {
+    crate::error::check_plausible(
+        "controller.sample_time",
+        ts,
+        1e-6,
+        100.0,
+        "s",
+        "sample time of a ball-and-beam controller",
+    )
 }
 
 /// Eigenvalues of the Jacobian of the continuous closed loop at `x0` (central differences).

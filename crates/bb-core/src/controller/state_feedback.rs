@@ -166,7 +166,7 @@ pub(super) fn resolve(
 ) -> Result<(ControllerModel, ControllerInfo)> {
     let n = rig.plant.nx();
     let sample_time = &sample_time;
-    let ts = check_positive("controller.sample_time", *sample_time)?;
+    let ts = super::check_sample_time(*sample_time)?;
     let (a, b) = rig.plant_linear_model();
     let (ad, bd) = c2d(&a, &b, ts);
     let (gain, design_poles) = match (k, poles) {

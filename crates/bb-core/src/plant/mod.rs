@@ -60,12 +60,14 @@ impl PlantSpec {
 
     /// Validate the keys and fill the defaults.
     pub fn resolve(&self) -> Result<PlantModel> {
-        match self {
+        let m = match self {
             PlantSpec::He2007(s) => s.resolve(),
             PlantSpec::BeamAngle(s) => s.resolve(),
             PlantSpec::Hauser(s) => s.resolve(),
             PlantSpec::Yu2009(s) => s.resolve(),
-        }
+        }?;
+        m.check_plausible()?;
+        Ok(m)
     }
 }
 
@@ -341,5 +343,87 @@ impl PlantModel {
                 x_limit: lim(p.x_limit),
             }),
         }
+    }
+}
+
+impl PlantModel {
+    /// Every parameter within a physically plausible range: wide enough for any lab rig and
+    /// for the papers' scaled models, narrow enough that the integration and the eigenvalue
+    /// computations stay meaningful (a 1e20 kg ball or a 1 mm beam is a typo, not a rig).
+    pub fn check_plausible(&self) -> Result<()> {
+        use crate::error::check_plausible as c;
+        let lim = |p: f64| -> Result<()> {
+            if p.is_finite() {
+                c(
+                    "plant.x_limit",
+                    p,
+                    1e-3,
+                    1e9,
+                    "m",
+                    "half length of a beam (a large value removes the end)",
+                )?;
+            }
+            Ok(())
+        };
+        let g = |v: f64| c("plant.g", v, 0.01, 100.0, "m/s^2", "gravity");
+        match self {
+            PlantModel::He2007(p) => {
+                c("plant.m", p.m, 1e-4, 100.0, "kg", "ball mass")?;
+                c("plant.r", p.r, 1e-4, 1.0, "m", "ball radius")?;
+                c("plant.Ib", p.ib, 1e-14, 1.0, "kg m^2", "ball inertia")?;
+                c("plant.Iw", p.iw, 1e-8, 1e4, "kg m^2", "beam inertia")?;
+                c("plant.J", p.j, 1e-8, 1e4, "kg m^2", "beam inertia")?;
+                g(p.g)?;
+                c(
+                    "plant.input_gain",
+                    p.b.abs(),
+                    1e-6,
+                    1e6,
+                    "N m per input unit",
+                    "input gain (in magnitude)",
+                )?;
+                lim(p.x_limit)?;
+            }
+            PlantModel::BeamAngle(p) => {
+                g(p.g)?;
+                c(
+                    "plant.inertia_ratio",
+                    p.inertia_ratio,
+                    0.0,
+                    10.0,
+                    "",
+                    "rolling-inertia ratio I / (m r^2)",
+                )?;
+                if let Some(m) = p.m {
+                    c("plant.m", m, 1e-4, 100.0, "kg", "ball mass")?;
+                }
+                lim(p.x_limit)?;
+            }
+            PlantModel::Hauser(p) => {
+                c("plant.L", p.l, 1e-2, 1e3, "m", "beam half length (scaled)")?;
+                g(p.g)?;
+                lim(p.x_limit)?;
+            }
+            PlantModel::Yu2009(p) => {
+                c("plant.m", p.m, 1e-4, 100.0, "kg", "ball mass")?;
+                c("plant.M", p.mb, 1e-4, 1e3, "kg", "beam mass")?;
+                c("plant.L", p.l, 1e-3, 100.0, "m", "beam length")?;
+                c("plant.d", p.d, 1e-4, 100.0, "m", "lever arm")?;
+                g(p.g)?;
+                for (k, v) in [("plant.k1", p.k1), ("plant.k2", p.k2), ("plant.k4", p.k4)] {
+                    c(k, v.abs(), 1e-9, 1e9, "", "motor constant (in magnitude)")?;
+                }
+                c(
+                    "plant.k3",
+                    p.k3.abs(),
+                    0.0,
+                    1e9,
+                    "",
+                    "motor damping constant (in magnitude)",
+                )?;
+                lim(p.x_limit)?;
+            }
+        }
+        Ok(())
     }
 }

@@ -38,6 +38,45 @@ pub struct ScenarioFile {
     pub analysis: Option<AnalysisSpec>,
 }
 
+/// A list of numbers whose type error names the key and shows the expected form.
+fn number_list<'de, D: serde::Deserializer<'de>>(
+    d: D,
+    name: &'static str,
+    example: &'static str,
+) -> Result<Option<Vec<f64>>, D::Error> {
+    struct V(&'static str, &'static str);
+    impl<'de> serde::de::Visitor<'de> for V {
+        type Value = Vec<f64>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            write!(
+                f,
+                "{}: a list of numbers, e.g. {} = {}",
+                self.0, self.0, self.1
+            )
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut a: A) -> Result<Vec<f64>, A::Error> {
+            let mut v = Vec::new();
+            while let Some(x) = a.next_element::<f64>()? {
+                v.push(x);
+            }
+            Ok(v)
+        }
+    }
+    d.deserialize_any(V(name, example)).map(Some)
+}
+
+macro_rules! list_field {
+    ($f:ident, $name:literal, $example:literal) => {
+        fn $f<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Vec<f64>>, D::Error> {
+            number_list(d, $name, $example)
+        }
+    };
+}
+list_field!(list_k, "K", "[25.0418, 26.9373, 56.1205, 6.1019]");
+list_field!(list_gains, "gains", "[24.0, 50.0, 35.0, 10.0]");
+list_field!(list_state, "state", "[0.0, 0.0, 0.0, 0.0]");
+list_field!(list_momenta, "momenta", "[6.0, 0.0, 0.5, 1.0]");
+
 /// `[a, b]` read from a list of exactly two numbers (serde alone reads the first two of a
 /// longer list and drops the rest).
 pub(crate) fn exactly_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
@@ -68,7 +107,12 @@ pub enum ControllerSpec {
     /// Discrete state feedback u = -K (s - s_ref).
     StateFeedback {
         /// Gain row, one entry per plant state.
-        #[serde(rename = "K", default, skip_serializing_if = "Option::is_none")]
+        #[serde(
+            rename = "K",
+            default,
+            skip_serializing_if = "Option::is_none",
+            deserialize_with = "list_k"
+        )]
         k: Option<Vec<f64>>,
         /// Continuous poles (rad/s), mapped by z = exp(s Ts).
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -133,7 +177,11 @@ pub enum ControllerSpec {
     /// Approximate input-output linearisation of Hauser et al. 1992.
     HauserApprox {
         /// Outer-loop gains [a0, a1, a2, a3] of s^4 + a3 s^3 + a2 s^2 + a1 s + a0.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(
+            default,
+            skip_serializing_if = "Option::is_none",
+            deserialize_with = "list_gains"
+        )]
         gains: Option<Vec<f64>>,
         /// Or the four continuous poles of the outer loop (rad/s).
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -241,11 +289,19 @@ pub enum SignalSpec {
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
     /// Initial state in the family's state order (default zeros).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "list_state"
+    )]
     pub state: Option<Vec<f64>>,
     /// `hauser` only: `[q1, q2, p1, p2]` with the momenta `p1 = q1d`, `p2 = (L^2 + q1^2)
     /// q2d` (Gordillo et al. give their initial states this way).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "list_momenta"
+    )]
     pub momenta: Option<Vec<f64>>,
 }
 
