@@ -55,7 +55,23 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             })
         })
         .context("reading the model")?;
-    let (pred, series) = bb_core::fit::predict_with_series(&data, &model)?;
+    let t0 = std::time::Instant::now();
+    if data.t.len() > 100_000 {
+        eprintln!(
+            "predicting {} samples ({} windows of {} s): the declared model, then the fitted one",
+            data.t.len(),
+            data.t.len() / data.window_len(data.horizon_s).max(1),
+            data.horizon_s
+        );
+    }
+    let (pred, series) = if a.plot.is_some() {
+        bb_core::fit::predict_with_series(&data, &model)?
+    } else {
+        (bb_core::fit::predict(&data, &model)?, Default::default())
+    };
+    if data.t.len() > 100_000 {
+        eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
+    }
     let out = serde_json::to_string_pretty(&pred)?;
     let mut files = Vec::new();
     if let Some(p) = &a.out {

@@ -331,6 +331,31 @@ impl<'a> Evaluator<'a> {
         self.evaluate_with(&self.plant_spec, added, warm)
     }
 
+    /// [`Evaluator::evaluate`] without the windows' Jacobians (a prediction needs only the
+    /// residuals): memory per window stays at its residuals, whatever the log's length.
+    pub fn evaluate_lean(&self, added: &[EffectSpec]) -> Result<Evaluation> {
+        let rig = self.rig_with(&self.plant_spec, added)?;
+        let track = self.track(&self.plant_spec, &rig)?;
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
+        let per = wm.map_windows(|_, k0| {
+            let mut f = wm.fit_window(k0, None);
+            f.jac = None;
+            f
+        });
+        let mut r = Vec::with_capacity(per.len() * wm.n_resid());
+        for f in &per {
+            r.extend_from_slice(&f.r);
+        }
+        let rss = r.iter().map(|v| v * v).sum();
+        Ok(Evaluation { r, inner: per, rss })
+    }
+
+    /// Drop the cached beam tracks and their window fits (a prediction evaluates each model
+    /// once: keeping them would hold two window fits per sample of a long log).
+    pub fn forget_tracks(&self) {
+        self.tracks.lock().expect("track cache").clear();
+    }
+
     /// [`Evaluator::evaluate`] with another plant.
     pub fn evaluate_with(
         &self,
@@ -1744,12 +1769,20 @@ fn fmt_metrics(m: &BTreeMap<String, OutputMetric>) -> String {
 /// Evaluate the declared model of `data` (before) and a fitted `model` (after, the `model`
 /// section of a fit report) on `data`: `{ "horizon_s", "before", "after" }`.
 pub fn predict(data: &MeasuredData, model: &Value) -> Result<Value> {
-    predict_with_series(data, model).map(|(v, _)| v)
+    predict_inner(data, model, false).map(|(v, _)| v)
 }
 
 /// [`predict`], with the series behind it: measured, predicted by the declared model and by
 /// `model`, per output (for the compare and residual plots).
 pub fn predict_with_series(data: &MeasuredData, model: &Value) -> Result<(Value, FitSeries)> {
+    predict_inner(data, model, true)
+}
+
+fn predict_inner(
+    data: &MeasuredData,
+    model: &Value,
+    with_series: bool,
+) -> Result<(Value, FitSeries)> {
     let bad = |what: &str, e: String| {
         Error::Data(crate::error::DataError::Invalid {
             file: "model".into(),
@@ -1783,10 +1816,16 @@ pub fn predict_with_series(data: &MeasuredData, model: &Value) -> Result<(Value,
     };
     let horizon = data.horizon_s;
     let declared = Evaluator::new(data, horizon);
-    let before = declared.evaluate(&[], None)?;
+    let before = declared.evaluate_lean(&[])?;
+    declared.forget_tracks();
     let fitted = Evaluator::for_model(data, plant, effects, horizon);
-    let after = fitted.evaluate(&[], None)?;
-    let series = series(&declared, &before.r, &after.r);
+    let after = fitted.evaluate_lean(&[])?;
+    fitted.forget_tracks();
+    let series = if with_series {
+        series(&declared, &before.r, &after.r)
+    } else {
+        FitSeries::default()
+    };
     Ok((
         json!({
             "manifest": data.manifest.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
