@@ -45,6 +45,31 @@ struct Tally {
     slowest: Duration,
 }
 
+impl Tally {
+    /// Count one case's outcome: ran, failed with exit 1 or 2, or panicked.
+    fn record(&mut self, res: std::thread::Result<Result<(), Error>>, label: String, dt: Duration) {
+        self.slowest = self.slowest.max(dt);
+        if dt > CASE_BUDGET {
+            self.slow.push(format!("{label}: {dt:?}"));
+        }
+        match res {
+            Ok(Ok(())) => self.ok += 1,
+            Ok(Err(e)) => match code(&e) {
+                1 => self.exit1 += 1,
+                _ => self.exit2 += 1,
+            },
+            Err(p) => {
+                let msg = p
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default();
+                self.panics.push(format!("{label}: {msg}"));
+            }
+        }
+    }
+}
+
 fn code(e: &Error) -> u8 {
     // As `bb`'s `commands::exit_code`.
     match e {
@@ -125,30 +150,10 @@ fn fuzz_scenarios(n: usize, threads: usize) -> Tally {
                 run_scenario(&text, &base_dir, case % 25 == 0)
             }));
             let dt = t0.elapsed();
-            t.slowest = t.slowest.max(dt);
             if dt > Duration::from_secs(2) && std::env::var("BB_FUZZ_SHOW").is_ok() {
                 eprintln!("slow case {case} ({name}, {touched:?}): {dt:?}");
             }
-            if dt > CASE_BUDGET {
-                t.slow
-                    .push(format!("case {case} ({name}, {touched:?}): {dt:?}"));
-            }
-            match res {
-                Ok(Ok(())) => t.ok += 1,
-                Ok(Err(e)) => match code(&e) {
-                    1 => t.exit1 += 1,
-                    _ => t.exit2 += 1,
-                },
-                Err(p) => {
-                    let msg = p
-                        .downcast_ref::<String>()
-                        .cloned()
-                        .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                        .unwrap_or_default();
-                    t.panics
-                        .push(format!("case {case} ({name}, {touched:?}): {msg}"));
-                }
-            }
+            t.record(res, format!("case {case} ({name}, {touched:?})"), dt);
         }
         t
     };
@@ -347,27 +352,7 @@ fn fuzz_mutated_manifests_and_logs_never_panic_or_hang() {
             Ok(())
         }));
         let dt = t1.elapsed();
-        t.slowest = t.slowest.max(dt);
-        if dt > CASE_BUDGET {
-            t.slow
-                .push(format!("case {case} ({}, {what}): {dt:?}", m.display()));
-        }
-        match res {
-            Ok(Ok(())) => t.ok += 1,
-            Ok(Err(e)) => match code(&e) {
-                1 => t.exit1 += 1,
-                _ => t.exit2 += 1,
-            },
-            Err(p) => {
-                let msg = p
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_default();
-                t.panics
-                    .push(format!("case {case} ({}, {what}): {msg}", m.display()));
-            }
-        }
+        t.record(res, format!("case {case} ({}, {what})", m.display()), dt);
     }
     std::panic::set_hook(hook);
     let _ = std::fs::remove_dir_all(&dir);

@@ -58,6 +58,11 @@ impl StateFeedback {
                 s[v] = m.truth[v];
             }
         }
+        self.law(s, r)
+    }
+
+    /// `u = -K (s - s_ref)` plus the feedforward, on the fed-back state `s`.
+    fn law(&self, mut s: crate::integrate::State, r: f64) -> f64 {
         s[0] -= r;
         let mut u = 0.0;
         for (i, ki) in self.k.iter().enumerate() {
@@ -94,15 +99,7 @@ impl Controller for StateFeedback {
                 self.prev = Some(m.y);
             }
         }
-        s[0] -= r;
-        let mut u = 0.0;
-        for (i, ki) in self.k.iter().enumerate() {
-            u -= ki * s[i];
-        }
-        if self.feedforward == Feedforward::Gravity {
-            u += self.ff_per_m * r;
-        }
-        u
+        self.law(s, r)
     }
 
     fn reset(&mut self) {
