@@ -989,10 +989,17 @@ fn test_fuzzed_scenarios_leave_no_output_on_failure() {
         let touched: Vec<String> = (0..rng.gen_range(1..=2))
             .map(|_| bb_core::test_models::fuzz::mutate(&mut rng, &mut v))
             .collect();
+        // Each case small: budgets at most 2e5 (a mutated budget that is not a positive
+        // integer is left for the validation to refuse).
         if let Some(toml::Value::Table(sim)) = v.get_mut("sim") {
-            if !touched.iter().any(|p| p.starts_with("sim.max")) {
-                sim.insert("max_steps".into(), toml::Value::Integer(200_000));
-                sim.insert("max_points".into(), toml::Value::Integer(200_000));
+            for k in ["max_steps", "max_points"] {
+                match sim.get(k) {
+                    None => {}
+                    Some(toml::Value::Integer(n)) if *n > 0 => {}
+                    Some(_) => continue,
+                }
+                let n = sim.get(k).and_then(|x| x.as_integer()).unwrap_or(200_000);
+                sim.insert(k.into(), toml::Value::Integer(n.min(200_000)));
             }
         }
         let Ok(text) = toml::to_string(&v) else {

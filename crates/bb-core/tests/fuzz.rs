@@ -35,6 +35,14 @@ fn cases() -> usize {
         .unwrap_or(10_000)
 }
 
+/// `BB_FUZZ_OFFSET`: the first case's index (a long study runs in slices).
+fn offset() -> usize {
+    std::env::var("BB_FUZZ_OFFSET")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
+}
+
 #[derive(Default, Debug)]
 struct Tally {
     ok: usize,
@@ -109,14 +117,21 @@ fn scenario_bases() -> Vec<(String, Value)> {
     out
 }
 
-/// Keep a case short: at most 2e5 steps and points unless the case mutates the budgets.
-fn with_case_budget(v: &mut Value, touched: &[String]) {
+/// Keep a case short and small: at most 2e5 steps and logged points. A case that mutates
+/// the budgets themselves is validated with its own values first (`validate_budgets`), then
+/// run within these.
+fn with_case_budget(v: &mut Value) {
     if let Value::Table(t) = v {
         if let Some(Value::Table(sim)) = t.get_mut("sim") {
-            for (k, n) in [("max_steps", 200_000i64), ("max_points", 200_000)] {
-                if !touched.iter().any(|p| p.starts_with(&format!("sim.{k}"))) {
-                    sim.insert(k.into(), Value::Integer(n));
-                }
+            for k in ["max_steps", "max_points"] {
+                let small = match sim.get(k) {
+                    Some(Value::Integer(n)) if (1..=200_000).contains(n) => *n,
+                    Some(Value::Integer(n)) if *n > 200_000 => 200_000,
+                    None => 200_000,
+                    // Zero, negative, or the wrong type: left for the validation to refuse.
+                    Some(_) => continue,
+                };
+                sim.insert(k.into(), Value::Integer(small));
             }
         }
     }
@@ -127,13 +142,31 @@ fn fuzz_scenarios(n: usize, threads: usize) -> Tally {
     let base_dir = root().join("scenarios");
     let run_range = |lo: usize, hi: usize| -> Tally {
         let mut t = Tally::default();
-        for case in lo..hi {
+        for case in lo + offset()..hi + offset() {
             let mut rng = ChaCha8Rng::seed_from_u64(0xB5 ^ (case as u64).wrapping_mul(0x9E37_79B9));
             let (name, base) = &bases[case % bases.len()];
             let mut v = base.clone();
             let k = rng.gen_range(1..=2);
             let touched: Vec<String> = (0..k).map(|_| mutate(&mut rng, &mut v)).collect();
-            with_case_budget(&mut v, &touched);
+            // The mutated budgets are validated as given (an absurd one must be refused)...
+            if touched.iter().any(|p| p.starts_with("sim.max")) {
+                if let Ok(text) = toml::to_string(&v) {
+                    let r = catch_unwind(AssertUnwindSafe(|| {
+                        bb_core::scenario::Scenario::from_toml_str(&text, "<fuzz>", Some(&base_dir))
+                            .map(|_| ())
+                    }));
+                    if r.is_err() {
+                        t.record(
+                            r,
+                            format!("case {case} ({name}, {touched:?}), budgets"),
+                            Duration::ZERO,
+                        );
+                        continue;
+                    }
+                }
+            }
+            // ... and the case runs within the fuzz's own.
+            with_case_budget(&mut v);
             let Ok(text) = toml::to_string(&v) else {
                 t.exit2 += 1;
                 continue;

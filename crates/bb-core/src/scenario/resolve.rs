@@ -28,6 +28,8 @@ pub struct SimOptions {
 
 /// Default of `sim.max_steps`.
 pub const DEFAULT_MAX_STEPS: u64 = 100_000_000;
+/// Largest `sim.max_points` accepted.
+pub const MAX_MAX_POINTS: u64 = 100_000_000;
 /// Default of `sim.max_points`.
 pub const DEFAULT_MAX_POINTS: u64 = 10_000_000;
 
@@ -593,6 +595,15 @@ impl Scenario {
         };
         let max_points = match s.max_points {
             Some(0) => return Err(invalid("sim.max_points", "must be >= 1, got 0").into()),
+            // A logged point holds about 100 bytes: more than 1e8 of them is more memory than
+            // a workstation has; the budget is not raised past it (log less often instead).
+            Some(n) if n > MAX_MAX_POINTS => {
+                return Err(invalid(
+                    "sim.max_points",
+                    format!("{n} is over the largest budget, {MAX_MAX_POINTS} points (about 10 GB of log): log less often (sim.log_dt) or run shorter"),
+                )
+                .into())
+            }
             Some(n) => n,
             None => DEFAULT_MAX_POINTS,
         };
