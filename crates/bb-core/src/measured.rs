@@ -606,7 +606,7 @@ impl MeasuredData {
                 format!("fit.horizon_s = {horizon_s} s is shorter than two samples ({ts} s)"),
             ));
         }
-        if n < 2 * per {
+        if n < per.saturating_mul(2) {
             return Err(data_err(&cname, None, None, format!("{n} samples: fewer than two horizons of {per} samples (fit.horizon_s = {horizon_s} s)")));
         }
         let warnings = unit_warnings(&rig, &outputs);
@@ -639,7 +639,7 @@ impl MeasuredData {
         crate::error::check_positive("fit.horizon_s", horizon_s)
             .map_err(|e| in_manifest(&name, e.into()))?;
         let per = (horizon_s / self.ts).round() as usize;
-        if per < 2 || self.t.len() < 2 * per {
+        if per < 2 || self.t.len() < per.saturating_mul(2) {
             return Err(data_err(&name, None, None, format!("horizon {horizon_s} s: needs at least 2 samples per window and 2 windows ({} samples at {} s)", self.t.len(), self.ts)));
         }
         Ok(())

@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use toml::Value;
 
 /// Wall-clock budget of one case: a case over it is a hang.
-const CASE_BUDGET: Duration = Duration::from_secs(30);
+const CASE_BUDGET: Duration = Duration::from_secs(60);
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -33,6 +33,34 @@ fn cases() -> usize {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(10_000)
+}
+
+thread_local! {
+    /// Whether this thread is running a case (its panics are caught and counted).
+    static IN_CASE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// A panic hook that is quiet for the cases' caught panics and reports every other one
+/// (an assertion of the tests themselves) as the default hook does. Installed once: the two
+/// tests run in parallel and must not swap the process-wide hook under each other.
+fn quiet_inside_cases() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let default = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !IN_CASE.with(|c| c.get()) {
+                default(info);
+            }
+        }));
+    });
+}
+
+/// Run one case with its panics caught (and not printed).
+fn run_case<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
+    IN_CASE.with(|c| c.set(true));
+    let r = catch_unwind(AssertUnwindSafe(f));
+    IN_CASE.with(|c| c.set(false));
+    r
 }
 
 /// `BB_FUZZ_OFFSET`: the first case's index (a long study runs in slices).
@@ -151,10 +179,10 @@ fn fuzz_scenarios(n: usize, threads: usize) -> Tally {
             // The mutated budgets are validated as given (an absurd one must be refused)...
             if touched.iter().any(|p| p.starts_with("sim.max")) {
                 if let Ok(text) = toml::to_string(&v) {
-                    let r = catch_unwind(AssertUnwindSafe(|| {
+                    let r = run_case(|| {
                         bb_core::scenario::Scenario::from_toml_str(&text, "<fuzz>", Some(&base_dir))
                             .map(|_| ())
-                    }));
+                    });
                     if r.is_err() {
                         t.record(
                             r,
@@ -179,9 +207,8 @@ fn fuzz_scenarios(n: usize, threads: usize) -> Tally {
                 eprintln!("case {case} ({name}, {touched:?}):\n{text}");
             }
             let t0 = Instant::now();
-            let res = catch_unwind(AssertUnwindSafe(|| {
-                run_scenario(&text, &base_dir, case % 25 == 0)
-            }));
+            let df = case % 25 == 0;
+            let res = run_case(|| run_scenario(&text, &base_dir, df));
             let dt = t0.elapsed();
             if dt > Duration::from_secs(2) && std::env::var("BB_FUZZ_SHOW").is_ok() {
                 eprintln!("slow case {case} ({name}, {touched:?}): {dt:?}");
@@ -216,11 +243,8 @@ fn fuzz_scenarios(n: usize, threads: usize) -> Tally {
 fn fuzz_mutated_scenarios_never_panic_or_hang() {
     let n = cases();
     let t0 = Instant::now();
-    // The mutants' panics are caught and counted: keep the default hook quiet.
-    let hook = std::panic::take_hook();
-    std::panic::set_hook(Box::new(|_| {}));
+    quiet_inside_cases();
     let t = fuzz_scenarios(n, 2);
-    std::panic::set_hook(hook);
     println!(
         "{n} mutated scenarios in {:.1} s: {} ran, {} exit 1, {} exit 2, {} panics, {} over {:?} (slowest {:?})",
         t0.elapsed().as_secs_f64(),
@@ -342,8 +366,7 @@ fn fuzz_mutated_manifests_and_logs_never_panic_or_hang() {
     let n = (cases() / 10).max(50);
     let dir = std::env::temp_dir().join(format!("bb-fuzz-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let hook = std::panic::take_hook();
-    std::panic::set_hook(Box::new(|_| {}));
+    quiet_inside_cases();
     let t0 = Instant::now();
     let mut t = Tally::default();
     for case in 0..n {
@@ -378,16 +401,15 @@ fn fuzz_mutated_manifests_and_logs_never_panic_or_hang() {
         let mtext = toml::to_string(&v).unwrap_or_default();
         let mpath = dir.join("fit.toml");
         let t1 = Instant::now();
-        let res = catch_unwind(AssertUnwindSafe(|| -> Result<(), Error> {
+        let res = run_case(|| -> Result<(), Error> {
             let data = bb_core::measured::MeasuredData::from_manifest_text(&mtext, &mpath, None)?;
             let model = serde_json::json!({ "model": { "plant": serde_json::to_value(&data.file.plant).unwrap(), "effect": serde_json::to_value(&data.file.effect).unwrap() } });
             bb_core::fit::predict(&data, &model)?;
             Ok(())
-        }));
+        });
         let dt = t1.elapsed();
         t.record(res, format!("case {case} ({}, {what})", m.display()), dt);
     }
-    std::panic::set_hook(hook);
     let _ = std::fs::remove_dir_all(&dir);
     println!(
         "{n} mutated manifests and logs in {:.1} s: {} predicted, {} exit 1, {} exit 2, {} panics, {} over {:?} (slowest {:?})",

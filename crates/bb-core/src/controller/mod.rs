@@ -378,6 +378,7 @@ fn opt_sample_time(ts: Option<f64>) -> Result<Option<f64>> {
 
 /// `controller.sample_time`: positive and plausible for a ball-and-beam loop (1 us to 100 s).
 pub(crate) fn check_sample_time(ts: f64) -> std::result::Result<f64, crate::error::ScenarioError> {
+    check_positive("controller.sample_time", ts)?;
     crate::error::check_plausible(
         "controller.sample_time",
         ts,

@@ -401,7 +401,8 @@ impl SampledPlay {
                 self.theta = deadzone(alpha, a2);
                 self.inside = false;
             }
-            self.theta = self.theta.clamp(alpha - a1, alpha + a1);
+            // max/min, not clamp: a NaN angle must not panic (it fails the run later).
+            self.theta = self.theta.max(alpha - a1).min(alpha + a1);
         }
         self.theta
     }

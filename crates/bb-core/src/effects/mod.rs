@@ -93,6 +93,27 @@ impl Param {
 
     /// Check `v` against the range; `path` names the field in the error.
     pub fn check(&self, path: &str, v: f64) -> Result<f64, ScenarioError> {
+        // Plausible magnitudes by unit: no angle of a ball-and-beam effect reaches a quarter
+        // turn, no rate 1000 rad/s, no time constant or delay 1000 s.
+        let limit = match self.unit {
+            "rad" => Some((std::f64::consts::FRAC_PI_2, "a quarter turn")),
+            "rad/s" => Some((1e3, "1000 rad/s")),
+            "s" => Some((1e3, "1000 s")),
+            _ => None,
+        };
+        if let Some((lim, what)) = limit {
+            if v.is_finite() && v.abs() > lim {
+                return Err(invalid(
+                    path,
+                    format!(
+                        "{} {} is not plausible for the {}: beyond {what}",
+                        crate::error::num(v),
+                        self.unit,
+                        self.doc
+                    ),
+                ));
+            }
+        }
         match self.range {
             ParamRange::Positive => check_positive(path, v),
             ParamRange::NonNegative => check_nonnegative(path, v),
