@@ -106,6 +106,29 @@ impl Tally {
     }
 }
 
+impl Tally {
+    /// Print the counts and fail on any panic or case over its budget.
+    fn report(&self, what: &str, elapsed: Duration) {
+        println!(
+            "{what} in {:.1} s: {} ran, {} exit 1, {} exit 2, {} panics, {} over {:?} (slowest {:?})",
+            elapsed.as_secs_f64(),
+            self.ok,
+            self.exit1,
+            self.exit2,
+            self.panics.len(),
+            self.slow.len(),
+            CASE_BUDGET,
+            self.slowest
+        );
+        assert!(
+            self.panics.is_empty(),
+            "{:#?}",
+            &self.panics[..self.panics.len().min(5)]
+        );
+        assert!(self.slow.is_empty(), "{:?}", self.slow);
+    }
+}
+
 fn code(e: &Error) -> u8 {
     // As `bb`'s `commands::exit_code`.
     match e {
@@ -245,29 +268,7 @@ fn fuzz_mutated_scenarios_never_panic_or_hang() {
     let t0 = Instant::now();
     quiet_inside_cases();
     let t = fuzz_scenarios(n, 2);
-    println!(
-        "{n} mutated scenarios in {:.1} s: {} ran, {} exit 1, {} exit 2, {} panics, {} over {:?} (slowest {:?})",
-        t0.elapsed().as_secs_f64(),
-        t.ok,
-        t.exit1,
-        t.exit2,
-        t.panics.len(),
-        t.slow.len(),
-        CASE_BUDGET,
-        t.slowest
-    );
-    assert!(
-        t.panics.is_empty(),
-        "{} panics, e.g.:\n{}",
-        t.panics.len(),
-        t.panics
-            .iter()
-            .take(5)
-            .cloned()
-            .collect::<Vec<_>>()
-            .join("\n")
-    );
-    assert!(t.slow.is_empty(), "{:?}", t.slow);
+    t.report(&format!("{n} mutated scenarios"), t0.elapsed());
     // The mutations must exercise both sides.
     assert!(t.ok > n / 10 && t.exit2 > n / 10, "{t:?}");
 }
@@ -411,22 +412,6 @@ fn fuzz_mutated_manifests_and_logs_never_panic_or_hang() {
         t.record(res, format!("case {case} ({}, {what})", m.display()), dt);
     }
     let _ = std::fs::remove_dir_all(&dir);
-    println!(
-        "{n} mutated manifests and logs in {:.1} s: {} predicted, {} exit 1, {} exit 2, {} panics, {} over {:?} (slowest {:?})",
-        t0.elapsed().as_secs_f64(),
-        t.ok,
-        t.exit1,
-        t.exit2,
-        t.panics.len(),
-        t.slow.len(),
-        CASE_BUDGET,
-        t.slowest
-    );
-    assert!(
-        t.panics.is_empty(),
-        "{:#?}",
-        &t.panics[..t.panics.len().min(5)]
-    );
-    assert!(t.slow.is_empty(), "{:?}", t.slow);
+    t.report(&format!("{n} mutated manifests and logs"), t0.elapsed());
     assert!(t.ok > 0 && t.exit2 > 0, "{t:?}");
 }

@@ -78,13 +78,27 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         files.push((p.clone(), out.clone().into_bytes()));
     }
     if let Some(p) = &a.plot {
-        let m = model.get("model").map_or(&model, |_| &model);
+        // A fit report names its added effects; a bare model lists its whole effect list.
+        let effects = if model.get("effects").is_some() {
+            super::fit::fitted_effects(&model)
+        } else {
+            let m = model.get("model").unwrap_or(&model);
+            let kinds: Vec<&str> = m["effect"]
+                .as_array()
+                .map(|a| a.iter().filter_map(|e| e["kind"].as_str()).collect())
+                .unwrap_or_default();
+            if kinds.is_empty() {
+                "no effect".into()
+            } else {
+                kinds.join(", ")
+            }
+        };
         let title = format!(
             "Prediction on {}: {} s windows, the declared model and the model of {} ({})",
             a.manifest.display(),
             data.horizon_s,
             a.model.display(),
-            super::fit::fitted_effects(m)
+            effects
         );
         files.push((
             p.clone(),
