@@ -5,6 +5,7 @@ mod commands;
 mod interrupt;
 mod output;
 mod plot;
+mod progress;
 mod reproduce;
 
 use clap::{Parser, Subcommand};

@@ -672,4 +672,12 @@ impl MeasuredData {
     pub fn window_len(&self, horizon_s: f64) -> usize {
         (horizon_s / self.ts).round() as usize
     }
+
+    /// First sample of every whole prediction window of `horizon_s` (consecutive windows;
+    /// a tail shorter than a window is left out).
+    pub fn window_starts(&self, horizon_s: f64) -> Vec<usize> {
+        let per = self.window_len(horizon_s).max(1);
+        let n = self.t.len();
+        (0..).map(|w| w * per).take_while(|s| s + per <= n).collect()
+    }
 }

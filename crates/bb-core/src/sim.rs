@@ -343,6 +343,17 @@ where
 
 /// Simulate a scenario from `t = 0` to `sim.t_end`.
 pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
+    simulate_with(sc, &mut |_| true)
+}
+
+/// [`simulate`], calling `on_sample(t)` at every controller sample instant `t` before the
+/// interval from it is integrated (for a progress display); a `false` from it stops the run
+/// with [`crate::Error::Interrupted`]. The hook sees the time only: the run's numbers do not
+/// depend on it.
+pub fn simulate_with(
+    sc: &Scenario,
+    on_sample: &mut dyn FnMut(f64) -> bool,
+) -> Result<SimResponse> {
     let rig = &sc.rig;
     let nx = rig.nx();
     let ts = sc.sample_time;
@@ -414,6 +425,9 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
     for k in 0..n_samples {
         let tk = k as f64 * ts;
         let tk1 = ((k + 1) as f64 * ts).min(t_end);
+        if !on_sample(tk) {
+            return Err(crate::Error::Interrupted);
+        }
         let rs = reference_samples(&sc.reference, tk);
         let r = rs[0];
         let y = measure(sc, &x, &mut rng);

@@ -25,19 +25,7 @@ pub struct Args {
     pub validate: Option<PathBuf>,
 }
 
-/// Progress lines to stderr; a Ctrl-C (or SIGTERM) stops the fit between candidates.
-struct CliProgress;
-
-impl bb_core::fit::Progress for CliProgress {
-    fn message(&mut self, line: &str) {
-        eprintln!("{line}");
-    }
-    fn cancelled(&mut self) -> bool {
-        crate::interrupt::requested()
-    }
-}
-
-/// Run the loop; progress goes to stderr, the report to `--out` (and stdout without it).
+/// Run the loop; progress (the fit's lines, with a bar on a terminal) goes to stderr, the report to `--out` (and stdout without it).
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let data = bb_core::measured::MeasuredData::load_with_horizon(&a.manifest, a.horizon)?;
     let mut inputs: Vec<(&str, std::path::PathBuf)> = vec![
@@ -62,14 +50,16 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         .filter_map(|(n, p)| p.as_deref().map(|p| (n, p)))
         .collect();
     crate::output::check_outputs(&inputs, &outputs)?;
-    let mut progress = CliProgress;
+    let mut progress = crate::progress::FitProgress::new();
     crate::interrupt::cancellable();
     let outcome = bb_core::fit::fit_validated(
         &data,
         validate.as_ref(),
         bb_core::fit::SearchOptions::default(),
         &mut progress,
-    )?;
+    );
+    progress.finish();
+    let outcome = outcome?;
     // Through a JSON value: its keys sort, as FORMATS.md section 7's examples do.
     let report = serde_json::to_value(&outcome.report)?;
     let report = &report;

@@ -64,11 +64,15 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             data.horizon_s
         );
     }
-    let (pred, series) = if a.plot.is_some() {
-        bb_core::fit::predict_with_series(&data, &model)?
-    } else {
-        (bb_core::fit::predict(&data, &model)?, Default::default())
-    };
+    let bar = crate::progress::count_bar("windows");
+    let pred = bb_core::fit::predict_with_progress(&data, &model, a.plot.is_some(), &|d, n| {
+        if bar.length() != Some(n as u64) {
+            bar.set_length(n as u64);
+        }
+        bar.set_position(d as u64);
+    });
+    bar.finish_and_clear();
+    let (pred, series) = pred?;
     if data.t.len() > 100_000 {
         eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
     }

@@ -42,7 +42,12 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     .collect();
     crate::output::check_outputs(&[("scenario", &a.scenario)], &outputs)?;
     let sc = super::apply_overrides(super::load_scenario(&a.scenario)?, &a.set)?;
-    let res = bb_core::sim::simulate(&sc)?;
+    // A bar after the first second of a long run; Ctrl-C stops it at the next sample.
+    let mut progress = crate::progress::RunProgress::new(sc.sim.t_end);
+    crate::interrupt::cancellable();
+    let res = bb_core::sim::simulate_with(&sc, &mut |t| progress.at(t));
+    progress.finish();
+    let res = res?;
     let summary = bb_core::analysis::summarize(&sc, &res);
     let summary_json = serde_json::to_string_pretty(&summary)?;
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();

@@ -334,12 +334,22 @@ impl<'a> Evaluator<'a> {
     /// [`Evaluator::evaluate`] without the windows' Jacobians (a prediction needs only the
     /// residuals): memory per window stays at its residuals, whatever the log's length.
     pub fn evaluate_lean(&self, added: &[EffectSpec]) -> Result<Evaluation> {
+        self.evaluate_lean_ticked(added, &|| {})
+    }
+
+    /// [`Evaluator::evaluate_lean`], calling `tick` after each window (from any thread).
+    pub fn evaluate_lean_ticked(
+        &self,
+        added: &[EffectSpec],
+        tick: &(dyn Fn() + Sync),
+    ) -> Result<Evaluation> {
         let rig = self.rig_with(&self.plant_spec, added)?;
         let track = self.track(&self.plant_spec, &rig)?;
         let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
         let per = wm.map_windows(|_, k0| {
             let mut f = wm.fit_window(k0, None);
             f.jac = None;
+            tick();
             f
         });
         let mut r = Vec::with_capacity(per.len() * wm.n_resid());
@@ -470,11 +480,7 @@ impl<'a> Evaluator<'a> {
     pub fn metrics(&self, r: &[f64]) -> BTreeMap<String, OutputMetric> {
         let no = self.data.outputs.len();
         let per = self.data.window_len(self.horizon_s);
-        let n = self.data.t.len();
-        let starts: Vec<usize> = (0..)
-            .map(|w| w * per)
-            .take_while(|s| s + per <= n)
-            .collect();
+        let starts = self.data.window_starts(self.horizon_s);
         let mut out = BTreeMap::new();
         for (o, output) in self.data.outputs.iter().enumerate() {
             let mut ys = Vec::new();
@@ -509,10 +515,9 @@ impl<'a> Evaluator<'a> {
     /// The logged input at the samples of the residual.
     pub fn input_at_windows(&self) -> Vec<f64> {
         let per = self.data.window_len(self.horizon_s);
-        let n = self.data.t.len();
-        (0..)
-            .map(|w| w * per)
-            .take_while(|s| s + per <= n)
+        self.data
+            .window_starts(self.horizon_s)
+            .into_iter()
             .flat_map(|k0| self.data.u[k0..k0 + per].to_vec())
             .collect()
     }
@@ -1091,11 +1096,7 @@ pub struct FitOutcome {
 fn series(ev: &Evaluator, before: &[f64], after: &[f64]) -> FitSeries {
     let data = ev.data;
     let per = data.window_len(ev.horizon_s);
-    let n = data.t.len();
-    let starts: Vec<usize> = (0..)
-        .map(|w| w * per)
-        .take_while(|s| s + per <= n)
-        .collect();
+    let starts = data.window_starts(ev.horizon_s);
     let mut out = FitSeries::default();
     for (w, &k0) in starts.iter().enumerate() {
         for i in 0..per {
@@ -1769,19 +1770,32 @@ fn fmt_metrics(m: &BTreeMap<String, OutputMetric>) -> String {
 /// Evaluate the declared model of `data` (before) and a fitted `model` (after, the `model`
 /// section of a fit report) on `data`: `{ "horizon_s", "before", "after" }`.
 pub fn predict(data: &MeasuredData, model: &Value) -> Result<Value> {
-    predict_inner(data, model, false).map(|(v, _)| v)
+    predict_inner(data, model, false, &|_, _| {}).map(|(v, _)| v)
 }
 
 /// [`predict`], with the series behind it: measured, predicted by the declared model and by
 /// `model`, per output (for the compare and residual plots).
 pub fn predict_with_series(data: &MeasuredData, model: &Value) -> Result<(Value, FitSeries)> {
-    predict_inner(data, model, true)
+    predict_inner(data, model, true, &|_, _| {})
+}
+
+/// [`predict`] (with the series when `with_series`), calling `progress(done, total)` after
+/// each window fit, from any thread: `total` counts the windows of both models (a beam
+/// track, when a band needs one, is computed before its model's windows and not counted).
+pub fn predict_with_progress(
+    data: &MeasuredData,
+    model: &Value,
+    with_series: bool,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<(Value, FitSeries)> {
+    predict_inner(data, model, with_series, progress)
 }
 
 fn predict_inner(
     data: &MeasuredData,
     model: &Value,
     with_series: bool,
+    progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<(Value, FitSeries)> {
     let bad = |what: &str, e: String| {
         Error::Data(crate::error::DataError::Invalid {
@@ -1815,11 +1829,17 @@ fn predict_inner(
         }
     };
     let horizon = data.horizon_s;
+    let total = 2 * data.window_starts(horizon).len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let tick = || {
+        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(d, total);
+    };
     let declared = Evaluator::new(data, horizon);
-    let before = declared.evaluate_lean(&[])?;
+    let before = declared.evaluate_lean_ticked(&[], &tick)?;
     declared.forget_tracks();
     let fitted = Evaluator::for_model(data, plant, effects, horizon);
-    let after = fitted.evaluate_lean(&[])?;
+    let after = fitted.evaluate_lean_ticked(&[], &tick)?;
     fitted.forget_tracks();
     let series = if with_series {
         series(&declared, &before.r, &after.r)

@@ -260,10 +260,7 @@ impl<'a> WindowModel<'a> {
         rig.plant = rig.plant.without_x_limit();
         let per = data.window_len(horizon_s);
         let n = data.t.len();
-        let starts: Vec<usize> = (0..)
-            .map(|w| w * per)
-            .take_while(|s| s + per <= n)
-            .collect();
+        let starts = data.window_starts(horizon_s);
         // Adaptive steps: an actuator lag or a delay can make the window stiff for a fixed
         // step; rtol 1e-8 keeps the solver's noise far below any sensor's.
         let integ = IntegratorModel::Dopri5(Dopri5 {
