@@ -467,6 +467,61 @@ impl Rig {
         Ok(())
     }
 
+    /// Guard `kind` as `max_j (w_j . x + c_j)` over the state (see
+    /// [`OdeSystem::guard_affine`]), for the plants whose beam angle and rate are the states
+    /// 2 and 3: the band's guards, the friction stops and the beam's ends. 0 for the others
+    /// (the break-away torques), which are sampled.
+    fn guard_affine(&self, kind: GuardKind, m: &Modes, parts: &mut [(State, f64); 4]) -> usize {
+        let unit = |k: usize, sign: f64| {
+            let mut w = State::zeros();
+            w[k] = sign;
+            w
+        };
+        let mut one = |k: usize, c: f64| {
+            parts[0] = (unit(k, 1.0), c);
+            1
+        };
+        match kind {
+            GuardKind::Band(b) => {
+                let Some(band) = self.effects.band else {
+                    return 0;
+                };
+                let a1 = band.a1();
+                match b {
+                    BandGuard::ContactPlus => one(2, -m.memory - a1),
+                    BandGuard::ContactMinus => one(2, -m.memory + a1),
+                    BandGuard::ReleasePlus | BandGuard::ReleaseMinus => one(3, 0.0),
+                    BandGuard::KinkUpper => one(2, -band.a2()),
+                    BandGuard::KinkLower => one(2, band.a2()),
+                    BandGuard::OmegaEntry | BandGuard::OmegaExit => match band {
+                        Band::BacklashDeadzone {
+                            a2,
+                            dalpha,
+                            dalphadot,
+                            ..
+                        } => {
+                            parts[0] = (unit(3, 1.0), -dalphadot);
+                            parts[1] = (unit(3, -1.0), -dalphadot);
+                            parts[2] = (unit(2, 1.0), -(a2 + dalpha));
+                            parts[3] = (unit(2, -1.0), -(a2 + dalpha));
+                            4
+                        }
+                        Band::Backlash { .. } => 0,
+                    },
+                }
+            }
+            GuardKind::Beam(StickGuard::Stop) => one(3, 0.0),
+            GuardKind::Ball(StickGuard::Stop) => one(1, 0.0),
+            GuardKind::BeamEnd => {
+                let l = self.plant.x_limit();
+                parts[0] = (unit(0, 1.0), -l);
+                parts[1] = (unit(0, -1.0), -l);
+                2
+            }
+            GuardKind::Beam(_) | GuardKind::Ball(_) | GuardKind::ControllerDomain => 0,
+        }
+    }
+
     /// Range of guard `kind` over the state box `[lo, hi]`, for the guards that are simple
     /// functions of the beam angle, the rates and the position (interval arithmetic); `None`
     /// where it is not computed (friction break-away torques, the beam-angle family).
@@ -611,6 +666,12 @@ impl<D: Drive> OdeSystem for ModeSystem<'_, D> {
     }
     fn direction(&self, i: usize) -> i8 {
         self.dirs[i]
+    }
+    fn guard_affine(&self, i: usize, parts: &mut [(State, f64); 4]) -> usize {
+        if i >= self.ng_rig || !self.rig.plant.has_beam() {
+            return 0;
+        }
+        self.rig.guard_affine(self.kinds[i], &self.modes, parts)
     }
     fn guards_exclude_box(&self, lo: &State, hi: &State) -> bool {
         self.ng == self.ng_rig

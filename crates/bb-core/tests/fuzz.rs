@@ -10,7 +10,9 @@
 //! Properties: no panic, no case longer than its budget (no hang), every failure an error
 //! of a kind the CLI maps to exit 1 or 2. `BB_FUZZ_CASES` sets the number of scenario cases
 //! (default 10,000, about a minute on 2 cores); the manifest cases are a tenth of it.
-//! `BB_FUZZ_CASES=100000 cargo test --release --test fuzz -- --nocapture` is the long study.
+//! `BB_FUZZ_CASES=100000 cargo test --release --test fuzz -- --nocapture` is the long study
+//! (or in slices: `BB_FUZZ_OFFSET`); `BB_FUZZ_SHOW=N` prints case N's scenario and every case
+//! over 2 s, `BB_FUZZ_TRACE=1` every case as it starts (to find one that aborts).
 
 use bb_core::error::Error;
 use bb_core::test_models::fuzz::mutate;
@@ -228,6 +230,9 @@ fn fuzz_scenarios(n: usize, threads: usize) -> Tally {
                 == Some(case)
             {
                 eprintln!("case {case} ({name}, {touched:?}):\n{text}");
+            }
+            if std::env::var("BB_FUZZ_TRACE").is_ok() {
+                eprintln!("case {case} starts ({name}, {touched:?})");
             }
             let t0 = Instant::now();
             let df = case % 25 == 0;

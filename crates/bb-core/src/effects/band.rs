@@ -298,8 +298,11 @@ impl Band {
     ) -> Option<&'static str> {
         let a1 = self.a1();
         let inside = self.in_omega(alpha, ad);
+        // On Omega's boundary (distance exactly zero) the mode stays what it is: an entry
+        // located on the boundary is an entry, not an entry and an exit at one instant.
+        let outside = self.omega_distance(alpha, ad).is_some_and(|g| g > 0.0);
         match *mode {
-            BandMode::Omega if !inside => {
+            BandMode::Omega if outside => {
                 if let Band::BacklashDeadzone { a2, .. } = *self {
                     *memory = deadzone(alpha, a2);
                 }

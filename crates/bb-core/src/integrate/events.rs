@@ -1,5 +1,7 @@
-//! Guard crossings: detection on sub-sampled dense output and Illinois refinement.
+//! Guard crossings: exact root isolation for affine guards on the dense output's polynomial;
+//! sub-sampled detection and Illinois refinement for the others.
 
+use super::poly::{affine_poly, intersection, sign_after_start, sign_on_unit, sign_sets, union};
 use super::{Dense, Guards, OdeSystem, State, EVENT_TOL, GUARD_SUBSAMPLES, NG_MAX};
 
 /// Whether a guard going from `ga` to `gb` crosses zero in direction `dir`
@@ -66,9 +68,12 @@ pub fn illinois<F: FnMut(f64) -> f64>(
 }
 
 /// Guard values this close to zero at a step start count as "on the boundary".
-const ZERO_START: f64 = 1e-13;
+pub(crate) const ZERO_START: f64 = 1e-13;
 /// Where in the step the starting sign of such a guard is probed (fraction of the step).
 const PROBE: f64 = 1e-6;
+/// Where in the step an affine guard on zero at the start that moves into its crossed side
+/// fires (fraction of the step: 5e-11 s for a step of 0.05 s).
+const AT_START: f64 = 1e-9;
 
 /// Result of an event search in one accepted step.
 pub(crate) struct Found {
@@ -77,9 +82,103 @@ pub(crate) struct Found {
     pub x: State,
 }
 
+/// Whether guard `i` at `(t, x)` is on the side its crossing leads to (for direction 0,
+/// away from the start side `from`).
+pub(crate) fn on_crossed_side<S: OdeSystem>(sys: &S, i: usize, t: f64, x: &State, from: f64) -> bool {
+    let mut g = [0.0; NG_MAX];
+    sys.guards(t, x, &mut g);
+    match sys.direction(i) {
+        1 => g[i] >= 0.0,
+        -1 => g[i] <= 0.0,
+        _ => g[i] == 0.0 || g[i].signum() != from,
+    }
+}
+
+/// The earliest crossing of an affine (or max-of-affine) guard along the step, as a step
+/// fraction, and the guard's start side: every root of every part isolated on the dense
+/// output's polynomial, the sets where the guard is on its crossed side combined (a max
+/// rises through zero when any part does; it falls to zero when all parts are at or below
+/// it), and the first entry into them taken. A guard on zero at the start (within
+/// [`ZERO_START`]) takes its side from its derivative: it crosses at the start only if it
+/// moves into the crossed side; a guard already past zero (inconsistent with its mode) is
+/// left until it comes back and crosses.
+fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(f64, f64)> {
+    let mut sets_up: Vec<(f64, f64)> = Vec::new();
+    let mut sets_down: Vec<(f64, f64)> = vec![(0.0, 1.0)];
+    // The side each part takes just after the start: its sign, or for a part on zero
+    // (within ZERO_START) that of its first non-zero derivative (0: it does not move).
+    let mut starts: [(f64, f64); 4] = [(0.0, 0.0); 4];
+    for (j, (w, c)) in parts.iter().enumerate() {
+        let p = affine_poly(pc, w, *c);
+        let on_zero = p[0].abs() <= ZERO_START;
+        starts[j] = (
+            p[0],
+            if on_zero {
+                sign_after_start(&p)
+            } else {
+                p[0].signum()
+            },
+        );
+        let (up, down) = match sign_on_unit(&p) {
+            Some(sg) if !on_zero => {
+                if sg > 0.0 {
+                    (vec![(0.0, 1.0)], vec![])
+                } else {
+                    (vec![], vec![(0.0, 1.0)])
+                }
+            }
+            _ => {
+                let (mut up, mut down) = (Vec::new(), Vec::new());
+                sign_sets(&p, ZERO_START, &mut up, &mut down);
+                (up, down)
+            }
+        };
+        sets_up = if j == 0 { up } else { union(&sets_up, &up) };
+        sets_down = intersection(&sets_down, &down);
+    }
+    let starts = &starts[..parts.len()];
+    let g0 = starts.iter().fold(f64::NEG_INFINITY, |a, s| a.max(s.0));
+    // The side of the max just after the start: + when a part at the max rises (or is
+    // above zero), - when every part is below zero or on zero and falling, 0 when the
+    // parts on zero do not move.
+    let on = |s: &(f64, f64)| s.0.abs() <= ZERO_START;
+    let start_side = if g0 > ZERO_START || starts.iter().any(|s| on(s) && s.1 > 0.0) {
+        1.0
+    } else if starts.iter().all(|s| s.0 < -ZERO_START || (on(s) && s.1 < 0.0)) {
+        -1.0
+    } else {
+        0.0
+    };
+    let use_up = match dir {
+        1 => true,
+        -1 => false,
+        // Either direction (one part): towards the side opposite the start.
+        _ => start_side < 0.0,
+    };
+    let set = if use_up { &sets_up } else { &sets_down };
+    for &(a, b) in set {
+        if a > 0.0 {
+            return Some((a, start_side));
+        }
+        // On the crossed side at the start: a crossing only for a guard on zero that
+        // moves into that side (not one that stays on zero: a stuck beam on a band edge).
+        let into = if use_up { start_side > 0.0 } else { start_side < 0.0 };
+        if g0.abs() <= ZERO_START && b > 0.0 && into && dir != 0 {
+            return Some((0.0, start_side));
+        }
+    }
+    None
+}
+
 /// Search the step `[ta, tb]` (dense output `dense`, end state `xb`) for the earliest guard
 /// crossing, given the guards `ga` at `ta`. On return without an event, `gb` holds the guards
 /// at `tb`.
+///
+/// Guards that are affine in the state (or a max of affine parts: the band's edges and
+/// Omega, the friction stops, the beam's ends) are polynomials along the step: their
+/// crossings are located exactly ([`affine_crossing`]), however short the visit. The
+/// others (the friction break-away torques, a law's domain) are sampled at
+/// [`GUARD_SUBSAMPLES`] points and refined by [`illinois`].
 pub(crate) fn find_event<S: OdeSystem>(
     sys: &S,
     dense: &Dense,
@@ -93,6 +192,88 @@ pub(crate) fn find_event<S: OdeSystem>(
     if ng == 0 {
         return None;
     }
+    // A step whose dense output stays in a box where no guard can vanish has no crossing:
+    // only the end values are needed.
+    if let Some((lo, hi)) = dense.bounds() {
+        if sys.guards_exclude_box(&lo, &hi) {
+            sys.guards(tb, xb, gb);
+            return None;
+        }
+    }
+    let mut affine = [false; NG_MAX];
+    let mut parts = [(State::zeros(), 0.0); 4];
+    let mut best: Option<(usize, f64, f64)> = None;
+    let mut pc: Option<[State; 5]> = None;
+    for (i, is_affine) in affine.iter_mut().enumerate().take(ng) {
+        let k = sys.guard_affine(i, &mut parts);
+        if k == 0 {
+            continue;
+        }
+        *is_affine = true;
+        let pc = pc.get_or_insert_with(|| dense.power_coeffs());
+        if let Some((s, from)) = affine_crossing(pc, &parts[..k], sys.direction(i)) {
+            if best.is_none_or(|(_, sb, _)| s < sb) {
+                best = Some((i, s, from));
+            }
+        }
+    }
+    let h = tb - ta;
+    let exact = best.map(|(i, s, from)| {
+        // A guard on zero that moves into its crossed side fires just after the start,
+        // where the state has begun to move (a contact made at rest has its rate pushing
+        // into the edge there, not the zero rate of the start that would release it).
+        let t = if s >= 1.0 {
+            tb
+        } else if s == 0.0 {
+            ta + AT_START * h
+        } else {
+            ta + s * h
+        };
+        (i, t, from)
+    });
+    // The other guards, sampled; only up to the exact crossing when there is one.
+    let sampled = if affine[..ng].iter().all(|a| *a) {
+        None
+    } else {
+        sampled_crossing(sys, dense, ta, tb, xb, ga, &affine, exact.map(|e| e.1))
+    };
+    let (index, t, x) = match (exact, sampled) {
+        (Some((i, t, from)), s) if s.as_ref().is_none_or(|f| f.t >= t) => {
+            // Onto the crossed side of the guard itself (the polynomial and the
+            // interpolant round differently), by at most a few ulps to EVENT_TOL.
+            let (mut te, mut xe) = if t == tb { (tb, *xb) } else { (t, dense.eval(t)) };
+            let mut d = 4.0 * f64::EPSILON * te.abs().max(1.0);
+            while !on_crossed_side(sys, i, te, &xe, from) && te < tb && d <= 64.0 * EVENT_TOL {
+                te = (te + d).min(tb);
+                xe = if te == tb { *xb } else { dense.eval(te) };
+                d *= 2.0;
+            }
+            (i, te, xe)
+        }
+        (_, Some(f)) => (f.index, f.t, f.x),
+        (None, None) => {
+            sys.guards(tb, xb, gb);
+            return None;
+        }
+        (Some(_), None) => unreachable!("handled by the first arm"),
+    };
+    Some(Found { index, t, x })
+}
+
+/// The earliest crossing of the guards not marked `skip`, by sub-sampling the step (see
+/// [`find_event`]); the search stops at `until` when an earlier guard already crossed.
+#[allow(clippy::too_many_arguments)]
+fn sampled_crossing<S: OdeSystem>(
+    sys: &S,
+    dense: &Dense,
+    ta: f64,
+    tb: f64,
+    xb: &State,
+    ga: &Guards,
+    skip: &[bool; NG_MAX],
+    until: Option<f64>,
+) -> Option<Found> {
+    let ng = sys.nguards();
     let mut t_prev = ta;
     let mut g_prev = *ga;
     // A guard that starts on zero (the mode was entered on its own boundary, or a state was
@@ -106,13 +287,13 @@ pub(crate) fn find_event<S: OdeSystem>(
     // It fires at the probe instead of being taken for a departure. A guard on zero or past
     // it (the one just handled) and one that does not move (a stuck beam resting on a band
     // edge) do not.
-    if (0..ng).any(|i| g_prev[i].abs() <= ZERO_START) {
+    if (0..ng).any(|i| !skip[i] && g_prev[i].abs() <= ZERO_START) {
         let tp = ta + PROBE * (tb - ta);
         let xp = dense.eval(tp);
         let mut gp = [0.0; NG_MAX];
         sys.guards(tp, &xp, &mut gp);
         for i in 0..ng {
-            if g_prev[i].abs() <= ZERO_START {
+            if !skip[i] && g_prev[i].abs() <= ZERO_START {
                 let dir = sys.direction(i);
                 if dir != 0 && crossed(g_prev[i], gp[i], dir) {
                     return Some(Found {
@@ -125,14 +306,6 @@ pub(crate) fn find_event<S: OdeSystem>(
             }
         }
     }
-    // A step whose dense output stays in a box where no guard can vanish has no crossing:
-    // only the end values are needed (the interior sub-samples would find nothing).
-    if let Some((lo, hi)) = dense.bounds() {
-        if sys.guards_exclude_box(&lo, &hi) {
-            sys.guards(tb, xb, gb);
-            return None;
-        }
-    }
     for j in 1..=GUARD_SUBSAMPLES {
         let (tj, xj) = if j == GUARD_SUBSAMPLES {
             (tb, *xb)
@@ -140,10 +313,16 @@ pub(crate) fn find_event<S: OdeSystem>(
             let tj = ta + (tb - ta) * (j as f64) / (GUARD_SUBSAMPLES as f64);
             (tj, dense.eval(tj))
         };
+        if until.is_some_and(|u| t_prev >= u) {
+            return None;
+        }
         let mut gj = [0.0; NG_MAX];
         sys.guards(tj, &xj, &mut gj);
         let mut best: Option<(usize, f64)> = None;
         for i in 0..ng {
+            if skip[i] {
+                continue;
+            }
             let dir = sys.direction(i);
             if crossed(g_prev[i], gj[i], dir) {
                 let tol = EVENT_TOL.max(4.0 * f64::EPSILON * tj.abs());
@@ -171,6 +350,5 @@ pub(crate) fn find_event<S: OdeSystem>(
         t_prev = tj;
         g_prev = gj;
     }
-    *gb = g_prev;
     None
 }

@@ -6,16 +6,26 @@
 //! hybrid plant is a jump of the right-hand side, and a one-step method has no history to
 //! discard there.
 //!
-//! Event location: after every accepted step the guards are evaluated at the step end and at
-//! [`GUARD_SUBSAMPLES`]` - 1` interior points of the step's dense output, so a guard that goes
-//! out and back within one step (a grazing contact of the backlash band) is still seen. The
-//! first bracket with a sign change in the guard's direction is refined by the Illinois
-//! method on the dense output to [`EVENT_TOL`] seconds; when several guards change sign in one
-//! step, the earliest crossing wins and the rest of the step is discarded, so crossings are
-//! handled in time order.
+//! Event location, after every accepted step:
+//! - a step whose dense output stays in a box where no guard can vanish has no crossing
+//!   ([`OdeSystem::guards_exclude_box`]);
+//! - a guard that is affine in the state, or the max of affine parts
+//!   ([`OdeSystem::guard_affine`]: the band's edges and Omega, the friction stops, the
+//!   beam's ends), is a polynomial in the step fraction along the dense output (a quartic
+//!   for Dormand-Prince, a cubic for Hermite). Every root in the step is isolated exactly
+//!   ([`poly`]), so a visit of any length is seen: a graze deeper than the integration error
+//!   is always made. A guard on zero at the step start takes its side from its derivative;
+//! - the other guards (the friction break-away torques, a law's domain) are evaluated at
+//!   [`GUARD_SUBSAMPLES`]` - 1` interior points of the step and at its end, and the first
+//!   bracket with a sign change in the guard's direction is refined by the Illinois method
+//!   to [`EVENT_TOL`] seconds.
+//!
+//! When several guards cross in one step, the earliest crossing wins and the rest of the
+//! step is discarded, so crossings are handled in time order.
 
 mod dopri5;
 mod events;
+pub mod poly;
 mod rk4;
 
 pub use dopri5::Dopri5;
@@ -60,6 +70,13 @@ pub trait OdeSystem {
     /// the event search then skips the interior of a step whose dense output stays in the box.
     fn guards_exclude_box(&self, _lo: &State, _hi: &State) -> bool {
         false
+    }
+    /// Guard `i` as the maximum of affine functions of the state, `max_j (w_j . x + c_j)`
+    /// (one part for a plain affine guard): writes the `(w_j, c_j)` and returns their
+    /// count; 0 (the default) when the guard is not of that form. Such a guard is a
+    /// polynomial along a step's dense output, and its crossings are located exactly.
+    fn guard_affine(&self, _i: usize, _parts: &mut [(State, f64); 4]) -> usize {
+        0
     }
 }
 

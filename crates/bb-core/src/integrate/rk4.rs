@@ -1,6 +1,6 @@
 //! Fixed-step classical Runge-Kutta with events located on a cubic Hermite interpolant.
 
-use super::events::find_event;
+use super::events::{find_event, on_crossed_side};
 use super::{
     check_finite, Dense, Guards, Integrator, OdeSystem, Segment, State, StepStats, StopReason,
     Workspace, NG_MAX,
@@ -11,7 +11,8 @@ use crate::error::IntegrationError;
 ///
 /// A guard crossing inside a step is located on the cubic Hermite interpolant of the step;
 /// the state at the event is then recomputed by one RK4 step of the exact length from the
-/// step start, so that the solution stays fourth-order accurate across mode switches.
+/// step start, so that the solution stays fourth-order accurate across mode switches (the
+/// located state is kept where the recomputed one is not on the crossed side).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rk4 {
     /// Step length in s (`[sim] dt`, no default).
@@ -75,6 +76,15 @@ impl Integrator for Rk4 {
                     x
                 };
                 stats.rhs_evals += 3;
+                // The event state must be on the crossed side of its guard (a release at a
+                // rate still pushing into the edge would be undone at once): where the
+                // recomputed state is not, the located (interpolated) one is.
+                let from = ga[ev.index].signum();
+                let xe = if on_crossed_side(sys, ev.index, ev.t, &xe, from) {
+                    xe
+                } else {
+                    ev.x
+                };
                 observe(t, ev.t, &dense);
                 return Ok(Segment {
                     t: ev.t,

@@ -1,0 +1,367 @@
+//! Guards that are polynomial along a step: an affine function of the state, on the dense
+//! output (a quartic in the step fraction for Dormand-Prince, a cubic for the Hermite
+//! interpolant), with every real root in the step isolated exactly (critical points from
+//! the derivative, recursively; the sign between them), and a Bernstein-hull proof that a
+//! step has no root at all.
+
+use super::{Dense, State};
+
+/// Coefficients `c[k]` of `p(s) = sum c[k] s^k`, `s` in `[0, 1]` the fraction of the step.
+pub type Poly = [f64; 5];
+
+impl Dense {
+    /// The dense output as a polynomial in the step fraction `s` in `[0, 1]`:
+    /// `x(s) = sum C[k] s^k` (degree 4 for Dormand-Prince, 3 for Hermite).
+    pub fn power_coeffs(&self) -> [State; 5] {
+        match *self {
+            Dense::Dopri { ref r, .. } => {
+                // y(s) = r0 + s r1 + s(1-s) r2 + s^2(1-s) r3 + s^2(1-s)^2 r4.
+                [
+                    r[0],
+                    r[1] + r[2],
+                    r[3] + r[4] - r[2],
+                    -(r[3] + r[4] * 2.0),
+                    r[4],
+                ]
+            }
+            Dense::Hermite {
+                h,
+                ref y0,
+                ref y1,
+                ref f0,
+                ref f1,
+                ..
+            } => {
+                let (m0, m1) = (f0 * h, f1 * h);
+                [
+                    *y0,
+                    m0,
+                    (y1 - y0) * 3.0 - m0 * 2.0 - m1,
+                    (y0 - y1) * 2.0 + m0 + m1,
+                    State::zeros(),
+                ]
+            }
+        }
+    }
+}
+
+/// The polynomial of the affine function `w . x + c` along a step with power coefficients
+/// `pc` ([`Dense::power_coeffs`]).
+#[inline]
+pub fn affine_poly(pc: &[State; 5], w: &State, c: f64) -> Poly {
+    [
+        w.dot(&pc[0]) + c,
+        w.dot(&pc[1]),
+        w.dot(&pc[2]),
+        w.dot(&pc[3]),
+        w.dot(&pc[4]),
+    ]
+}
+
+/// `p(s)` by Horner.
+#[inline]
+pub fn eval(c: &Poly, s: f64) -> f64 {
+    (((c[4] * s + c[3]) * s + c[2]) * s + c[1]) * s + c[0]
+}
+
+/// Whether `p` keeps one strict sign on `[0, 1]`: all its Bernstein coefficients share it
+/// (the polynomial lies in their convex hull). `Some(sign)` when proven, else `None`.
+pub fn sign_on_unit(c: &Poly) -> Option<f64> {
+    // Power basis to Bernstein basis of degree 4: b_i = sum_{k<=i} C(i,k)/C(4,k) c_k.
+    const C4: [f64; 5] = [1.0, 4.0, 6.0, 4.0, 1.0];
+    let binom = |i: usize, k: usize| -> f64 {
+        const T: [[f64; 5]; 5] = [
+            [1.0, 0.0, 0.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0, 0.0, 0.0],
+            [1.0, 2.0, 1.0, 0.0, 0.0],
+            [1.0, 3.0, 3.0, 1.0, 0.0],
+            [1.0, 4.0, 6.0, 4.0, 1.0],
+        ];
+        T[i][k]
+    };
+    let mut sign = 0.0;
+    for i in 0..5 {
+        let b: f64 = (0..=i).map(|k| binom(i, k) / C4[k] * c[k]).sum();
+        // A margin for the rounding of the conversion.
+        let tol = 1e-14 * c.iter().map(|v| v.abs()).sum::<f64>();
+        let s = if b > tol {
+            1.0
+        } else if b < -tol {
+            -1.0
+        } else {
+            return None;
+        };
+        if sign == 0.0 {
+            sign = s;
+        } else if s != sign {
+            return None;
+        }
+    }
+    Some(sign)
+}
+
+/// Degree of `c` (leading exact zeros dropped); `None` for the zero polynomial.
+fn degree(c: &[f64]) -> Option<usize> {
+    c.iter().rposition(|v| *v != 0.0)
+}
+
+fn eval_slice(c: &[f64], s: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, v| acc * s + v)
+}
+
+/// A root of `c` in `[a, b]` where `c(a)` and `c(b)` have strict opposite signs, to the
+/// floating-point limit (bisection: the bracket stays valid whatever the rounding).
+fn bisect(c: &[f64], mut a: f64, mut b: f64, mut fa: f64) -> f64 {
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        let fm = eval_slice(c, m);
+        if fm == 0.0 {
+            return m;
+        }
+        if (fm < 0.0) == (fa < 0.0) {
+            a = m;
+            fa = fm;
+        } else {
+            b = m;
+        }
+    }
+    // The end on the far side of the sign change (where the sign has changed).
+    b
+}
+
+/// Every real root of `c` in `[lo, hi]`, sorted (a double root at an extremum that reaches
+/// zero exactly is one root). Recursion on the derivative: between consecutive critical
+/// points `c` is monotone, with at most one root, found by bisection.
+pub fn roots(c: &[f64], lo: f64, hi: f64, out: &mut Vec<f64>) {
+    let Some(d) = degree(c) else {
+        return;
+    };
+    if d == 0 {
+        return;
+    }
+    let c = &c[..=d];
+    let mut pts: Vec<f64> = Vec::with_capacity(d + 1);
+    pts.push(lo);
+    if d >= 2 {
+        let dc: Vec<f64> = (1..=d).map(|k| k as f64 * c[k]).collect();
+        let mut crit = Vec::with_capacity(d);
+        roots(&dc, lo, hi, &mut crit);
+        pts.extend(crit.into_iter().filter(|s| *s > lo && *s < hi));
+    }
+    pts.push(hi);
+    let mut last: Option<f64> = None;
+    let mut push = |s: f64, out: &mut Vec<f64>| {
+        if last != Some(s) {
+            out.push(s);
+            last = Some(s);
+        }
+    };
+    let mut fa = eval_slice(c, pts[0]);
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let fb = eval_slice(c, b);
+        if fa == 0.0 {
+            push(a, out);
+        }
+        if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
+            push(bisect(c, a, b, fa), out);
+        }
+        fa = fb;
+    }
+    if fa == 0.0 {
+        push(hi, out);
+    }
+}
+
+/// Sign of `p` just after `s = 0` when `p(0)` is treated as zero: the sign of its first
+/// non-zero derivative there (0 for the zero polynomial).
+pub fn sign_after_start(c: &Poly) -> f64 {
+    c[1..]
+        .iter()
+        .find(|v| **v != 0.0)
+        .map_or(0.0, |v| v.signum())
+}
+
+/// The closed subsets of `[0, 1]` where `p >= 0` (`up`) and where `p <= 0` (`down`), as
+/// sorted disjoint intervals (a root is in both; a touch of zero is a point interval).
+///
+/// A start within `zero` of zero is on zero: its side is that of the first non-zero
+/// derivative ([`sign_after_start`]), and roots while `|p|` stays within `zero` of the
+/// start are rounding, not crossings.
+pub fn sign_sets(c: &Poly, zero: f64, up: &mut Vec<(f64, f64)>, down: &mut Vec<(f64, f64)>) {
+    let mut rs: Vec<f64> = Vec::with_capacity(4);
+    roots(c, 0.0, 1.0, &mut rs);
+    let mut first_sign = None;
+    if c[0].abs() <= zero {
+        first_sign = Some(sign_after_start(c));
+        while let Some(&r) = rs.first() {
+            if r == 0.0 || eval(c, 0.5 * r).abs() <= zero {
+                rs.remove(0);
+            } else {
+                break;
+            }
+        }
+    }
+    let mut pts = Vec::with_capacity(rs.len() + 2);
+    pts.push(0.0);
+    pts.extend(rs.iter().copied().filter(|r| *r > 0.0 && *r < 1.0));
+    pts.push(1.0);
+    let push = |set: &mut Vec<(f64, f64)>, a: f64, b: f64| match set.last_mut() {
+        Some(last) if last.1 >= a => last.1 = last.1.max(b),
+        _ => set.push((a, b)),
+    };
+    // Roots (and the ends when p is zero there) belong to both sets.
+    let on_zero = |s: f64| rs.contains(&s);
+    for (k, w) in pts.windows(2).enumerate() {
+        let (a, b) = (w[0], w[1]);
+        let sign = match (k, first_sign) {
+            (0, Some(s)) => s,
+            _ => eval(c, 0.5 * (a + b)).signum(),
+        };
+        if (k == 0 && first_sign.is_some()) || on_zero(a) {
+            push(up, a, a);
+            push(down, a, a);
+        }
+        if sign >= 0.0 {
+            push(up, a, b);
+        }
+        if sign <= 0.0 {
+            push(down, a, b);
+        }
+        if on_zero(b) {
+            push(up, b, b);
+            push(down, b, b);
+        }
+    }
+}
+
+/// Union of two sorted lists of disjoint closed intervals.
+pub fn union(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut all: Vec<(f64, f64)> = a.iter().chain(b).copied().collect();
+    all.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(all.len());
+    for (lo, hi) in all {
+        match out.last_mut() {
+            Some(last) if last.1 >= lo => last.1 = last.1.max(hi),
+            _ => out.push((lo, hi)),
+        }
+    }
+    out
+}
+
+/// Intersection of two sorted lists of disjoint closed intervals.
+pub fn intersection(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let (mut i, mut j) = (0, 0);
+    let mut out = Vec::new();
+    while i < a.len() && j < b.len() {
+        let lo = a[i].0.max(b[j].0);
+        let hi = a[i].1.min(b[j].1);
+        if lo <= hi {
+            out.push((lo, hi));
+        }
+        if a[i].1 < b[j].1 {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roots_of_a_quartic_with_four_roots_in_the_unit_interval() {
+        // (s - 0.1)(s - 0.3)(s - 0.35)(s - 0.9)
+        let r = [0.1, 0.3, 0.35, 0.9];
+        let e1: f64 = r.iter().sum();
+        let e2 = r[0] * r[1] + r[0] * r[2] + r[0] * r[3] + r[1] * r[2] + r[1] * r[3] + r[2] * r[3];
+        let e3 = r[0] * r[1] * r[2] + r[0] * r[1] * r[3] + r[0] * r[2] * r[3] + r[1] * r[2] * r[3];
+        let e4: f64 = r.iter().product();
+        let c = [e4, -e3, e2, -e1, 1.0];
+        let mut out = Vec::new();
+        roots(&c, 0.0, 1.0, &mut out);
+        assert_eq!(out.len(), 4, "{out:?}");
+        for (a, b) in out.iter().zip(&r) {
+            assert!((a - b).abs() < 1e-12, "{out:?}");
+        }
+        assert_eq!(sign_on_unit(&c), None);
+    }
+
+    #[test]
+    fn a_shallow_graze_between_two_close_roots_is_found() {
+        // -(s - 0.5)^2 + 1e-12: two roots 1e-6 apart around 0.5.
+        let c = [-0.25 + 1e-12, 1.0, -1.0, 0.0, 0.0];
+        let mut out = Vec::new();
+        roots(&c, 0.0, 1.0, &mut out);
+        assert_eq!(out.len(), 2, "{out:?}");
+        assert!((out[0] - (0.5 - 1e-6)).abs() < 1e-9 && (out[1] - (0.5 + 1e-6)).abs() < 1e-9);
+        let (mut up, mut down) = (Vec::new(), Vec::new());
+        sign_sets(&c, 1e-13, &mut up, &mut down);
+        assert_eq!(up.len(), 1, "{up:?}");
+        assert!((up[0].0 - out[0]).abs() < 1e-15 && (up[0].1 - out[1]).abs() < 1e-15);
+        assert_eq!(down, vec![(0.0, out[0]), (out[1], 1.0)]);
+    }
+
+    #[test]
+    fn a_start_on_zero_takes_the_side_of_its_derivative() {
+        // p(s) = 1e-15 - s (on zero at the start, falling): no crossing at the start.
+        let (mut up, mut down) = (Vec::new(), Vec::new());
+        sign_sets(&[1e-15, -1.0, 0.0, 0.0, 0.0], 1e-13, &mut up, &mut down);
+        assert_eq!(up, vec![(0.0, 0.0)]);
+        assert_eq!(down, vec![(0.0, 1.0)]);
+        // Touching zero from below at s = 0.5: a point of the up set.
+        let (mut up, mut down) = (Vec::new(), Vec::new());
+        sign_sets(&[-0.25, 1.0, -1.0, 0.0, 0.0], 1e-13, &mut up, &mut down);
+        assert_eq!(up, vec![(0.5, 0.5)]);
+        assert_eq!(down, vec![(0.0, 1.0)]);
+        assert_eq!(intersection(&[(0.0, 0.4), (0.6, 1.0)], &[(0.3, 0.7)]), vec![(0.3, 0.4), (0.6, 0.7)]);
+        assert_eq!(union(&[(0.0, 0.4)], &[(0.3, 0.7), (0.9, 1.0)]), vec![(0.0, 0.7), (0.9, 1.0)]);
+    }
+
+    #[test]
+    fn bernstein_hull_proves_a_sign_and_refuses_a_root() {
+        assert_eq!(sign_on_unit(&[1.0, -0.5, 0.1, 0.0, 0.0]), Some(1.0));
+        assert_eq!(sign_on_unit(&[-0.25 + 1e-12, 1.0, -1.0, 0.0, 0.0]), None);
+        assert_eq!(sign_on_unit(&[-1.0, 0.2, 0.1, 0.0, 0.0]), Some(-1.0));
+    }
+
+    #[test]
+    fn dense_polynomials_match_the_interpolants() {
+        let mut r = [State::zeros(); 5];
+        for (k, rk) in r.iter_mut().enumerate() {
+            for i in 0..4 {
+                rk[i] = (k as f64 + 1.0) * 0.3 - i as f64 * 0.7 + (k * i) as f64 * 0.11;
+            }
+        }
+        let dopri = Dense::Dopri { t0: 2.0, h: 0.5, r };
+        let mut y0 = State::zeros();
+        let mut y1 = State::zeros();
+        let mut f0 = State::zeros();
+        let mut f1 = State::zeros();
+        for i in 0..4 {
+            y0[i] = 0.1 * i as f64;
+            y1[i] = -0.3 + 0.2 * i as f64;
+            f0[i] = 1.0 - 0.5 * i as f64;
+            f1[i] = 0.25 * i as f64;
+        }
+        let herm = Dense::Hermite { t0: 2.0, h: 0.5, y0, y1, f0, f1 };
+        let mut w = State::zeros();
+        w[2] = 2.0;
+        w[3] = -0.5;
+        let f = |x: &State| w.dot(x) + 0.125;
+        for d in [dopri, herm] {
+            let c = affine_poly(&d.power_coeffs(), &w, 0.125);
+            for j in 0..=10 {
+                let s = j as f64 / 10.0;
+                let want = f(&d.eval(2.0 + 0.5 * s));
+                assert!((eval(&c, s) - want).abs() < 1e-12, "{d:?} at {s}");
+            }
+        }
+    }
+}

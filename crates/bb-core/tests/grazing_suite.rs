@@ -1,0 +1,577 @@
+//! The grazing suite: randomised runs of the He Zhen rig (linear equations, K_d1, K_d2 or
+//! open loop, random references and initial states) that stay in one band mode, rebuilt
+//! exactly between samples (the mode's affine dynamics under the held input, by the matrix
+//! exponential), with one band parameter set so that a guard just reaches its threshold by
+//! a margin of 1e-9..1e-4 of its scale (the switch must happen) or just misses it (it must
+//! not). The engine's first band event is compared with the exact first crossing.
+//!
+//! Families: the play's edge touched at a turning point of the beam angle; Omega entered
+//! through its angle bound at a turning point (smooth); Omega entered through its rate bound
+//! (at a minimum of |rate|, inside a sample interval or at a sample instant's corner); an
+//! edge crossed 1e-13..1e-7 s before or after a sample instant.
+//!
+//! `BB_GRAZE_CASES` (default 1000) cases per integrator (the default dopri5, rtol 1e-8 atol
+//! 1e-10, and RK4 at dt 0.5 ms), spread over the families; `BB_GRAZE_SHOW=1` prints every
+//! miss. The 10^4 study: `BB_GRAZE_CASES=10000 cargo test --release -p bb-core --test
+//! grazing_suite -- --nocapture`.
+
+mod common;
+
+use bb_core::controller::law::reference_samples;
+use bb_core::controller::Measurement;
+use bb_core::integrate::State;
+use bb_core::rig::{BandMode, Friction, Modes};
+use bb_core::scenario::Scenario;
+use bb_core::sim::simulate;
+use nalgebra::{SMatrix, SVector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::BTreeMap;
+
+type M5 = SMatrix<f64, 5, 5>;
+type V5 = SVector<f64, 5>;
+
+/// A run in the Hold mode with theta held at `memory`, exact between samples.
+struct Exact {
+    ts: f64,
+    t_end: f64,
+    /// State at each sample instant (augmented with 1).
+    z: Vec<V5>,
+    /// Augmented generator of each sample interval.
+    m: Vec<M5>,
+}
+
+impl Exact {
+    fn new(sc: &Scenario, memory: f64) -> Exact {
+        let rig = &sc.rig;
+        let modes = Modes {
+            band: BandMode::Hold,
+            memory,
+            beam: Friction::Absent,
+            ball: Friction::Absent,
+        };
+        let f = |x: &State, u: f64| rig.rhs(&modes, x, u);
+        let generator = |u: f64| -> M5 {
+            let f0 = f(&State::zeros(), u);
+            let mut m = M5::zeros();
+            for j in 0..4 {
+                let mut e = State::zeros();
+                e[j] = 1.0;
+                let col = f(&e, u) - f0;
+                for i in 0..4 {
+                    m[(i, j)] = col[i];
+                }
+            }
+            for i in 0..4 {
+                m[(i, 4)] = f0[i];
+            }
+            m
+        };
+        // The mode's dynamics must be affine (linear equations, no friction): checked.
+        let mut probe = State::zeros();
+        probe[0] = 0.07;
+        probe[1] = -0.3;
+        probe[2] = 0.02;
+        probe[3] = 0.4;
+        let g = generator(0.3);
+        let lin = f(&probe, 0.3);
+        for i in 0..4 {
+            let want: f64 = (0..4).map(|j| g[(i, j)] * probe[j]).sum::<f64>() + g[(i, 4)];
+            assert!((lin[i] - want).abs() < 1e-12, "the Hold dynamics are not affine");
+        }
+        let ts = sc.sample_time;
+        let t_end = sc.sim.t_end;
+        let n = ((t_end / ts) - 1e-9).ceil() as usize;
+        let mut ctl = sc.controller.clone();
+        if let Some(c) = ctl.as_mut() {
+            c.reset();
+        }
+        let mut x = sc.initial;
+        let mut z = Vec::with_capacity(n + 1);
+        let mut m = Vec::with_capacity(n);
+        for k in 0..n {
+            let tk = k as f64 * ts;
+            let rs = reference_samples(&sc.reference, tk);
+            let u = match (ctl.as_mut(), &sc.input) {
+                (Some(c), _) => c.output(tk, &Measurement { y: x, truth: x }, &rs),
+                (None, Some(s)) => s.value(tk),
+                (None, None) => 0.0,
+            };
+            let mk = generator(u);
+            let zk = V5::new(x[0], x[1], x[2], x[3], 1.0);
+            let z1 = (mk * ts).exp() * zk;
+            z.push(zk);
+            m.push(mk);
+            for i in 0..4 {
+                x[i] = z1[i];
+            }
+        }
+        Exact { ts, t_end, z, m }
+    }
+
+    fn interval(&self, t: f64) -> usize {
+        ((t / self.ts).floor() as usize).min(self.m.len() - 1)
+    }
+
+    /// The exact augmented state at `t`.
+    fn at(&self, t: f64) -> V5 {
+        let k = self.interval(t);
+        let tau = t - k as f64 * self.ts;
+        (self.m[k] * tau).exp() * self.z[k]
+    }
+
+    /// Its derivative.
+    fn rate(&self, t: f64) -> V5 {
+        let k = self.interval(t);
+        self.m[k] * self.at(t)
+    }
+
+    /// Breakpoints between which `q` (the state component `c`) is monotone: the sample
+    /// instants and the roots of its derivative inside each interval.
+    fn monotone_pieces(&self, c: usize) -> Vec<f64> {
+        let dq = |t: f64| self.rate(t)[c];
+        let mut pts = vec![0.0];
+        const SUB: usize = 64;
+        for k in 0..self.m.len() {
+            let t0 = k as f64 * self.ts;
+            let t1 = ((k + 1) as f64 * self.ts).min(self.t_end);
+            // Inside the interval, just off its ends (the derivative jumps there).
+            let eps = 1e-12 * self.ts;
+            let mut a = t0 + eps;
+            let mut fa = dq(a);
+            for j in 1..=SUB {
+                let b = if j == SUB {
+                    t1 - eps
+                } else {
+                    t0 + (t1 - t0) * j as f64 / SUB as f64
+                };
+                let fb = dq(b);
+                if (fa < 0.0) != (fb < 0.0) {
+                    pts.push(bisect(&dq, a, b));
+                }
+                a = b;
+                fa = fb;
+            }
+            pts.push(t1);
+        }
+        pts.dedup();
+        pts
+    }
+
+    /// The first time `h(t) = |q(t) - q0|` (`absolute`) or `q(t)` reaches `level` going
+    /// `up` (or down), with the pieces where `h` is monotone; `None` within the run.
+    fn first_crossing(&self, h: &dyn Fn(f64) -> f64, pieces: &[f64], level: f64, up: bool) -> Option<f64> {
+        let e = |t: f64| if up { h(t) - level } else { level - h(t) };
+        for w in pieces.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (fa, fb) = (e(a), e(b));
+            if fa < 0.0 && fb >= 0.0 {
+                return Some(bisect(&e, a, b));
+            }
+            if fa >= 0.0 && a > 0.0 {
+                return Some(a);
+            }
+        }
+        None
+    }
+}
+
+/// A sign change of `f` in `[a, b]` by bisection to the floating-point limit (the time on
+/// the far side).
+fn bisect(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let fa0 = f(a) < 0.0;
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        if (f(m) < 0.0) == fa0 {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    b
+}
+
+/// The first local maximum (`max`) or minimum of `h` over monotone `pieces`, when `h` starts
+/// the run going that way.
+fn first_extremum(h: &dyn Fn(f64) -> f64, pieces: &[f64], max: bool) -> Option<f64> {
+    let up = |a: f64, b: f64| if max { h(b) > h(a) } else { h(b) < h(a) };
+    if !up(pieces[0], *pieces.get(1)?) {
+        return None;
+    }
+    for w in pieces.windows(3) {
+        if !up(w[1], w[2]) {
+            return Some(w[1]);
+        }
+    }
+    None
+}
+
+/// Pieces of `|q - c|`: the monotone pieces of `q` split where `q = c`.
+fn abs_pieces(q: &dyn Fn(f64) -> f64, pieces: &[f64], c: f64) -> Vec<f64> {
+    let mut out = vec![pieces[0]];
+    for w in pieces.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let g = |t: f64| q(t) - c;
+        if (g(a) < 0.0) != (g(b) < 0.0) && g(a) != 0.0 {
+            out.push(bisect(&g, a, b));
+        }
+        out.push(b);
+    }
+    out.dedup();
+    out
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Debug)]
+enum Family {
+    EdgeAtTurningPoint,
+    OmegaAngle,
+    OmegaRate,
+    EdgeNearSample,
+}
+
+#[derive(Default, Debug)]
+struct Count {
+    cases: usize,
+    must: usize,
+    must_not: usize,
+    deep: usize,
+    missed_deep: usize,
+    spurious_deep: usize,
+    late_deep: usize,
+    missed_shallow: usize,
+    spurious_shallow: usize,
+    late_shallow: usize,
+    same_instant_exits: usize,
+    worst_late: f64,
+    skipped: usize,
+}
+
+struct Case {
+    /// The exact guard quantity along the run (for the report of a miss).
+    h: Box<dyn Fn(f64) -> f64>,
+    level: f64,
+    text: String,
+    truth: Option<f64>,
+    /// Depth of the graze (guard units) and the guard's scale.
+    depth: f64,
+    scale: f64,
+    must: bool,
+}
+
+/// The rig, with the beam's ends out of reach (a run continues past its first switch,
+/// where it leaves the exact run; only the first switch is compared).
+fn plant_text() -> String {
+    format!("{}x_limit = 1000.0\n", common::HE_PLANT_LINEAR)
+}
+
+/// A random loop: K_d1, K_d2 or an open-loop constant input; reference, initial state.
+fn random_loop(rng: &mut ChaCha8Rng, t_end: f64, integ: &str) -> String {
+    let ctl = match rng.gen_range(0..3) {
+        0 => "[controller]\nkind = \"state_feedback\"\nsample_time = 0.05\nK = [25.0418, 26.9373, 56.1205, 6.1019]\n".to_string(),
+        1 => "[controller]\nkind = \"state_feedback\"\nsample_time = 0.05\nK = [37.5559, 50.8261, 97.2558, 6.6962]\n".to_string(),
+        _ => format!(
+            "[input]\nkind = \"constant\"\nvalue = {:?}\nsample_time = 0.05\n",
+            rng.gen_range(-0.3..0.3)
+        ),
+    };
+    let reference = format!(
+        "[reference]\nkind = \"square\"\namplitude = {:?}\nperiod = {:?}\n",
+        rng.gen_range(0.02..0.1),
+        rng.gen_range(1.0..6.0)
+    );
+    let init = format!(
+        "[initial]\nstate = [{:?}, {:?}, {:?}, {:?}]\n",
+        rng.gen_range(-0.15..0.15),
+        rng.gen_range(-0.2..0.2),
+        rng.gen_range(-0.03..0.03),
+        rng.gen_range(-0.2..0.2)
+    );
+    format!("{ctl}{reference}{init}[sim]\nt_end = {t_end:?}\n{integ}log_dt = 0.05\n")
+}
+
+fn log_uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    (rng.gen_range(lo.ln()..hi.ln())).exp()
+}
+
+/// Build one case of `family`, or `None` when the random run has no usable turning point.
+fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> {
+    let t_end = 1.5;
+    let lp = random_loop(rng, t_end, integ);
+    // The run without any switch: a play too wide to be reached (Hold throughout).
+    let base = format!("{}\n[[effect]]\nkind = \"backlash\"\na1 = 1.5\n{lp}", plant_text());
+    let sc = Scenario::from_toml_str(&base, "graze", None).ok()?;
+    let alpha0 = sc.initial[2];
+    let ex = std::rc::Rc::new(Exact::new(&sc, alpha0));
+    // The ball stays well on the beam (its end is a terminal event).
+    // The ball stays well on the beam and the beam well inside the wide play (the
+    // families' other thresholds are then the only ones reached).
+    let far = |z: &V5| z[0].abs() > 0.3 || (z[2] - alpha0).abs() > 0.5 || z[2].abs() > 0.5;
+    if ex.z.iter().any(far) || far(&ex.at(t_end)) {
+        return None;
+    }
+    let (e2, e3) = (ex.clone(), ex.clone());
+    let alpha = move |t: f64| e2.at(t)[2];
+    let rate = move |t: f64| e3.at(t)[3];
+    let margin = log_uniform(rng, 1e-9, 1e-4);
+    let must = rng.gen_bool(0.5);
+    match family {
+        Family::EdgeAtTurningPoint | Family::EdgeNearSample => {
+            let pieces = abs_pieces(&alpha, &ex.monotone_pieces(2), alpha0);
+            let al = alpha.clone();
+            let h = move |t: f64| (al(t) - alpha0).abs();
+            // The first local maximum of |alpha - alpha0|.
+            let t1 = first_extremum(&h, &pieces, true)?;
+            if t1 >= t_end - 1e-9 {
+                return None;
+            }
+            let e1 = h(t1);
+            if e1 < 1e-5 {
+                return None;
+            }
+            let (a1, depth) = if family == Family::EdgeAtTurningPoint {
+                let a1 = if must { e1 * (1.0 - margin) } else { e1 * (1.0 + margin) };
+                (a1, e1 * margin)
+            } else {
+                // A crossing 1e-13..1e-7 s before or after a sample instant on the way up.
+                let ks: Vec<usize> = (1..)
+                    .take_while(|k| (*k as f64) * ex.ts < t1 - 1e-6)
+                    .collect();
+                if ks.is_empty() {
+                    return None;
+                }
+                let k = ks[rng.gen_range(0..ks.len())];
+                let d = log_uniform(rng, 1e-13, 1e-7) * if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+                let tc = k as f64 * ex.ts + d;
+                (h(tc), f64::INFINITY)
+            };
+            let truth = ex.first_crossing(&h, &pieces, a1, true);
+            let text = format!(
+                "{}\n[[effect]]\nkind = \"backlash\"\na1 = {a1:?}\n{lp}",
+                plant_text()
+            );
+            Some(Case {
+                h: Box::new(h),
+                level: a1,
+                text,
+                truth,
+                depth,
+                scale: a1,
+                must: family == Family::EdgeNearSample || must,
+            })
+        }
+        Family::OmegaAngle => {
+            // Outside Omega at the start, |alpha| falling to a local minimum above zero.
+            let pieces = abs_pieces(&alpha, &ex.monotone_pieces(2), 0.0);
+            let al = alpha.clone();
+            let h = move |t: f64| al(t).abs();
+            let t1 = first_extremum(&h, &pieces, false)?;
+            if t1 >= t_end - 1e-9 || h(t1) >= h(0.0) || h(t1) < 1e-4 {
+                return None;
+            }
+            // A minimum, not a zero crossing of alpha.
+            if alpha(t1).signum() != alpha0.signum() || rate(t1).abs() > 1e-6 {
+                return None;
+            }
+            let e1 = h(t1);
+            let big = if must { e1 * (1.0 + margin) } else { e1 * (1.0 - margin) };
+            if h(0.0) <= big * (1.0 + 1e-6) {
+                return None;
+            }
+            let dalpha = 0.1 * big;
+            let a2 = big - dalpha;
+            let truth = ex.first_crossing(&h, &pieces, big, false);
+            let text = format!(
+                "{}\n[[effect]]\nkind = \"backlash_deadzone\"\na1 = 1.5\na2 = {a2:?}\ndalpha = {dalpha:?}\ndalphadot = 100.0\n{lp}",
+                plant_text()
+            );
+            Some(Case {
+                h: Box::new(h),
+                level: big,
+                text,
+                truth,
+                depth: e1 * margin,
+                scale: big,
+                must,
+            })
+        }
+        Family::OmegaRate => {
+            let pieces = abs_pieces(&rate, &ex.monotone_pieces(3), 0.0);
+            let ra = rate.clone();
+            let h = move |t: f64| ra(t).abs();
+            let t1 = first_extremum(&h, &pieces, false)?;
+            if t1 >= t_end - 1e-9 || h(t1) >= h(0.0) || h(t1) < 1e-3 {
+                return None;
+            }
+            if rate(t1).signum() != rate(0.0).signum() {
+                return None;
+            }
+            let e1 = h(t1);
+            let dd = if must { e1 * (1.0 + margin) } else { e1 * (1.0 - margin) };
+            if h(0.0) <= dd * (1.0 + 1e-6) {
+                return None;
+            }
+            let truth = ex.first_crossing(&h, &pieces, dd, false);
+            let text = format!(
+                "{}\n[[effect]]\nkind = \"backlash_deadzone\"\na1 = 1.5\na2 = 1.0\ndalpha = 0.1\ndalphadot = {dd:?}\n{lp}",
+                plant_text()
+            );
+            Some(Case {
+                h: Box::new(h),
+                level: dd,
+                text,
+                truth,
+                depth: e1 * margin,
+                scale: dd,
+                must,
+            })
+        }
+    }
+}
+
+fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTreeMap<Family, Count> {
+    let families = [
+        Family::EdgeAtTurningPoint,
+        Family::OmegaAngle,
+        Family::OmegaRate,
+        Family::EdgeNearSample,
+    ];
+    let show = std::env::var("BB_GRAZE_SHOW").is_ok();
+    let mut out: BTreeMap<Family, Count> = BTreeMap::new();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut made = 0usize;
+    let mut attempts = 0usize;
+    while made < cases && attempts < 50 * cases {
+        let family = families[attempts % families.len()];
+        attempts += 1;
+        if out.get(&family).is_some_and(|c| c.cases >= cases.div_ceil(families.len())) {
+            continue;
+        }
+        let Some(case) = make_case(family, &mut rng, integ) else {
+            out.entry(family).or_default().skipped += 1;
+            continue;
+        };
+        made += 1;
+        let c = out.entry(family).or_default();
+        c.cases += 1;
+        if case.must {
+            c.must += 1;
+        } else {
+            c.must_not += 1;
+        }
+        let sc = Scenario::from_toml_str(&case.text, "graze", None)
+            .unwrap_or_else(|e| panic!("{e}\n{}", case.text));
+        let r = simulate(&sc).unwrap_or_else(|e| panic!("{e}\n{}", case.text));
+        let band: Vec<_> = r.events.iter().filter(|e| e.guard.starts_with("band.")).collect();
+        let first = band.first().map(|e| e.t);
+        // Deep enough that the integration error cannot hide it: 10 rtol of the guard's
+        // scale and 10 atol.
+        let deep = case.depth >= 10.0 * rtol * case.scale + 10.0 * atol;
+        if deep {
+            c.deep += 1;
+        }
+        if let (Some(e0), Some(e1)) = (band.first(), band.get(1)) {
+            if e0.guard == "band.omega_entry" && e1.guard == "band.omega_exit" && e1.t - e0.t < 1e-12 && deep {
+                c.same_instant_exits += 1;
+            }
+        }
+        let verdict = match (case.truth, first) {
+            (None, None) => None,
+            (Some(_), None) => Some("missed"),
+            (None, Some(_)) => Some("spurious"),
+            (Some(t), Some(e)) => {
+                if e > t + 1e-9 {
+                    c.worst_late = c.worst_late.max(e - t);
+                    // Far later: the graze was missed and a later crossing taken.
+                    Some(if e > t + 1e-3 { "missed" } else { "late" })
+                } else if e < t - 1e-9 {
+                    Some("spurious")
+                } else {
+                    None
+                }
+            }
+        };
+        if let Some(v) = verdict {
+            match (v, deep) {
+                ("missed", true) => c.missed_deep += 1,
+                ("spurious", true) => c.spurious_deep += 1,
+                ("late", true) => c.late_deep += 1,
+                ("missed", false) => c.missed_shallow += 1,
+                ("spurious", false) => c.spurious_shallow += 1,
+                (_, false) => c.late_shallow += 1,
+                _ => unreachable!(),
+            }
+            if show {
+                let at = |t: Option<f64>| t.map(|t| (case.h)(t) - case.level);
+                eprintln!(
+                    "{family:?} {v} (depth {:.3e}, scale {:.3e}, deep {deep}): truth {:?}, engine {:?} ({:?}); exact guard there {:?} and at the truth {:?}\nevents: {:?}\n{}",
+                    case.depth, case.scale, case.truth, first, band.first().map(|e| e.guard), at(first), at(case.truth),
+                    r.events.iter().take(4).map(|e| (e.t, e.guard)).collect::<Vec<_>>(), case.text
+                );
+            }
+        }
+    }
+    out
+}
+
+fn report(name: &str, counts: &BTreeMap<Family, Count>) {
+    eprintln!("{name}:");
+    eprintln!(
+        "  {:<20} {:>5} {:>5} {:>5} {:>5} | deep: {:>6} {:>6} {:>6} | shallow: {:>6} {:>6} {:>6} | {:>9} {:>10} {:>7}",
+        "family", "cases", "must", "not", "deep", "missed", "spur.", "late", "missed", "spur.", "late", "same-inst", "worst late", "skipped"
+    );
+    for (f, c) in counts {
+        eprintln!(
+            "  {:<20} {:>5} {:>5} {:>5} {:>5} | deep: {:>6} {:>6} {:>6} | shallow: {:>6} {:>6} {:>6} | {:>9} {:>10.2e} {:>7}",
+            format!("{f:?}"),
+            c.cases,
+            c.must,
+            c.must_not,
+            c.deep,
+            c.missed_deep,
+            c.spurious_deep,
+            c.late_deep,
+            c.missed_shallow,
+            c.spurious_shallow,
+            c.late_shallow,
+            c.same_instant_exits,
+            c.worst_late,
+            c.skipped
+        );
+    }
+}
+
+fn n_cases() -> usize {
+    std::env::var("BB_GRAZE_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1000)
+}
+
+fn check(counts: &BTreeMap<Family, Count>) {
+    for (f, c) in counts {
+        assert!(c.cases > 0, "{f:?}: no case made");
+        assert_eq!(
+            (c.missed_deep, c.spurious_deep, c.late_deep, c.same_instant_exits),
+            (0, 0, 0, 0),
+            "{f:?}: grazes deeper than the integration error handled wrongly: {c:?}"
+        );
+    }
+}
+
+#[test]
+fn test_grazing_suite_default_dopri5() {
+    let counts = run_suite("", 1e-8, 1e-10, n_cases(), 7);
+    report("default dopri5 (rtol 1e-8, atol 1e-10)", &counts);
+    check(&counts);
+}
+
+#[test]
+fn test_grazing_suite_rk4() {
+    // RK4 at 0.5 ms: its error is far below the dopri5 tolerances above.
+    let counts = run_suite("integrator = \"rk4\"\ndt = 0.0005\n", 1e-10, 1e-12, n_cases(), 8);
+    report("RK4 dt 0.5 ms", &counts);
+    check(&counts);
+}
