@@ -111,14 +111,15 @@ pub const SETTLE_THRESHOLD: f64 = 2e-3;
 
 /// One outcome per complete half period of length `half` inside the log.
 pub fn half_period_outcomes(t: &[f64], y: &[f64], half: f64, t_end: f64) -> Vec<SegmentOutcome> {
-    let mut out = Vec::new();
-    let mut h = 0u64;
-    loop {
+    // Whole half periods up to t_end (1e-9 s of slack for its rounding, less for a run
+    // shorter than a second): counted once, so a tiny run with a tiny period ends.
+    let slack = 1e-9_f64.min(1e-9 * t_end.abs());
+    let n = ((t_end + slack) / half).floor();
+    let n = if n.is_finite() && n > 0.0 { n as u64 } else { 0 };
+    let mut out = Vec::with_capacity(n.min(1 << 20) as usize);
+    for h in 0..n {
         let t0 = h as f64 * half;
         let t1 = (h + 1) as f64 * half;
-        if t1 > t_end + 1e-9 {
-            break;
-        }
         let a = t.partition_point(|&ti| ti < t1 - SETTLE_WINDOW_S - 1e-12);
         let b = t.partition_point(|&ti| ti < t1 - 1e-12);
         let pp = peak_to_peak(&y[a..b]);
@@ -132,7 +133,6 @@ pub fn half_period_outcomes(t: &[f64], y: &[f64], half: f64, t_end: f64) -> Vec<
             },
             peak_to_peak: pp,
         });
-        h += 1;
     }
     out
 }

@@ -420,3 +420,16 @@ fn fuzz_mutated_manifests_and_logs_never_panic_or_hang() {
     t.report(&format!("{n} mutated manifests and logs"), t0.elapsed());
     assert!(t.ok > 0 && t.exit2 > 0, "{t:?}");
 }
+
+/// Found by the 10^5 study (case 91316): a run of 1e-300 s with a square reference of
+/// period 1e-300 s counted its half periods against an absolute slack of 1e-9 s, 2e291 of
+/// them, until the allocation failed. It has two.
+#[test]
+fn test_tiny_run_with_a_tiny_period_has_its_two_half_periods() {
+    let seg = bb_core::analysis::half_period_outcomes(&[0.0], &[0.0], 5e-301, 1e-300);
+    assert_eq!(seg.len(), 2);
+    let seg = bb_core::analysis::half_period_outcomes(&[0.0, 80.0], &[0.0, 0.0], 20.0, 80.0);
+    assert_eq!(seg.len(), 4);
+    let seg = bb_core::analysis::half_period_outcomes(&[0.0], &[0.0], 20.0, 80.0 - 5e-10);
+    assert_eq!(seg.len(), 4, "1e-9 s of slack for a run's rounding");
+}

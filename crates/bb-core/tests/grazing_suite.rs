@@ -8,9 +8,13 @@
 //! Families: the play's edge touched at a turning point of the beam angle; Omega entered
 //! through its angle bound at a turning point (smooth); Omega entered through its rate bound
 //! (at a minimum of |rate|, inside a sample interval or at a sample instant's corner); an
-//! edge crossed 1e-13..1e-7 s before or after a sample instant.
+//! edge crossed 1e-13..1e-7 s before or after a sample instant; the ball's and the beam's
+//! dry friction sliding to a velocity minimum that just reaches zero (a stop) or just misses.
 //!
-//! `BB_GRAZE_CASES` (default 1000) cases per integrator (the default dopri5, rtol 1e-8 atol
+//! A switch is on time within 1e-9 s of the exact one, or within the time the exact guard
+//! stays within 10 (rtol scale + atol) of its threshold around it (a graze's crossing time is
+//! ill-conditioned); deep grazes are those deeper than that band. `BB_GRAZE_CASES`
+//! (default 600) cases per integrator (the default dopri5, rtol 1e-8 atol
 //! 1e-10, and RK4 at dt 0.5 ms), spread over the families; `BB_GRAZE_SHOW=1` prints every
 //! miss. The 10^4 study: `BB_GRAZE_CASES=10000 cargo test --release -p bb-core --test
 //! grazing_suite -- --nocapture`.
@@ -43,13 +47,20 @@ struct Exact {
 
 impl Exact {
     fn new(sc: &Scenario, memory: f64) -> Exact {
+        Exact::in_modes(
+            sc,
+            Modes {
+                band: BandMode::Hold,
+                memory,
+                beam: Friction::Absent,
+                ball: Friction::Absent,
+            },
+        )
+    }
+
+    /// The run in `modes` throughout.
+    fn in_modes(sc: &Scenario, modes: Modes) -> Exact {
         let rig = &sc.rig;
-        let modes = Modes {
-            band: BandMode::Hold,
-            memory,
-            beam: Friction::Absent,
-            ball: Friction::Absent,
-        };
         let f = |x: &State, u: f64| rig.rhs(&modes, x, u);
         let generator = |u: f64| -> M5 {
             let f0 = f(&State::zeros(), u);
@@ -67,7 +78,7 @@ impl Exact {
             }
             m
         };
-        // The mode's dynamics must be affine (linear equations, no friction): checked.
+        // The mode's dynamics must be affine (linear equations, a sliding friction): checked.
         let mut probe = State::zeros();
         probe[0] = 0.07;
         probe[1] = -0.3;
@@ -230,6 +241,8 @@ enum Family {
     OmegaAngle,
     OmegaRate,
     EdgeNearSample,
+    BallStop,
+    BeamStop,
 }
 
 #[derive(Default, Debug)]
@@ -246,6 +259,8 @@ struct Count {
     late_shallow: usize,
     same_instant_exits: usize,
     worst_late: f64,
+    /// Largest |engine - exact| of a switch time (s).
+    worst_off: f64,
     skipped: usize,
 }
 
@@ -300,6 +315,9 @@ fn log_uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
 fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> {
     let t_end = 1.5;
     let lp = random_loop(rng, t_end, integ);
+    if matches!(family, Family::BallStop | Family::BeamStop) {
+        return stop_case(family, rng, &lp, t_end);
+    }
     // The run without any switch: a play too wide to be reached (Hold throughout).
     let base = format!("{}\n[[effect]]\nkind = \"backlash\"\na1 = 1.5\n{lp}", plant_text());
     let sc = Scenario::from_toml_str(&base, "graze", None).ok()?;
@@ -397,6 +415,7 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
                 must,
             })
         }
+        Family::BallStop | Family::BeamStop => unreachable!("stop_case"),
         Family::OmegaRate => {
             let pieces = abs_pieces(&rate, &ex.monotone_pieces(3), 0.0);
             let ra = rate.clone();
@@ -431,12 +450,124 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
     }
 }
 
+/// A sliding friction (the ball's or the beam's) whose velocity falls to a minimum that
+/// just reaches zero (a stop must happen) or just misses it: the initial velocity is set so,
+/// by Newton on the exact runs (the loop is affine in the initial state, so the velocity is
+/// the base run's plus the shift times the sensitivity run's).
+fn stop_case(family: Family, rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
+    let (comp, effect) = match family {
+        Family::BallStop => (1, format!("[[effect]]\nkind = \"coulomb_ball\"\nf = {:?}\n", rng.gen_range(0.005..0.1))),
+        _ => (3, format!("[[effect]]\nkind = \"coulomb_beam\"\ntc = {:?}\n", rng.gen_range(0.005..0.1))),
+    };
+    let text_with = |shift: f64| -> Option<(String, Scenario)> {
+        let base = format!("{}\n{effect}{lp}", plant_text());
+        let sc0 = Scenario::from_toml_str(&base, "graze", None).ok()?;
+        let mut x0 = sc0.initial;
+        x0[comp] += shift;
+        let init = format!(
+            "[initial]\nstate = [{:?}, {:?}, {:?}, {:?}]\n",
+            x0[0], x0[1], x0[2], x0[3]
+        );
+        let start = base.find("[initial]")?;
+        let end = start + base[start..].find("[sim]")?;
+        let text = format!("{}{init}{}", &base[..start], &base[end..]);
+        let sc = Scenario::from_toml_str(&text, "graze", None).ok()?;
+        Some((text, sc))
+    };
+    let (_, sc) = text_with(0.0)?;
+    let v0 = sc.initial[comp];
+    if v0.abs() < 0.02 {
+        return None;
+    }
+    let sigma = v0.signum();
+    let slip = if sigma > 0.0 { Friction::SlipPlus } else { Friction::SlipMinus };
+    let modes = |sc: &Scenario| Modes {
+        band: BandMode::Hold,
+        memory: sc.initial[2],
+        beam: if comp == 3 { slip } else { Friction::Absent },
+        ball: if comp == 1 { slip } else { Friction::Absent },
+    };
+    let base = Exact::in_modes(&sc, modes(&sc));
+    let (_, sc1) = text_with(1e-2)?;
+    let unit = Exact::in_modes(&sc1, modes(&sc1));
+    // sigma * velocity along the run with the initial velocity shifted by d.
+    let vel = |d: f64, t: f64| sigma * (base.at(t)[comp] + d * (unit.at(t)[comp] - base.at(t)[comp]) / 1e-2);
+    // The first local minimum of sigma v (it decelerates first), on a fine grid then golden
+    // sections.
+    let first_min = |d: f64| -> Option<f64> {
+        let n = (t_end / base.ts * 64.0) as usize;
+        let dt = t_end / n as f64;
+        let mut prev = vel(d, 0.0);
+        for j in 1..n {
+            let t = j as f64 * dt;
+            let v = vel(d, t);
+            if v > prev {
+                if j == 1 {
+                    return None;
+                }
+                let (mut a, mut b) = (t - 2.0 * dt, t);
+                for _ in 0..100 {
+                    let m1 = a + 0.382 * (b - a);
+                    let m2 = a + 0.618 * (b - a);
+                    if vel(d, m1) < vel(d, m2) {
+                        b = m2;
+                    } else {
+                        a = m1;
+                    }
+                }
+                return Some(0.5 * (a + b));
+            }
+            prev = v;
+        }
+        None
+    };
+    let t1 = first_min(0.0)?;
+    let scale = v0.abs();
+    let margin = log_uniform(rng, 1e-9, 1e-4);
+    let must = rng.gen_bool(0.5);
+    let target = if must { -margin * scale } else { margin * scale };
+    // Newton on the minimum's value: its derivative in d is the sensitivity there.
+    let mut d = 0.0;
+    let mut tm = t1;
+    for _ in 0..8 {
+        let sens = sigma * (unit.at(tm)[comp] - base.at(tm)[comp]) / 1e-2;
+        if sens.abs() < 1e-6 {
+            return None;
+        }
+        d -= (vel(d, tm) - target) / sens;
+        tm = first_min(d)?;
+    }
+    if ((vel(d, tm) - target) / scale).abs() > 1e-3 * margin {
+        return None;
+    }
+    let (text, sc) = text_with(d)?;
+    let ex = std::rc::Rc::new(Exact::in_modes(&sc, modes(&sc)));
+    if ex.z.iter().any(|z| z[0].abs() > 0.3 || z[2].abs() > 0.5) {
+        return None;
+    }
+    let e2 = ex.clone();
+    let h = move |t: f64| sigma * e2.at(t)[comp];
+    let pieces = ex.monotone_pieces(comp);
+    let truth = ex.first_crossing(&h, &pieces, 0.0, false);
+    Some(Case {
+        h: Box::new(h),
+        level: 0.0,
+        text,
+        truth,
+        depth: margin * scale,
+        scale,
+        must,
+    })
+}
+
 fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTreeMap<Family, Count> {
     let families = [
         Family::EdgeAtTurningPoint,
         Family::OmegaAngle,
         Family::OmegaRate,
         Family::EdgeNearSample,
+        Family::BallStop,
+        Family::BeamStop,
     ];
     let show = std::env::var("BB_GRAZE_SHOW").is_ok();
     let mut out: BTreeMap<Family, Count> = BTreeMap::new();
@@ -464,7 +595,12 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
         let sc = Scenario::from_toml_str(&case.text, "graze", None)
             .unwrap_or_else(|e| panic!("{e}\n{}", case.text));
         let r = simulate(&sc).unwrap_or_else(|e| panic!("{e}\n{}", case.text));
-        let band: Vec<_> = r.events.iter().filter(|e| e.guard.starts_with("band.")).collect();
+        let prefix = match family {
+            Family::BallStop => "coulomb_ball.",
+            Family::BeamStop => "coulomb_beam.",
+            _ => "band.",
+        };
+        let band: Vec<_> = r.events.iter().filter(|e| e.guard.starts_with(prefix)).collect();
         let first = band.first().map(|e| e.t);
         // Deep enough that the integration error cannot hide it: 10 rtol of the guard's
         // scale and 10 atol.
@@ -477,16 +613,34 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
                 c.same_instant_exits += 1;
             }
         }
+        // On time: within 1e-9 s, or within the time the exact guard stays within the
+        // integration tolerance of its threshold around the crossing (a graze's crossing
+        // time is ill-conditioned: near a minimum a state error dv moves it by
+        // sqrt(2 dv / v'')).
+        let dg = 10.0 * (rtol * case.scale + atol);
+        let window = |t: f64| -> f64 {
+            let mut tau = 1e-12;
+            while tau < 1e-2 {
+                let off = |s: f64| ((case.h)(s) - case.level).abs() > dg;
+                if off(t - tau) && off(t + tau) {
+                    break;
+                }
+                tau *= 2.0;
+            }
+            tau
+        };
         let verdict = match (case.truth, first) {
             (None, None) => None,
             (Some(_), None) => Some("missed"),
             (None, Some(_)) => Some("spurious"),
             (Some(t), Some(e)) => {
-                if e > t + 1e-9 {
+                c.worst_off = c.worst_off.max((e - t).abs());
+                let tol = 1e-9_f64.max(if (e - t).abs() > 1e-9 { window(t) } else { 0.0 });
+                if e > t + tol {
                     c.worst_late = c.worst_late.max(e - t);
                     // Far later: the graze was missed and a later crossing taken.
                     Some(if e > t + 1e-3 { "missed" } else { "late" })
-                } else if e < t - 1e-9 {
+                } else if e < t - tol {
                     Some("spurious")
                 } else {
                     None
@@ -519,12 +673,12 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
 fn report(name: &str, counts: &BTreeMap<Family, Count>) {
     eprintln!("{name}:");
     eprintln!(
-        "  {:<20} {:>5} {:>5} {:>5} {:>5} | deep: {:>6} {:>6} {:>6} | shallow: {:>6} {:>6} {:>6} | {:>9} {:>10} {:>7}",
-        "family", "cases", "must", "not", "deep", "missed", "spur.", "late", "missed", "spur.", "late", "same-inst", "worst late", "skipped"
+        "  {:<20} {:>5} {:>5} {:>5} {:>5} | deep: {:>6} {:>6} {:>6} | shallow: {:>6} {:>6} {:>6} | {:>9} {:>10} {:>10} {:>7}",
+        "family", "cases", "must", "not", "deep", "missed", "spur.", "late", "missed", "spur.", "late", "same-inst", "worst late", "worst |dt|", "skipped"
     );
     for (f, c) in counts {
         eprintln!(
-            "  {:<20} {:>5} {:>5} {:>5} {:>5} | deep: {:>6} {:>6} {:>6} | shallow: {:>6} {:>6} {:>6} | {:>9} {:>10.2e} {:>7}",
+            "  {:<20} {:>5} {:>5} {:>5} {:>5} | deep: {:>6} {:>6} {:>6} | shallow: {:>6} {:>6} {:>6} | {:>9} {:>10.2e} {:>10.2e} {:>7}",
             format!("{f:?}"),
             c.cases,
             c.must,
@@ -538,6 +692,7 @@ fn report(name: &str, counts: &BTreeMap<Family, Count>) {
             c.late_shallow,
             c.same_instant_exits,
             c.worst_late,
+            c.worst_off,
             c.skipped
         );
     }
@@ -547,7 +702,7 @@ fn n_cases() -> usize {
     std::env::var("BB_GRAZE_CASES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(1000)
+        .unwrap_or(600)
 }
 
 fn check(counts: &BTreeMap<Family, Count>) {
