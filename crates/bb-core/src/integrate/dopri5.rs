@@ -1,6 +1,6 @@
 //! Adaptive Dormand-Prince 5(4) with FSAL, PI step control and Hairer's dense output.
 
-use super::events::find_event;
+use super::events::{find_event_checked, Search};
 use super::{
     check_finite, Dense, Guards, Integrator, OdeSystem, Segment, State, StepStats, StopReason,
     Workspace, NG_MAX,
@@ -127,6 +127,9 @@ impl Dopri5 {
     }
 }
 
+/// Steps are not shortened for an unresolved graze below this length (s).
+const GRAZE_H_MIN: f64 = 1e-7;
+
 impl Integrator for Dopri5 {
     fn advance<S: OdeSystem, O: FnMut(f64, f64, &Dense)>(
         &self,
@@ -161,7 +164,17 @@ impl Integrator for Dopri5 {
         // ln of the previous accepted error (Hairer's facold, at least 1e-4).
         let mut ln_err_old: f64 = 1e-4f64.ln();
         let mut rejected_last = false;
+        // A step with a graze it could not resolve is redone in steps 8 times shorter,
+        // over its own span: (end of the span, cap on the step).
+        let mut refine: Option<(f64, f64)> = None;
         loop {
+            if let Some((until, cap)) = refine {
+                if t >= until {
+                    refine = None;
+                } else {
+                    h = h.min(cap);
+                }
+            }
             let span = t1 - t;
             // Never step past t1; stretch a step that would leave a sliver behind.
             let last = h >= span * (1.0 - 1e-10) || span - h < 1e-12 * span.max(1e-300);
@@ -222,14 +235,29 @@ impl Integrator for Dopri5 {
                 ln_err_old = ln_err.max(1e-4f64.ln());
                 rejected_last = false;
                 h_new = h_new.min(self.h_max);
-                if let Some(ev) = find_event(sys, &dense, t, tn, &y1, &ga, &mut gb) {
-                    observe(t, ev.t, &dense);
-                    ws.h = Some(if last { h.max(h_new) } else { h_new });
-                    return Ok(Segment {
-                        t: ev.t,
-                        x: ev.x,
-                        reason: StopReason::Guard { index: ev.index },
-                    });
+                match find_event_checked(sys, &dense, t, tn, &y1, &ga, &mut gb, Some(&e)) {
+                    Search::Event(ev) => {
+                        observe(t, ev.t, &dense);
+                        ws.h = Some(if last { h.max(h_new) } else { h_new });
+                        return Ok(Segment {
+                            t: ev.t,
+                            x: ev.x,
+                            reason: StopReason::Guard { index: ev.index },
+                        });
+                    }
+                    // A guard's extremum within the step's error of zero: the dense output
+                    // cannot tell a graze from a miss. Shorten the steps over this span
+                    // until it can (the error falls as h^5), down to GRAZE_H_MIN.
+                    Search::Unresolved if hs > GRAZE_H_MIN => {
+                        stats.steps -= 1;
+                        stats.rejected += 1;
+                        let cap = hs / 8.0;
+                        refine = Some((t + hs, refine.map_or(cap, |(_, c)| c.min(cap))));
+                        h = cap;
+                        rejected_last = true;
+                        continue;
+                    }
+                    Search::Unresolved | Search::Nothing => {}
                 }
                 observe(t, tn, &dense);
                 t = tn;

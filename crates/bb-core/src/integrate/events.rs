@@ -1,7 +1,9 @@
 //! Guard crossings: exact root isolation for affine guards on the dense output's polynomial;
 //! sub-sampled detection and Illinois refinement for the others.
 
-use super::poly::{affine_poly, intersection, sign_after_start, sign_on_unit, sign_sets, union};
+use super::poly::{
+    affine_poly, eval, intersection, roots, sign_after_start, sign_on_unit, sign_sets, union, Poly,
+};
 use super::{Dense, Guards, OdeSystem, State, EVENT_TOL, GUARD_SUBSAMPLES, NG_MAX};
 
 /// Whether a guard going from `ga` to `gb` crosses zero in direction `dir`
@@ -170,6 +172,60 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
     None
 }
 
+/// The earliest extremum of an affine (or max-of-affine) guard inside the step that comes
+/// within the step's error of zero without the sign being certain: a critical point of a
+/// part, where that part is the guard (the max of the parts, within the error), with
+/// `|p| <= |w| . |err|` (the part's error bound from the step's local error vector). A part
+/// that hardly moves over the step (a stuck beam resting on an edge) is not a graze.
+fn near_graze(pc: &[State; 5], parts: &[(State, f64)], err: &State) -> Option<f64> {
+    let polys: Vec<(Poly, f64)> = parts
+        .iter()
+        .map(|(w, c)| (affine_poly(pc, w, *c), w.abs().dot(&err.abs())))
+        .collect();
+    let mut first: Option<f64> = None;
+    for (j, (p, tol)) in polys.iter().enumerate() {
+        let moves: f64 = p[1..].iter().map(|v| v.abs()).sum();
+        if !(*tol > 0.0) || moves <= *tol {
+            continue;
+        }
+        // Proven to stay clear of zero by more than the error: resolved.
+        let sg = if p[0] > 0.0 { 1.0 } else { -1.0 };
+        let mut shifted = *p;
+        shifted[0] -= sg * tol;
+        if sign_on_unit(&shifted) == Some(sg) {
+            continue;
+        }
+        let dc = [p[1], 2.0 * p[2], 3.0 * p[3], 4.0 * p[4]];
+        let mut crit = Vec::with_capacity(3);
+        roots(&dc, 0.0, 1.0, &mut crit);
+        for sc in crit {
+            if sc <= 0.0 || sc >= 1.0 || first.is_some_and(|f| sc >= f) {
+                continue;
+            }
+            let v = eval(p, sc);
+            let is_max = polys
+                .iter()
+                .enumerate()
+                .all(|(k, (q, _))| k == j || eval(q, sc) <= v + tol);
+            if v.abs() <= *tol && is_max {
+                first = Some(sc);
+            }
+        }
+    }
+    first
+}
+
+/// What the event search of one step found.
+pub(crate) enum Search {
+    /// No crossing.
+    Nothing,
+    /// The earliest crossing.
+    Event(Found),
+    /// A guard's extremum is within the step's error of zero before any crossing: the
+    /// sign is not resolved at this step size.
+    Unresolved,
+}
+
 /// Search the step `[ta, tb]` (dense output `dense`, end state `xb`) for the earliest guard
 /// crossing, given the guards `ga` at `ta`. On return without an event, `gb` holds the guards
 /// at `tb`.
@@ -188,16 +244,36 @@ pub(crate) fn find_event<S: OdeSystem>(
     ga: &Guards,
     gb: &mut Guards,
 ) -> Option<Found> {
+    match find_event_checked(sys, dense, ta, tb, xb, ga, gb, None) {
+        Search::Event(f) => Some(f),
+        Search::Nothing | Search::Unresolved => None,
+    }
+}
+
+/// [`find_event`], which with the step's local error vector `err` also reports a graze
+/// whose sign the step cannot resolve ([`Search::Unresolved`]; the caller shortens the
+/// step around it).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn find_event_checked<S: OdeSystem>(
+    sys: &S,
+    dense: &Dense,
+    ta: f64,
+    tb: f64,
+    xb: &State,
+    ga: &Guards,
+    gb: &mut Guards,
+    err: Option<&State>,
+) -> Search {
     let ng = sys.nguards();
     if ng == 0 {
-        return None;
+        return Search::Nothing;
     }
     // A step whose dense output stays in a box where no guard can vanish has no crossing:
     // only the end values are needed.
     if let Some((lo, hi)) = dense.bounds() {
         if sys.guards_exclude_box(&lo, &hi) {
             sys.guards(tb, xb, gb);
-            return None;
+            return Search::Nothing;
         }
     }
     let mut affine = [false; NG_MAX];
@@ -215,6 +291,21 @@ pub(crate) fn find_event<S: OdeSystem>(
             if best.is_none_or(|(_, sb, _)| s < sb) {
                 best = Some((i, s, from));
             }
+        }
+    }
+    if let (Some(e), Some(pc)) = (err, pc.as_ref()) {
+        let until = best.map_or(1.0, |b| b.1);
+        let mut first: Option<f64> = None;
+        for i in (0..ng).filter(|i| affine[*i]) {
+            let k = sys.guard_affine(i, &mut parts);
+            if let Some(sc) = near_graze(pc, &parts[..k], e) {
+                if sc < until && first.is_none_or(|f| sc < f) {
+                    first = Some(sc);
+                }
+            }
+        }
+        if first.is_some() {
+            return Search::Unresolved;
         }
     }
     let h = tb - ta;
@@ -253,11 +344,11 @@ pub(crate) fn find_event<S: OdeSystem>(
         (_, Some(f)) => (f.index, f.t, f.x),
         (None, None) => {
             sys.guards(tb, xb, gb);
-            return None;
+            return Search::Nothing;
         }
         (Some(_), None) => unreachable!("handled by the first arm"),
     };
-    Some(Found { index, t, x })
+    Search::Event(Found { index, t, x })
 }
 
 /// The earliest crossing of the guards not marked `skip`, by sub-sampling the step (see
