@@ -9,12 +9,14 @@
 //! through its angle bound at a turning point (smooth); Omega entered through its rate bound
 //! (at a minimum of |rate|, inside a sample interval or at a sample instant's corner); an
 //! edge crossed 1e-13..1e-7 s before or after a sample instant; the ball's and the beam's
-//! dry friction sliding to a velocity minimum that just reaches zero (a stop) or just misses.
+//! dry friction sliding to a velocity minimum that just reaches zero (a stop) or just misses;
+//! the ball at a turning point of |x| at the beam's end (`x_limit`, a terminal event); an
+//! edge crossed 1e-13..1e-7 s from a delayed input switch (`input_delay`).
 //!
 //! A switch is on time within 1e-9 s of the exact one, or within the time the exact guard
 //! stays within 10 (rtol scale + atol) of its threshold around it (a graze's crossing time is
 //! ill-conditioned); deep grazes are those deeper than that band. `BB_GRAZE_CASES`
-//! (default 600) cases per integrator (the default dopri5, rtol 1e-8 atol
+//! (default 640) cases per integrator (the default dopri5, rtol 1e-8 atol
 //! 1e-10, and RK4 at dt 0.5 ms), spread over the families; `BB_GRAZE_SHOW=1` prints every
 //! miss. The 10^4 study: `BB_GRAZE_CASES=10000 cargo test --release -p bb-core --test
 //! grazing_suite -- --nocapture`.
@@ -39,9 +41,12 @@ type V5 = SVector<f64, 5>;
 struct Exact {
     ts: f64,
     t_end: f64,
-    /// State at each sample instant (augmented with 1).
+    /// Start of each segment of constant input (s): the sample instants, or the delayed
+    /// switches.
+    starts: Vec<f64>,
+    /// State at each segment's start (augmented with 1).
     z: Vec<V5>,
-    /// Augmented generator of each sample interval.
+    /// Augmented generator of each segment.
     m: Vec<M5>,
 }
 
@@ -93,42 +98,78 @@ impl Exact {
         let ts = sc.sample_time;
         let t_end = sc.sim.t_end;
         let n = ((t_end / ts) - 1e-9).ceil() as usize;
+        assert!(n >= 1);
         let mut ctl = sc.controller.clone();
         if let Some(c) = ctl.as_mut() {
             c.reset();
         }
         let mut x = sc.initial;
-        let mut z = Vec::with_capacity(n + 1);
-        let mut m = Vec::with_capacity(n);
-        for k in 0..n {
+        // Segments of constant input: the command of sample k reaches the plant at
+        // k Ts + delay (the `input_delay` effect); before the first, the input is 0.
+        let delay = rig.effects.input_delay;
+        let mut starts = Vec::with_capacity(2 * n + 1);
+        let mut z = Vec::with_capacity(2 * n + 1);
+        let mut m: Vec<M5> = Vec::with_capacity(2 * n + 1);
+        let mut zc = V5::new(x[0], x[1], x[2], x[3], 1.0);
+        let (mut t, mut mc) = (0.0, generator(0.0));
+        starts.push(0.0);
+        z.push(zc);
+        m.push(mc);
+        let mut pending: Option<(f64, f64)> = None;
+        let advance_to = |t_new: f64, t: &mut f64, zc: &mut V5, mc: &M5| {
+            *zc = (mc * (t_new - *t)).exp() * *zc;
+            *t = t_new;
+        };
+        for k in 0..=n {
             let tk = k as f64 * ts;
+            // A delayed switch due before this sample.
+            if let Some((tsw, u)) = pending {
+                if tsw < tk.min(t_end) - 1e-15 {
+                    advance_to(tsw, &mut t, &mut zc, &mc);
+                    mc = generator(u);
+                    starts.push(t);
+                    z.push(zc);
+                    m.push(mc);
+                    pending = None;
+                }
+            }
+            if k == n {
+                break;
+            }
+            advance_to(tk, &mut t, &mut zc, &mc);
+            for i in 0..4 {
+                x[i] = zc[i];
+            }
             let rs = reference_samples(&sc.reference, tk);
             let u = match (ctl.as_mut(), &sc.input) {
                 (Some(c), _) => c.output(tk, &Measurement { y: x, truth: x }, &rs),
                 (None, Some(s)) => s.value(tk),
                 (None, None) => 0.0,
             };
-            let mk = generator(u);
-            let zk = V5::new(x[0], x[1], x[2], x[3], 1.0);
-            let z1 = (mk * ts).exp() * zk;
-            z.push(zk);
-            m.push(mk);
-            for i in 0..4 {
-                x[i] = z1[i];
+            if delay > 0.0 {
+                pending = Some((tk + delay, u));
+            } else {
+                mc = generator(u);
+                if tk > 0.0 {
+                    starts.push(t);
+                    z.push(zc);
+                    m.push(mc);
+                } else {
+                    m[0] = mc;
+                }
             }
         }
-        Exact { ts, t_end, z, m }
+        Exact { ts, t_end, starts, z, m }
     }
 
     fn interval(&self, t: f64) -> usize {
-        ((t / self.ts).floor() as usize).min(self.m.len() - 1)
+        self.starts.partition_point(|s| *s <= t).saturating_sub(1)
     }
 
     /// The exact augmented state at `t`.
     fn at(&self, t: f64) -> V5 {
         let k = self.interval(t);
-        let tau = t - k as f64 * self.ts;
-        (self.m[k] * tau).exp() * self.z[k]
+        (self.m[k] * (t - self.starts[k])).exp() * self.z[k]
     }
 
     /// Its derivative.
@@ -144,10 +185,13 @@ impl Exact {
         let mut pts = vec![0.0];
         const SUB: usize = 64;
         for k in 0..self.m.len() {
-            let t0 = k as f64 * self.ts;
-            let t1 = ((k + 1) as f64 * self.ts).min(self.t_end);
-            // Inside the interval, just off its ends (the derivative jumps there).
-            let eps = 1e-12 * self.ts;
+            let t0 = self.starts[k];
+            let t1 = self.starts.get(k + 1).copied().unwrap_or(self.t_end).min(self.t_end);
+            if t1 <= t0 {
+                continue;
+            }
+            // Inside the segment, just off its ends (the derivative jumps there).
+            let eps = 1e-12 * (t1 - t0);
             let mut a = t0 + eps;
             let mut fa = dq(a);
             for j in 1..=SUB {
@@ -243,6 +287,8 @@ enum Family {
     EdgeNearSample,
     BallStop,
     BeamStop,
+    BeamEnd,
+    EdgeNearDelayedSwitch,
 }
 
 #[derive(Default, Debug)]
@@ -279,7 +325,11 @@ struct Case {
 /// The rig, with the beam's ends out of reach (a run continues past its first switch,
 /// where it leaves the exact run; only the first switch is compared).
 fn plant_text() -> String {
-    format!("{}x_limit = 1000.0\n", common::HE_PLANT_LINEAR)
+    plant_with_limit(1000.0)
+}
+
+fn plant_with_limit(l: f64) -> String {
+    format!("{}x_limit = {l:?}\n", common::HE_PLANT_LINEAR)
 }
 
 /// A random loop: K_d1, K_d2 or an open-loop constant input; reference, initial state.
@@ -318,8 +368,20 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
     if matches!(family, Family::BallStop | Family::BeamStop) {
         return stop_case(family, rng, &lp, t_end);
     }
+    // The delayed switches of the input (k Ts + delay) are segment boundaries as well.
+    let delay = if family == Family::EdgeNearDelayedSwitch {
+        format!(
+            "[[effect]]\nkind = \"input_delay\"\ndelay = {:?}\n",
+            rng.gen_range(0.005..0.045)
+        )
+    } else {
+        String::new()
+    };
     // The run without any switch: a play too wide to be reached (Hold throughout).
-    let base = format!("{}\n[[effect]]\nkind = \"backlash\"\na1 = 1.5\n{lp}", plant_text());
+    let base = format!(
+        "{}\n{delay}[[effect]]\nkind = \"backlash\"\na1 = 1.5\n{lp}",
+        plant_text()
+    );
     let sc = Scenario::from_toml_str(&base, "graze", None).ok()?;
     let alpha0 = sc.initial[2];
     let ex = std::rc::Rc::new(Exact::new(&sc, alpha0));
@@ -336,7 +398,7 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
     let margin = log_uniform(rng, 1e-9, 1e-4);
     let must = rng.gen_bool(0.5);
     match family {
-        Family::EdgeAtTurningPoint | Family::EdgeNearSample => {
+        Family::EdgeAtTurningPoint | Family::EdgeNearSample | Family::EdgeNearDelayedSwitch => {
             let pieces = abs_pieces(&alpha, &ex.monotone_pieces(2), alpha0);
             let al = alpha.clone();
             let h = move |t: f64| (al(t) - alpha0).abs();
@@ -353,21 +415,30 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
                 let a1 = if must { e1 * (1.0 - margin) } else { e1 * (1.0 + margin) };
                 (a1, e1 * margin)
             } else {
-                // A crossing 1e-13..1e-7 s before or after a sample instant on the way up.
-                let ks: Vec<usize> = (1..)
-                    .take_while(|k| (*k as f64) * ex.ts < t1 - 1e-6)
-                    .collect();
-                if ks.is_empty() {
+                // A crossing 1e-13..1e-7 s before or after a sample instant (or a delayed
+                // input switch) on the way up.
+                let instants: Vec<f64> = if family == Family::EdgeNearSample {
+                    (1..)
+                        .map(|k| k as f64 * ex.ts)
+                        .take_while(|t| *t < t1 - 1e-6)
+                        .collect()
+                } else {
+                    ex.starts[1..]
+                        .iter()
+                        .copied()
+                        .filter(|t| (t / ex.ts - (t / ex.ts).round()).abs() > 1e-6 && *t < t1 - 1e-6)
+                        .collect()
+                };
+                if instants.is_empty() {
                     return None;
                 }
-                let k = ks[rng.gen_range(0..ks.len())];
                 let d = log_uniform(rng, 1e-13, 1e-7) * if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-                let tc = k as f64 * ex.ts + d;
+                let tc = instants[rng.gen_range(0..instants.len())] + d;
                 (h(tc), f64::INFINITY)
             };
             let truth = ex.first_crossing(&h, &pieces, a1, true);
             let text = format!(
-                "{}\n[[effect]]\nkind = \"backlash\"\na1 = {a1:?}\n{lp}",
+                "{}\n{delay}[[effect]]\nkind = \"backlash\"\na1 = {a1:?}\n{lp}",
                 plant_text()
             );
             Some(Case {
@@ -377,7 +448,7 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
                 truth,
                 depth,
                 scale: a1,
-                must: family == Family::EdgeNearSample || must,
+                must: family != Family::EdgeAtTurningPoint || must,
             })
         }
         Family::OmegaAngle => {
@@ -416,6 +487,39 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
             })
         }
         Family::BallStop | Family::BeamStop => unreachable!("stop_case"),
+        Family::BeamEnd => {
+            // The ball moving out to a turning point of |x| near the beam's end.
+            let ball = {
+                let e0 = ex.clone();
+                move |t: f64| e0.at(t)[0]
+            };
+            let pieces = abs_pieces(&ball, &ex.monotone_pieces(0), 0.0);
+            let b2 = ball.clone();
+            let h = move |t: f64| b2(t).abs();
+            let t1 = first_extremum(&h, &pieces, true)?;
+            let e1 = h(t1);
+            if t1 >= t_end - 1e-9 || e1 < 1e-3 || e1 - h(0.0) < 1e-4 {
+                return None;
+            }
+            let l = if must { e1 * (1.0 - margin) } else { e1 * (1.0 + margin) };
+            if h(0.0) >= l {
+                return None;
+            }
+            let truth = ex.first_crossing(&h, &pieces, l, true);
+            let text = format!(
+                "{}\n[[effect]]\nkind = \"backlash\"\na1 = 1.5\n{lp}",
+                plant_with_limit(l)
+            );
+            Some(Case {
+                h: Box::new(h),
+                level: l,
+                text,
+                truth,
+                depth: e1 * margin,
+                scale: l,
+                must,
+            })
+        }
         Family::OmegaRate => {
             let pieces = abs_pieces(&rate, &ex.monotone_pieces(3), 0.0);
             let ra = rate.clone();
@@ -568,6 +672,8 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
         Family::EdgeNearSample,
         Family::BallStop,
         Family::BeamStop,
+        Family::BeamEnd,
+        Family::EdgeNearDelayedSwitch,
     ];
     let show = std::env::var("BB_GRAZE_SHOW").is_ok();
     let mut out: BTreeMap<Family, Count> = BTreeMap::new();
@@ -594,14 +700,24 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
         }
         let sc = Scenario::from_toml_str(&case.text, "graze", None)
             .unwrap_or_else(|e| panic!("{e}\n{}", case.text));
-        let r = simulate(&sc).unwrap_or_else(|e| panic!("{e}\n{}", case.text));
+        let (r, left_at) = match simulate(&sc) {
+            Ok(r) => (r, None),
+            Err(bb_core::Error::Integration(
+                bb_core::error::IntegrationError::BallLeftBeam { t, .. },
+            )) if family == Family::BeamEnd => (Default::default(), Some(t)),
+            Err(e) => panic!("{e}\n{}", case.text),
+        };
         let prefix = match family {
             Family::BallStop => "coulomb_ball.",
             Family::BeamStop => "coulomb_beam.",
             _ => "band.",
         };
         let band: Vec<_> = r.events.iter().filter(|e| e.guard.starts_with(prefix)).collect();
-        let first = band.first().map(|e| e.t);
+        let first = if family == Family::BeamEnd {
+            left_at
+        } else {
+            band.first().map(|e| e.t)
+        };
         // Deep enough that the integration error cannot hide it: 10 rtol of the guard's
         // scale and 10 atol.
         let deep = case.depth >= 10.0 * rtol * case.scale + 10.0 * atol;
@@ -702,7 +818,7 @@ fn n_cases() -> usize {
     std::env::var("BB_GRAZE_CASES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(600)
+        .unwrap_or(640)
 }
 
 fn check(counts: &BTreeMap<Family, Count>) {
