@@ -469,9 +469,16 @@ impl Rig {
 
     /// Guard `kind` as `max_j (w_j . x + c_j)` over the state (see
     /// [`OdeSystem::guard_affine`]), for the plants whose beam angle and rate are the states
-    /// 2 and 3: the band's guards, the friction stops and the beam's ends. 0 for the others
-    /// (the break-away torques), which are sampled.
-    fn guard_affine(&self, kind: GuardKind, m: &Modes, parts: &mut [(State, f64); 4]) -> usize {
+    /// 2 and 3: the band's guards, the friction stops and the beam's ends; the break-away
+    /// torques and forces of the linear He Zhen equations under a held input. 0 for the
+    /// others (the nonlinear break-away terms, a law's domain), which are sampled.
+    fn guard_affine(
+        &self,
+        kind: GuardKind,
+        m: &Modes,
+        held: Option<f64>,
+        parts: &mut [(State, f64); 4],
+    ) -> usize {
         let unit = |k: usize, sign: f64| {
             let mut w = State::zeros();
             w[k] = sign;
@@ -518,7 +525,31 @@ impl Rig {
                 parts[1] = (unit(0, -1.0), -l);
                 2
             }
-            GuardKind::Beam(_) | GuardKind::Ball(_) | GuardKind::ControllerDomain => 0,
+            GuardKind::Beam(_) | GuardKind::Ball(_) => {
+                // The break-away torques and forces are affine in the state when the
+                // equations are (he2007 linear, no effect outside the catalogue), the input
+                // is held and theta is affine in alpha (not Omega's deadzone): the part is
+                // then read off the guard itself, at the zero state and the unit states.
+                let linear = matches!(
+                    self.plant,
+                    PlantModel::He2007(p) if p.equations == crate::plant::he2007::Equations::Linear
+                );
+                let (Some(u), true) = (held, linear) else {
+                    return 0;
+                };
+                if self.effects.n_custom > 0 || m.band == BandMode::Omega {
+                    return 0;
+                }
+                let g = |x: &State| self.guard_value_k(kind, m, x, &self.kinematics(x, u));
+                let c = g(&State::zeros());
+                let mut w = State::zeros();
+                for k in 0..self.nx() {
+                    w[k] = g(&unit(k, 1.0)) - c;
+                }
+                parts[0] = (w, c);
+                1
+            }
+            GuardKind::ControllerDomain => 0,
         }
     }
 
@@ -558,6 +589,10 @@ impl Rig {
 pub trait Drive {
     /// Input at `(t, x)`.
     fn u(&self, t: f64, x: &State) -> f64;
+    /// The input when it is held (the same at every state), `None` for a law.
+    fn held(&self) -> Option<f64> {
+        None
+    }
     /// Whether [`Drive::domain`] is a guard.
     fn has_domain(&self) -> bool {
         false
@@ -572,6 +607,9 @@ impl Drive for f64 {
     #[inline(always)]
     fn u(&self, _t: f64, _x: &State) -> f64 {
         *self
+    }
+    fn held(&self) -> Option<f64> {
+        Some(*self)
     }
 }
 
@@ -671,7 +709,8 @@ impl<D: Drive> OdeSystem for ModeSystem<'_, D> {
         if i >= self.ng_rig || !self.rig.plant.has_beam() {
             return 0;
         }
-        self.rig.guard_affine(self.kinds[i], &self.modes, parts)
+        self.rig
+            .guard_affine(self.kinds[i], &self.modes, self.drive.held(), parts)
     }
     fn guards_exclude_box(&self, lo: &State, hi: &State) -> bool {
         self.ng == self.ng_rig

@@ -11,12 +11,14 @@
 //! edge crossed 1e-13..1e-7 s before or after a sample instant; the ball's and the beam's
 //! dry friction sliding to a velocity minimum that just reaches zero (a stop) or just misses;
 //! the ball at a turning point of |x| at the beam's end (`x_limit`, a terminal event); an
-//! edge crossed 1e-13..1e-7 s from a delayed input switch (`input_delay`).
+//! edge crossed 1e-13..1e-7 s from a delayed input switch (`input_delay`); Omega entered at
+//! its corner (the angle and the rate bound reached at one instant, each by a margin); a
+//! stuck beam whose torque rises to a maximum at its friction torque (break-away).
 //!
 //! A switch is on time within 1e-9 s of the exact one, or within the time the exact guard
 //! stays within 10 (rtol scale + atol) of its threshold around it (a graze's crossing time is
 //! ill-conditioned); deep grazes are those deeper than that band. `BB_GRAZE_CASES`
-//! (default 640) cases per integrator (the default dopri5, rtol 1e-8 atol
+//! (default 800) cases per integrator (the default dopri5, rtol 1e-8 atol
 //! 1e-10, and RK4 at dt 0.5 ms), spread over the families; `BB_GRAZE_SHOW=1` prints every
 //! miss. The 10^4 study: `BB_GRAZE_CASES=10000 cargo test --release -p bb-core --test
 //! grazing_suite -- --nocapture`.
@@ -48,6 +50,8 @@ struct Exact {
     z: Vec<V5>,
     /// Augmented generator of each segment.
     m: Vec<M5>,
+    /// The held input of each segment.
+    u: Vec<f64>,
 }
 
 impl Exact {
@@ -110,11 +114,13 @@ impl Exact {
         let mut starts = Vec::with_capacity(2 * n + 1);
         let mut z = Vec::with_capacity(2 * n + 1);
         let mut m: Vec<M5> = Vec::with_capacity(2 * n + 1);
+        let mut us: Vec<f64> = Vec::with_capacity(2 * n + 1);
         let mut zc = V5::new(x[0], x[1], x[2], x[3], 1.0);
         let (mut t, mut mc) = (0.0, generator(0.0));
         starts.push(0.0);
         z.push(zc);
         m.push(mc);
+        us.push(0.0);
         let mut pending: Option<(f64, f64)> = None;
         let advance_to = |t_new: f64, t: &mut f64, zc: &mut V5, mc: &M5| {
             *zc = (mc * (t_new - *t)).exp() * *zc;
@@ -130,6 +136,7 @@ impl Exact {
                     starts.push(t);
                     z.push(zc);
                     m.push(mc);
+                    us.push(u);
                     pending = None;
                 }
             }
@@ -154,12 +161,21 @@ impl Exact {
                     starts.push(t);
                     z.push(zc);
                     m.push(mc);
+                    us.push(u);
                 } else {
                     m[0] = mc;
+                    us[0] = u;
                 }
             }
         }
-        Exact { ts, t_end, starts, z, m }
+        Exact {
+            ts,
+            t_end,
+            starts,
+            z,
+            m,
+            u: us,
+        }
     }
 
     fn interval(&self, t: f64) -> usize {
@@ -223,7 +239,8 @@ impl Exact {
             if fa < 0.0 && fb >= 0.0 {
                 return Some(bisect(&e, a, b));
             }
-            if fa >= 0.0 && a > 0.0 {
+            // Past the threshold at a piece's start (at the run's start too).
+            if fa >= 0.0 {
                 return Some(a);
             }
         }
@@ -289,6 +306,8 @@ enum Family {
     BeamStop,
     BeamEnd,
     EdgeNearDelayedSwitch,
+    OmegaCorner,
+    BeamBreakAway,
 }
 
 #[derive(Default, Debug)]
@@ -367,6 +386,9 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
     let lp = random_loop(rng, t_end, integ);
     if matches!(family, Family::BallStop | Family::BeamStop) {
         return stop_case(family, rng, &lp, t_end);
+    }
+    if family == Family::BeamBreakAway {
+        return break_case(rng, &lp, t_end);
     }
     // The delayed switches of the input (k Ts + delay) are segment boundaries as well.
     let delay = if family == Family::EdgeNearDelayedSwitch {
@@ -484,6 +506,54 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
                 depth: e1 * margin,
                 scale: big,
                 must,
+            })
+        }
+        Family::BeamBreakAway => unreachable!("break_case"),
+        Family::OmegaCorner => {
+            // Omega entered at its corner: |alpha| and |rate| both falling, the angle and
+            // rate bounds set so that both are reached at one instant t*, each by a margin
+            // (the entry is at the later of the two crossings).
+            let pa = abs_pieces(&alpha, &ex.monotone_pieces(2), 0.0);
+            let pr = abs_pieces(&rate, &ex.monotone_pieces(3), 0.0);
+            let (al, ra) = (alpha.clone(), rate.clone());
+            let ha = move |t: f64| al(t).abs();
+            let hr = move |t: f64| ra(t).abs();
+            // A time on the first stretch where both fall.
+            let end_a = first_extremum(&ha, &pa, false)?;
+            let end_r = first_extremum(&hr, &pr, false)?;
+            let t_star = rng.gen_range(0.1..0.9) * end_a.min(end_r);
+            if t_star < 1e-3 || ha(t_star) < 1e-4 || hr(t_star) < 1e-3 {
+                return None;
+            }
+            let big = ha(t_star) * (1.0 + if rng.gen_bool(0.5) { margin } else { -margin });
+            let dd = hr(t_star) * (1.0 + if rng.gen_bool(0.5) { margin } else { -margin });
+            if ha(0.0) <= big * (1.0 + 1e-6) || hr(0.0) <= dd * (1.0 + 1e-6) {
+                return None;
+            }
+            let ta = ex.first_crossing(&ha, &pa, big, false)?;
+            let tr = ex.first_crossing(&hr, &pr, dd, false)?;
+            let truth = ta.max(tr);
+            // Both bounds hold at the later crossing (each stays inside on its stretch).
+            if ha(truth) > big || hr(truth) > dd {
+                return None;
+            }
+            let dalpha = 0.1 * big;
+            let text = format!(
+                "{}\n[[effect]]\nkind = \"backlash_deadzone\"\na1 = 1.5\na2 = {:?}\ndalpha = {dalpha:?}\ndalphadot = {dd:?}\n{lp}",
+                plant_text(),
+                big - dalpha
+            );
+            // The guard near the entry: the max of the two scaled distances.
+            let (ha2, hr2) = (ha.clone(), hr.clone());
+            let h = move |t: f64| ((ha2(t) - big) / big).max((hr2(t) - dd) / dd);
+            Some(Case {
+                h: Box::new(h),
+                level: 0.0,
+                text,
+                truth: Some(truth),
+                depth: margin,
+                scale: 1.0,
+                must: true,
             })
         }
         Family::BallStop | Family::BeamStop => unreachable!("stop_case"),
@@ -645,6 +715,10 @@ fn stop_case(family: Family, rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Opti
         return None;
     }
     let (text, sc) = text_with(d)?;
+    // The shifted start still slides the same way, clearly (its mode is the truth's).
+    if sigma * sc.initial[comp] < 1e-3 {
+        return None;
+    }
     let ex = std::rc::Rc::new(Exact::in_modes(&sc, modes(&sc)));
     if ex.z.iter().any(|z| z[0].abs() > 0.3 || z[2].abs() > 0.5) {
         return None;
@@ -664,6 +738,73 @@ fn stop_case(family: Family, rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Opti
     })
 }
 
+/// A beam stuck by its dry friction while the ball rolls under a held input: the torque on
+/// it, b u + m g x (the linear equations), rises to a maximum that just reaches the friction
+/// torque tc (it must break away) or just misses it.
+fn break_case(rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
+    // A held input throughout (open loop): the torque is continuous, its maximum a graze.
+    if !lp.contains("[input]") {
+        return None;
+    }
+    // At rest on the beam: the beam's rate starts at zero.
+    let start = lp.find("[initial]")?;
+    let end = start + lp[start..].find("[sim]")?;
+    let sc0 = Scenario::from_toml_str(&format!("{}\n{lp}", plant_text()), "graze", None).ok()?;
+    let v = sc0.initial;
+    let lp = format!(
+        "{}[initial]\nstate = [{:?}, {:?}, {:?}, 0.0]\n{}",
+        &lp[..start],
+        v[0],
+        v[1],
+        v[2],
+        &lp[end..]
+    );
+    let text_tc = |tc: f64| {
+        format!(
+            "{}\n[[effect]]\nkind = \"coulomb_beam\"\ntc = {tc:?}\n{lp}",
+            plant_text()
+        )
+    };
+    let sc = Scenario::from_toml_str(&text_tc(100.0), "graze", None).ok()?;
+    let modes = Modes {
+        band: BandMode::Hold,
+        memory: sc.initial[2],
+        beam: Friction::Stuck,
+        ball: Friction::Absent,
+    };
+    let ex = std::rc::Rc::new(Exact::in_modes(&sc, modes));
+    if ex.z.iter().any(|z| z[0].abs() > 0.3) {
+        return None;
+    }
+    // The torque on the stuck beam (he2007 linear: input_gain u + m g x).
+    let e2 = ex.clone();
+    let torque = move |t: f64| 0.49 * e2.u[e2.interval(t)] + 0.27 * 9.8 * e2.at(t)[0];
+    let pieces = abs_pieces(&torque, &ex.monotone_pieces(0), 0.0);
+    let tq = torque.clone();
+    let h = move |t: f64| tq(t).abs();
+    let t1 = first_extremum(&h, &pieces, true)?;
+    let e1 = h(t1);
+    if t1 >= t_end - 1e-9 || e1 < 1e-3 || e1 - h(0.0) < 1e-3 * e1 {
+        return None;
+    }
+    let margin = log_uniform(rng, 1e-9, 1e-4);
+    let must = rng.gen_bool(0.5);
+    let tc = if must { e1 * (1.0 - margin) } else { e1 * (1.0 + margin) };
+    if h(0.0) >= tc {
+        return None;
+    }
+    let truth = ex.first_crossing(&h, &pieces, tc, true);
+    Some(Case {
+        h: Box::new(h),
+        level: tc,
+        text: text_tc(tc),
+        truth,
+        depth: e1 * margin,
+        scale: tc,
+        must,
+    })
+}
+
 fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTreeMap<Family, Count> {
     let families = [
         Family::EdgeAtTurningPoint,
@@ -674,6 +815,8 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
         Family::BeamStop,
         Family::BeamEnd,
         Family::EdgeNearDelayedSwitch,
+        Family::OmegaCorner,
+        Family::BeamBreakAway,
     ];
     let show = std::env::var("BB_GRAZE_SHOW").is_ok();
     let mut out: BTreeMap<Family, Count> = BTreeMap::new();
@@ -710,6 +853,8 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
         let prefix = match family {
             Family::BallStop => "coulomb_ball.",
             Family::BeamStop => "coulomb_beam.",
+            // The stuck mode's own record at the start is not a switch.
+            Family::BeamBreakAway => "coulomb_beam.break",
             _ => "band.",
         };
         let band: Vec<_> = r.events.iter().filter(|e| e.guard.starts_with(prefix)).collect();
@@ -818,7 +963,7 @@ fn n_cases() -> usize {
     std::env::var("BB_GRAZE_CASES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(640)
+        .unwrap_or(800)
 }
 
 fn check(counts: &BTreeMap<Family, Count>) {

@@ -137,8 +137,10 @@ fn test_a2_threshold_between_0063_and_0070() {
     assert!(!below_settled);
     assert_eq!(err, 0, "a clean switch");
     assert!(t > 0.0063 && t < 0.0070, "{t}");
-    // The reference locates it near 0.00666.
+    // The reference locates it near 0.00666; with every graze of Omega made it is 0.006643
+    // (an rtol 1e-13, h_max 2e-5 run agrees: settled at 0.006644, oscillating at 0.006642).
     assert!((t - 0.00666).abs() < 5e-5, "{t}");
+    assert!(t > 0.006630 && t < 0.006650, "{t}");
 }
 
 #[test]
