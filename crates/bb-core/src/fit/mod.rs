@@ -581,7 +581,9 @@ struct Search<'a, 'b> {
 type Members = Vec<(usize, Vec<f64>)>;
 
 /// A candidate fit's path: its parameters and the per-window costs at every evaluation.
-type FitPath = Vec<(Vec<f64>, Vec<f64>)>;
+/// The points a candidate's fit evaluated: parameters, per-window costs, and per-window
+/// costs from the band's history ([`WindowFit::history_cost`]).
+type FitPath = Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>;
 
 /// Contiguous blocks of windows of the blocked cross-validation.
 const CV_BLOCKS: usize = 5;
@@ -594,6 +596,21 @@ fn window_cost(f: &WindowFit) -> f64 {
 /// Per-window costs of an evaluation.
 fn window_costs(e: &Evaluation) -> Vec<f64> {
     e.inner.iter().map(window_cost).collect()
+}
+
+/// Per-window costs of an evaluation with every window fitted from the band's history
+/// (the window's own cost where it made no choice of band start).
+fn history_costs(e: &Evaluation) -> Vec<f64> {
+    e.inner
+        .iter()
+        .map(|f| {
+            if f.history_cost.is_nan() {
+                window_cost(f)
+            } else {
+                f.history_cost
+            }
+        })
+        .collect()
 }
 
 /// The evaluation made of the better of two fits of every window (`a` on ties).
@@ -620,8 +637,11 @@ fn best_of_windows(a: Vec<WindowFit>, b: Vec<WindowFit>) -> Evaluation {
 /// holds every point the fit evaluated (dense near the optimum: golden sections, LM steps)
 /// and the neutral value (the earlier model, `earlier`), so a block whose neighbours do not
 /// want the effect is scored without it. The windows' initial states are fitted on each
-/// window itself at every point, as in the prediction error of `bb predict`.
-fn blocked_cv(path: &FitPath, earlier: &[f64]) -> f64 {
+/// window itself at every point, as in the prediction error of `bb predict`; a held-out
+/// window is scored from the band's history (`earlier_history`, the path's third column),
+/// not from the band start that fits it best: that choice would be made on the data it is
+/// scored on.
+fn blocked_cv(path: &FitPath, earlier: &[f64], earlier_history: &[f64]) -> f64 {
     let nw = earlier.len();
     let blocks = CV_BLOCKS.min(nw.max(1));
     let mut total = 0.0;
@@ -635,11 +655,11 @@ fn blocked_cv(path: &FitPath, earlier: &[f64]) -> f64 {
                 .sum()
         };
         let inside = |c: &[f64]| -> f64 { c[lo..hi].iter().sum() };
-        let mut best = (outside(earlier), inside(earlier));
-        for (_, c) in path.iter().filter(|(_, c)| c.len() == nw) {
+        let mut best = (outside(earlier), inside(earlier_history));
+        for (_, c, h) in path.iter().filter(|(_, c, h)| c.len() == nw && h.len() == nw) {
             let o = outside(c);
             if o < best.0 {
-                best = (o, inside(c));
+                best = (o, inside(h));
             }
         }
         total += best.1;
@@ -684,7 +704,7 @@ impl Search<'_, '_> {
             .evaluate_with(&self.plant(members)?, &self.specs(members), warm)?;
         if let Some(path) = self.path.borrow_mut().as_mut() {
             if let Some((_, p)) = members.last() {
-                path.push((p.clone(), window_costs(&e)));
+                path.push((p.clone(), window_costs(&e), history_costs(&e)));
             }
         }
         Ok(e)
@@ -1304,6 +1324,7 @@ pub fn fit_validated(
                     path.push((
                         fs.members.last().expect("member").1.clone(),
                         window_costs(&fs.eval),
+                        history_costs(&fs.eval),
                     ));
                     paths.insert(ci, path);
                     n_done += 1;
@@ -1351,11 +1372,19 @@ pub fn fit_validated(
             .collect();
         // And whose blocked cross-validated cost is below the earlier model's.
         let earlier_costs = window_costs(&current.eval);
+        let earlier_history = history_costs(&current.eval);
+        // Against the earlier model scored the same way (its held-out windows from the
+        // band's history too).
+        let earlier_cv: f64 = if earlier_history == earlier_costs {
+            current.eval.rss
+        } else {
+            earlier_history.iter().sum()
+        };
         let cv_delta: Vec<f64> = round
             .iter()
             .map(|(ci, _)| {
                 paths.get(ci).map_or(f64::NAN, |p| {
-                    blocked_cv(p, &earlier_costs) - current.eval.rss
+                    blocked_cv(p, &earlier_costs, &earlier_history) - earlier_cv
                 })
             })
             .collect();

@@ -543,11 +543,13 @@ impl<'a> WindowModel<'a> {
         let starts = self.other_band_starts(k0);
         let mut best = self.fit_window_from(k0, warm, BandStart::History);
         let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
+        let from_history = cost(&best);
         for st in starts {
             let f = self.fit_window_from(k0, warm, st);
             if cost(&f) < cost(&best) {
                 best = f;
             }
+            best.history_cost = from_history;
         }
         best
     }
@@ -636,6 +638,7 @@ impl<'a> WindowModel<'a> {
             p: res.p,
             r: res.r,
             jac: res.jacobian,
+            history_cost: f64::NAN,
         }
     }
 
@@ -658,6 +661,7 @@ impl<'a> WindowModel<'a> {
                 p,
                 r,
                 jac: Some(j.clone()),
+                history_cost: f64::NAN,
             })
         };
         for _ in 0..10 {
@@ -717,6 +721,11 @@ pub enum BandStart {
 pub struct WindowFit {
     /// Initial-state parameters.
     pub p: Vec<f64>,
+    /// Cost of the fit from the band's history alone, when the window also chose among
+    /// other band starts (NaN: no choice was made, the cost is the fit's own). A held-out
+    /// window of the cross-validation is scored at it: a choice made on the data it is
+    /// scored on is a fitted parameter, not a prediction.
+    pub history_cost: f64,
     /// Weighted residuals.
     pub r: Vec<f64>,
     /// Jacobian of the residuals with respect to `p`.

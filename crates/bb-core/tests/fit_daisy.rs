@@ -1,0 +1,60 @@
+//! The real rig's log (DaISy, 600 samples): the chosen model is not beaten in blocked
+//! cross-validated cost by any single catalogue effect the loop tried, with 1 s and 2 s
+//! windows. A held-out window is scored from the band's history: with the capture choice
+//! fitted on the held-out window itself, `backlash_deadzone` alone looked better than the
+//! chosen model at 1 s (cross-validated -408,409 against -359,695) while it lowers the BIC by
+//! nothing once its 60 choices are counted.
+
+mod common;
+
+use bb_core::fit::SearchOptions;
+use bb_core::measured::MeasuredData;
+
+fn daisy(horizon: f64) -> serde_json::Value {
+    let m = common::shared_synthetic().join("../daisy/fit.toml");
+    let data = MeasuredData::load_with_horizon(&m, Some(horizon)).unwrap();
+    let report = bb_core::fit::fit(&data, SearchOptions::default(), &mut ()).unwrap();
+    serde_json::to_value(report).unwrap()
+}
+
+#[test]
+fn test_daisy_choice_is_not_beaten_by_a_single_effect_in_cross_validation() {
+    for horizon in [1.0, 2.0] {
+        let r = daisy(horizon);
+        let effects: Vec<&str> = r["effects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["kind"].as_str().unwrap())
+            .collect();
+        assert!(!effects.is_empty(), "{horizon} s: nothing chosen");
+        assert!(
+            r.get("removed").and_then(|v| v.as_array()).is_none_or(|a| a.is_empty()),
+            "{horizon} s: the backward step removed an effect; the sum below assumes none"
+        );
+        let tried = r["tried"].as_array().unwrap();
+        // The chosen model's cross-validated cost against the declared one: its steps' sum.
+        let chosen: f64 = effects
+            .iter()
+            .enumerate()
+            .map(|(i, k)| {
+                tried
+                    .iter()
+                    .find(|t| t["round"].as_u64() == Some(i as u64 + 1) && t["kind"] == *k)
+                    .and_then(|t| t["cv_delta"].as_f64())
+                    .unwrap()
+            })
+            .sum();
+        let best_single = tried
+            .iter()
+            .filter(|t| t["round"].as_u64() == Some(1))
+            .filter_map(|t| Some((t["kind"].as_str()?, t["cv_delta"].as_f64()?)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        eprintln!("{horizon} s: chosen {effects:?} cross-validated {chosen:.1}; best single {best_single:?}");
+        assert!(
+            chosen <= best_single.1,
+            "{horizon} s: {effects:?} ({chosen}) is beaten by {best_single:?}"
+        );
+    }
+}
