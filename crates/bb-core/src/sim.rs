@@ -136,7 +136,11 @@ struct RowCtx<'a> {
 }
 
 impl Logger {
-    const TOL: f64 = 1e-9;
+    /// Slack for the rounding of log times against segment ends: 1e-9 s, less for a log
+    /// step under 1 us (an absolute slack over a tiny step is an unbounded count of points).
+    fn tol(&self) -> f64 {
+        1e-9_f64.min(1e-3 * self.log_dt)
+    }
 
     fn next_t(&self) -> f64 {
         self.next as f64 * self.log_dt
@@ -172,7 +176,7 @@ impl Logger {
     fn span(&mut self, ta: f64, tb: f64, dense: &Dense, c: &RowCtx) {
         loop {
             let t = self.next_t();
-            if t >= tb - Self::TOL {
+            if t >= tb - self.tol() {
                 break;
             }
             let x = dense.eval(t.clamp(ta, tb));
@@ -496,7 +500,7 @@ pub fn simulate_with(
         r: sc.reference.value(t_end),
         law: end_drive.as_ref(),
     };
-    while log.next_t() <= t_end + Logger::TOL {
+    while log.next_t() <= t_end + log.tol() {
         let t = log.next_t();
         log.push(t, &x, &ctx);
     }

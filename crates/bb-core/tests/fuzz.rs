@@ -433,3 +433,21 @@ fn test_tiny_run_with_a_tiny_period_has_its_two_half_periods() {
     let seg = bb_core::analysis::half_period_outcomes(&[0.0], &[0.0], 20.0, 80.0 - 5e-10);
     assert_eq!(seg.len(), 4, "1e-9 s of slack for a run's rounding");
 }
+
+/// Found by the 10^5 study (case 41386): a run of 1e-300 s logged every 5e-243 s pushed log
+/// points up to t_end + 1e-9 s (an absolute slack), 2e233 of them, until the allocation
+/// failed. The slack is now at most a thousandth of the log step: one point.
+#[test]
+fn test_tiny_run_with_a_tiny_log_step_logs_one_point() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/gordillo2002_idapbc_edge.toml");
+    let sc = bb_core::scenario::Scenario::load(&path)
+        .unwrap()
+        .with_overrides(&[
+            ("sim.t_end", toml::Value::Float(1e-300)),
+            ("sim.log_dt", toml::Value::Float(5e-243)),
+        ])
+        .unwrap();
+    let r = bb_core::sim::simulate(&sc).unwrap();
+    assert_eq!(r.time.len(), 1, "{:?}", &r.time[..r.time.len().min(3)]);
+}
