@@ -115,7 +115,11 @@ pub fn half_period_outcomes(t: &[f64], y: &[f64], half: f64, t_end: f64) -> Vec<
     // shorter than a second): counted once, so a tiny run with a tiny period ends.
     let slack = 1e-9_f64.min(1e-9 * t_end.abs());
     let n = ((t_end + slack) / half).floor();
-    let n = if n.is_finite() && n > 0.0 { n as u64 } else { 0 };
+    let n = if n.is_finite() && n > 0.0 {
+        n as u64
+    } else {
+        0
+    };
     let mut out = Vec::with_capacity(n.min(1 << 20) as usize);
     for h in 0..n {
         let t0 = h as f64 * half;

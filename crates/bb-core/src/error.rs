@@ -211,6 +211,20 @@ pub fn check_nonnegative(path: &str, v: f64) -> Result<f64, ScenarioError> {
     Ok(v)
 }
 
+/// Check a position sensor's noise std or quantum (`[sensors]`, m for the ball, rad for the
+/// beam): finite, >= 0 and at most 1000. Larger values are no reading of a rig, and their
+/// weights in a fit (1 / sigma) stop being representable (a std of 5e135 hung a window fit).
+pub fn check_sensor_level(path: &str, v: f64) -> Result<f64, ScenarioError> {
+    let v = check_nonnegative(path, v)?;
+    if v > 1e3 {
+        return Err(invalid(
+            path,
+            format!("{v} is not a plausible position sensor noise or quantum: the range is 0 to 1000 (m or rad)"),
+        ));
+    }
+    Ok(v)
+}
+
 /// Check that a parameter is finite and physically plausible: within `[lo, hi]` (in
 /// `unit`); the error states the range and what it is the range of.
 pub fn check_plausible(

@@ -408,7 +408,7 @@ impl MeasuredData {
             None => Sensors::default(),
             Some(ss) => {
                 let c = |p: &str, v: Option<f64>| -> Result<f64> {
-                    crate::error::check_nonnegative(p, v.unwrap_or(0.0))
+                    crate::error::check_sensor_level(p, v.unwrap_or(0.0))
                         .map_err(|e| in_manifest(&name, e.into()))
                 };
                 Sensors {
@@ -678,6 +678,9 @@ impl MeasuredData {
     pub fn window_starts(&self, horizon_s: f64) -> Vec<usize> {
         let per = self.window_len(horizon_s).max(1);
         let n = self.t.len();
-        (0..).map(|w| w * per).take_while(|s| s + per <= n).collect()
+        (0..)
+            .map(|w| w * per)
+            .take_while(|s| s + per <= n)
+            .collect()
     }
 }

@@ -354,10 +354,7 @@ pub fn simulate(sc: &Scenario) -> Result<SimResponse> {
 /// interval from it is integrated (for a progress display); a `false` from it stops the run
 /// with [`crate::Error::Interrupted`]. The hook sees the time only: the run's numbers do not
 /// depend on it.
-pub fn simulate_with(
-    sc: &Scenario,
-    on_sample: &mut dyn FnMut(f64) -> bool,
-) -> Result<SimResponse> {
+pub fn simulate_with(sc: &Scenario, on_sample: &mut dyn FnMut(f64) -> bool) -> Result<SimResponse> {
     let rig = &sc.rig;
     let nx = rig.nx();
     let ts = sc.sample_time;

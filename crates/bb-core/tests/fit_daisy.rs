@@ -29,7 +29,9 @@ fn test_daisy_choice_is_not_beaten_by_a_single_effect_in_cross_validation() {
             .collect();
         assert!(!effects.is_empty(), "{horizon} s: nothing chosen");
         assert!(
-            r.get("removed").and_then(|v| v.as_array()).is_none_or(|a| a.is_empty()),
+            r.get("removed")
+                .and_then(|v| v.as_array())
+                .is_none_or(|a| a.is_empty()),
             "{horizon} s: the backward step removed an effect; the sum below assumes none"
         );
         let tried = r["tried"].as_array().unwrap();

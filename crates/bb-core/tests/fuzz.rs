@@ -375,7 +375,8 @@ fn fuzz_mutated_manifests_and_logs_never_panic_or_hang() {
     quiet_inside_cases();
     let t0 = Instant::now();
     let mut t = Tally::default();
-    for case in 0..n {
+    let first = offset();
+    for case in first..first + n {
         let mut rng = ChaCha8Rng::seed_from_u64(0x4D ^ (case as u64).wrapping_mul(0x9E37_79B9));
         let (m, base, h, r) = &bases[case % bases.len()];
         let (mut v, mut header, mut rows) = (base.clone(), h.clone(), r.clone());
@@ -406,6 +407,16 @@ fn fuzz_mutated_manifests_and_logs_never_panic_or_hang() {
         );
         let mtext = toml::to_string(&v).unwrap_or_default();
         let mpath = dir.join("fit.toml");
+        if std::env::var("BB_FUZZ_TRACE").is_ok() {
+            eprintln!("manifest case {case} starts ({}, {what})", m.display());
+        }
+        if std::env::var("BB_FUZZ_SHOW")
+            .ok()
+            .and_then(|s| s.parse::<usize>().ok())
+            == Some(case)
+        {
+            eprintln!("manifest case {case}:\n{mtext}");
+        }
         let t1 = Instant::now();
         let res = run_case(|| -> Result<(), Error> {
             let data = bb_core::measured::MeasuredData::from_manifest_text(&mtext, &mpath, None)?;
@@ -450,4 +461,34 @@ fn test_tiny_run_with_a_tiny_log_step_logs_one_point() {
         .unwrap();
     let r = bb_core::sim::simulate(&sc).unwrap();
     assert_eq!(r.time.len(), 1, "{:?}", &r.time[..r.time.len().min(3)]);
+}
+
+/// Found by the 10^5 study (manifest case 1827): `sensors.alpha_noise_std = 5e135` made a
+/// window fit of the declared model run for minutes. A sensor's noise or quantum over
+/// 1000 m or rad is refused, naming the field and the range.
+#[test]
+fn test_implausible_sensor_noise_is_refused() {
+    let m = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/synthetic/null/fit.toml");
+    let text = std::fs::read_to_string(&m).unwrap();
+    let bad: String = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("alpha_noise_std") {
+                "alpha_noise_std = 5e135".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert!(bad.contains("5e135"));
+    let err = bb_core::measured::MeasuredData::from_manifest_text(&bad, &m, None)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        err.contains("sensors.alpha_noise_std") && err.contains("1000"),
+        "{err}"
+    );
 }

@@ -9,12 +9,16 @@ use bb_core::sim::{simulate, EventRecord};
 
 fn run(effects: &str, body: &str) -> Vec<EventRecord> {
     let text = format!("{}\n{effects}\n{body}\n", common::HE_PLANT_LINEAR);
-    let sc = Scenario::from_toml_str(&text, "grazing", None).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let sc =
+        Scenario::from_toml_str(&text, "grazing", None).unwrap_or_else(|e| panic!("{e}\n{text}"));
     simulate(&sc).unwrap().events
 }
 
 fn times(ev: &[EventRecord], guard: &str) -> Vec<f64> {
-    ev.iter().filter(|e| e.guard == guard).map(|e| e.t).collect()
+    ev.iter()
+        .filter(|e| e.guard == guard)
+        .map(|e| e.t)
+        .collect()
 }
 
 fn show(ev: &[EventRecord]) -> String {
@@ -31,7 +35,10 @@ fn test_graze_between_guard_subsamples_is_made() {
     let body = "[input]\nkind = \"constant\"\nvalue = -0.1\nsample_time = 0.05\n\
                 [initial]\nstate = [0.0, 0.0, 0.0, 0.05]\n\
                 [sim]\nt_end = 0.3\nrtol = 1e-8\natol = 1e-10\n";
-    let ev = run("[[effect]]\nkind = \"backlash\"\na1 = 3.576527035714286e-3\n", body);
+    let ev = run(
+        "[[effect]]\nkind = \"backlash\"\na1 = 3.576527035714286e-3\n",
+        body,
+    );
     let c = times(&ev, "band.contact_plus");
     assert_eq!(c.len(), 1, "events:\n{}", show(&ev));
     assert!((c[0] - 0.142918).abs() < 2e-6, "contact at {}", c[0]);
@@ -64,7 +71,10 @@ fn test_guard_within_rounding_at_a_step_start_is_not_dropped() {
     let body = "[input]\nkind = \"constant\"\nvalue = 0.0\nsample_time = 0.05\n\
                 [initial]\nstate = [0.0, 0.0, 0.0, 0.1]\n\
                 [sim]\nt_end = 0.3\nintegrator = \"rk4\"\ndt = 0.0005\n";
-    let ev = run("[[effect]]\nkind = \"backlash\"\na1 = 1.00000000000100009e-2\n", body);
+    let ev = run(
+        "[[effect]]\nkind = \"backlash\"\na1 = 1.00000000000100009e-2\n",
+        body,
+    );
     let c = times(&ev, "band.contact_plus");
     assert_eq!(c.len(), 1, "events:\n{}", show(&ev));
     assert!((c[0] - 0.1).abs() < 1e-9, "contact at {}", c[0]);
@@ -82,7 +92,8 @@ fn test_rk4_release_is_not_undone() {
         "{}\n[[effect]]\nkind = \"backlash\"\na1 = 0.0018783465856763533\n{body}\n",
         common::HE_PLANT_LINEAR.replace("\"linear\"", "\"nonlinear\"")
     );
-    let sc = Scenario::from_toml_str(&text, "grazing", None).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let sc =
+        Scenario::from_toml_str(&text, "grazing", None).unwrap_or_else(|e| panic!("{e}\n{text}"));
     let ev = simulate(&sc).unwrap().events;
     // After a release, no contact of the same edge at the same instant.
     for w in ev.windows(2) {
@@ -100,5 +111,9 @@ fn test_rk4_release_is_not_undone() {
         .iter()
         .filter(|e| e.t > 0.136 && e.t < 0.15 && e.guard.starts_with("band.contact"))
         .collect();
-    assert!(held.is_empty(), "contact restored after 0.136 s:\n{}", show(&ev));
+    assert!(
+        held.is_empty(),
+        "contact restored after 0.136 s:\n{}",
+        show(&ev)
+    );
 }

@@ -97,7 +97,10 @@ impl Exact {
         let lin = f(&probe, 0.3);
         for i in 0..4 {
             let want: f64 = (0..4).map(|j| g[(i, j)] * probe[j]).sum::<f64>() + g[(i, 4)];
-            assert!((lin[i] - want).abs() < 1e-12, "the Hold dynamics are not affine");
+            assert!(
+                (lin[i] - want).abs() < 1e-12,
+                "the Hold dynamics are not affine"
+            );
         }
         let ts = sc.sample_time;
         let t_end = sc.sim.t_end;
@@ -202,7 +205,12 @@ impl Exact {
         const SUB: usize = 64;
         for k in 0..self.m.len() {
             let t0 = self.starts[k];
-            let t1 = self.starts.get(k + 1).copied().unwrap_or(self.t_end).min(self.t_end);
+            let t1 = self
+                .starts
+                .get(k + 1)
+                .copied()
+                .unwrap_or(self.t_end)
+                .min(self.t_end);
             if t1 <= t0 {
                 continue;
             }
@@ -231,7 +239,13 @@ impl Exact {
 
     /// The first time `h(t) = |q(t) - q0|` (`absolute`) or `q(t)` reaches `level` going
     /// `up` (or down), with the pieces where `h` is monotone; `None` within the run.
-    fn first_crossing(&self, h: &dyn Fn(f64) -> f64, pieces: &[f64], level: f64, up: bool) -> Option<f64> {
+    fn first_crossing(
+        &self,
+        h: &dyn Fn(f64) -> f64,
+        pieces: &[f64],
+        level: f64,
+        up: bool,
+    ) -> Option<f64> {
         let e = |t: f64| if up { h(t) - level } else { level - h(t) };
         for w in pieces.windows(2) {
             let (a, b) = (w[0], w[1]);
@@ -434,7 +448,11 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
                 return None;
             }
             let (a1, depth) = if family == Family::EdgeAtTurningPoint {
-                let a1 = if must { e1 * (1.0 - margin) } else { e1 * (1.0 + margin) };
+                let a1 = if must {
+                    e1 * (1.0 - margin)
+                } else {
+                    e1 * (1.0 + margin)
+                };
                 (a1, e1 * margin)
             } else {
                 // A crossing 1e-13..1e-7 s before or after a sample instant (or a delayed
@@ -448,7 +466,9 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
                     ex.starts[1..]
                         .iter()
                         .copied()
-                        .filter(|t| (t / ex.ts - (t / ex.ts).round()).abs() > 1e-6 && *t < t1 - 1e-6)
+                        .filter(|t| {
+                            (t / ex.ts - (t / ex.ts).round()).abs() > 1e-6 && *t < t1 - 1e-6
+                        })
                         .collect()
                 };
                 if instants.is_empty() {
@@ -487,7 +507,11 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
                 return None;
             }
             let e1 = h(t1);
-            let big = if must { e1 * (1.0 + margin) } else { e1 * (1.0 - margin) };
+            let big = if must {
+                e1 * (1.0 + margin)
+            } else {
+                e1 * (1.0 - margin)
+            };
             if h(0.0) <= big * (1.0 + 1e-6) {
                 return None;
             }
@@ -571,7 +595,11 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
             if t1 >= t_end - 1e-9 || e1 < 1e-3 || e1 - h(0.0) < 1e-4 {
                 return None;
             }
-            let l = if must { e1 * (1.0 - margin) } else { e1 * (1.0 + margin) };
+            let l = if must {
+                e1 * (1.0 - margin)
+            } else {
+                e1 * (1.0 + margin)
+            };
             if h(0.0) >= l {
                 return None;
             }
@@ -602,7 +630,11 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
                 return None;
             }
             let e1 = h(t1);
-            let dd = if must { e1 * (1.0 + margin) } else { e1 * (1.0 - margin) };
+            let dd = if must {
+                e1 * (1.0 + margin)
+            } else {
+                e1 * (1.0 - margin)
+            };
             if h(0.0) <= dd * (1.0 + 1e-6) {
                 return None;
             }
@@ -630,8 +662,20 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
 /// the base run's plus the shift times the sensitivity run's).
 fn stop_case(family: Family, rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
     let (comp, effect) = match family {
-        Family::BallStop => (1, format!("[[effect]]\nkind = \"coulomb_ball\"\nf = {:?}\n", rng.gen_range(0.005..0.1))),
-        _ => (3, format!("[[effect]]\nkind = \"coulomb_beam\"\ntc = {:?}\n", rng.gen_range(0.005..0.1))),
+        Family::BallStop => (
+            1,
+            format!(
+                "[[effect]]\nkind = \"coulomb_ball\"\nf = {:?}\n",
+                rng.gen_range(0.005..0.1)
+            ),
+        ),
+        _ => (
+            3,
+            format!(
+                "[[effect]]\nkind = \"coulomb_beam\"\ntc = {:?}\n",
+                rng.gen_range(0.005..0.1)
+            ),
+        ),
     };
     let text_with = |shift: f64| -> Option<(String, Scenario)> {
         let base = format!("{}\n{effect}{lp}", plant_text());
@@ -654,7 +698,11 @@ fn stop_case(family: Family, rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Opti
         return None;
     }
     let sigma = v0.signum();
-    let slip = if sigma > 0.0 { Friction::SlipPlus } else { Friction::SlipMinus };
+    let slip = if sigma > 0.0 {
+        Friction::SlipPlus
+    } else {
+        Friction::SlipMinus
+    };
     let modes = |sc: &Scenario| Modes {
         band: BandMode::Hold,
         memory: sc.initial[2],
@@ -665,7 +713,9 @@ fn stop_case(family: Family, rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Opti
     let (_, sc1) = text_with(1e-2)?;
     let unit = Exact::in_modes(&sc1, modes(&sc1));
     // sigma * velocity along the run with the initial velocity shifted by d.
-    let vel = |d: f64, t: f64| sigma * (base.at(t)[comp] + d * (unit.at(t)[comp] - base.at(t)[comp]) / 1e-2);
+    let vel = |d: f64, t: f64| {
+        sigma * (base.at(t)[comp] + d * (unit.at(t)[comp] - base.at(t)[comp]) / 1e-2)
+    };
     // The first local minimum of sigma v (it decelerates first), on a fine grid then golden
     // sections.
     let first_min = |d: f64| -> Option<f64> {
@@ -699,7 +749,11 @@ fn stop_case(family: Family, rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Opti
     let scale = v0.abs();
     let margin = log_uniform(rng, 1e-9, 1e-4);
     let must = rng.gen_bool(0.5);
-    let target = if must { -margin * scale } else { margin * scale };
+    let target = if must {
+        -margin * scale
+    } else {
+        margin * scale
+    };
     // Newton on the minimum's value: its derivative in d is the sensitivity there.
     let mut d = 0.0;
     let mut tm = t1;
@@ -789,7 +843,11 @@ fn break_case(rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
     }
     let margin = log_uniform(rng, 1e-9, 1e-4);
     let must = rng.gen_bool(0.5);
-    let tc = if must { e1 * (1.0 - margin) } else { e1 * (1.0 + margin) };
+    let tc = if must {
+        e1 * (1.0 - margin)
+    } else {
+        e1 * (1.0 + margin)
+    };
     if h(0.0) >= tc {
         return None;
     }
@@ -805,7 +863,13 @@ fn break_case(rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
     })
 }
 
-fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTreeMap<Family, Count> {
+fn run_suite(
+    integ: &str,
+    rtol: f64,
+    atol: f64,
+    cases: usize,
+    seed: u64,
+) -> BTreeMap<Family, Count> {
     let families = [
         Family::EdgeAtTurningPoint,
         Family::OmegaAngle,
@@ -826,7 +890,10 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
     while made < cases && attempts < 50 * cases {
         let family = families[attempts % families.len()];
         attempts += 1;
-        if out.get(&family).is_some_and(|c| c.cases >= cases.div_ceil(families.len())) {
+        if out
+            .get(&family)
+            .is_some_and(|c| c.cases >= cases.div_ceil(families.len()))
+        {
             continue;
         }
         let Some(case) = make_case(family, &mut rng, integ) else {
@@ -845,9 +912,10 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
             .unwrap_or_else(|e| panic!("{e}\n{}", case.text));
         let (r, left_at) = match simulate(&sc) {
             Ok(r) => (r, None),
-            Err(bb_core::Error::Integration(
-                bb_core::error::IntegrationError::BallLeftBeam { t, .. },
-            )) if family == Family::BeamEnd => (Default::default(), Some(t)),
+            Err(bb_core::Error::Integration(bb_core::error::IntegrationError::BallLeftBeam {
+                t,
+                ..
+            })) if family == Family::BeamEnd => (Default::default(), Some(t)),
             Err(e) => panic!("{e}\n{}", case.text),
         };
         let prefix = match family {
@@ -857,7 +925,11 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
             Family::BeamBreakAway => "coulomb_beam.break",
             _ => "band.",
         };
-        let band: Vec<_> = r.events.iter().filter(|e| e.guard.starts_with(prefix)).collect();
+        let band: Vec<_> = r
+            .events
+            .iter()
+            .filter(|e| e.guard.starts_with(prefix))
+            .collect();
         let first = if family == Family::BeamEnd {
             left_at
         } else {
@@ -870,7 +942,11 @@ fn run_suite(integ: &str, rtol: f64, atol: f64, cases: usize, seed: u64) -> BTre
             c.deep += 1;
         }
         if let (Some(e0), Some(e1)) = (band.first(), band.get(1)) {
-            if e0.guard == "band.omega_entry" && e1.guard == "band.omega_exit" && e1.t - e0.t < 1e-12 && deep {
+            if e0.guard == "band.omega_entry"
+                && e1.guard == "band.omega_exit"
+                && e1.t - e0.t < 1e-12
+                && deep
+            {
                 c.same_instant_exits += 1;
             }
         }
@@ -970,7 +1046,12 @@ fn check(counts: &BTreeMap<Family, Count>) {
     for (f, c) in counts {
         assert!(c.cases > 0, "{f:?}: no case made");
         assert_eq!(
-            (c.missed_deep, c.spurious_deep, c.late_deep, c.same_instant_exits),
+            (
+                c.missed_deep,
+                c.spurious_deep,
+                c.late_deep,
+                c.same_instant_exits
+            ),
             (0, 0, 0, 0),
             "{f:?}: grazes deeper than the integration error handled wrongly: {c:?}"
         );
@@ -987,7 +1068,13 @@ fn test_grazing_suite_default_dopri5() {
 #[test]
 fn test_grazing_suite_rk4() {
     // RK4 at 0.5 ms: its error is far below the dopri5 tolerances above.
-    let counts = run_suite("integrator = \"rk4\"\ndt = 0.0005\n", 1e-10, 1e-12, n_cases(), 8);
+    let counts = run_suite(
+        "integrator = \"rk4\"\ndt = 0.0005\n",
+        1e-10,
+        1e-12,
+        n_cases(),
+        8,
+    );
     report("RK4 dt 0.5 ms", &counts);
     check(&counts);
 }

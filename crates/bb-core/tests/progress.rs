@@ -39,7 +39,10 @@ fn test_simulate_with_stops_when_asked() {
         "expected Interrupted, got {:?}",
         r.map(|_| ())
     );
-    assert_eq!(calls, 11, "the run stopped at the first sample the hook refused");
+    assert_eq!(
+        calls, 11,
+        "the run stopped at the first sample the hook refused"
+    );
 }
 
 #[test]
@@ -52,11 +55,10 @@ fn test_predict_with_progress_counts_both_models_windows() {
     }});
     let plain = bb_core::fit::predict(&data, &model).unwrap();
     let calls = Mutex::new(Vec::new());
-    let (counted, _) =
-        bb_core::fit::predict_with_progress(&data, &model, false, &|d, n| {
-            calls.lock().unwrap().push((d, n));
-        })
-        .unwrap();
+    let (counted, _) = bb_core::fit::predict_with_progress(&data, &model, false, &|d, n| {
+        calls.lock().unwrap().push((d, n));
+    })
+    .unwrap();
     assert_eq!(counted, plain, "progress changed the prediction");
     let mut calls = calls.into_inner().unwrap();
     let windows = data.window_starts(data.horizon_s).len();

@@ -656,7 +656,10 @@ fn blocked_cv(path: &FitPath, earlier: &[f64], earlier_history: &[f64]) -> f64 {
         };
         let inside = |c: &[f64]| -> f64 { c[lo..hi].iter().sum() };
         let mut best = (outside(earlier), inside(earlier_history));
-        for (_, c, h) in path.iter().filter(|(_, c, h)| c.len() == nw && h.len() == nw) {
+        for (_, c, h) in path
+            .iter()
+            .filter(|(_, c, h)| c.len() == nw && h.len() == nw)
+        {
             let o = outside(c);
             if o < best.0 {
                 best = (o, inside(h));

@@ -86,7 +86,13 @@ pub(crate) struct Found {
 
 /// Whether guard `i` at `(t, x)` is on the side its crossing leads to (for direction 0,
 /// away from the start side `from`).
-pub(crate) fn on_crossed_side<S: OdeSystem>(sys: &S, i: usize, t: f64, x: &State, from: f64) -> bool {
+pub(crate) fn on_crossed_side<S: OdeSystem>(
+    sys: &S,
+    i: usize,
+    t: f64,
+    x: &State,
+    from: f64,
+) -> bool {
     let mut g = [0.0; NG_MAX];
     sys.guards(t, x, &mut g);
     match sys.direction(i) {
@@ -146,7 +152,10 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
     let on = |s: &(f64, f64)| s.0.abs() <= ZERO_START;
     let start_side = if g0 > ZERO_START || starts.iter().any(|s| on(s) && s.1 > 0.0) {
         1.0
-    } else if starts.iter().all(|s| s.0 < -ZERO_START || (on(s) && s.1 < 0.0)) {
+    } else if starts
+        .iter()
+        .all(|s| s.0 < -ZERO_START || (on(s) && s.1 < 0.0))
+    {
         -1.0
     } else {
         0.0
@@ -164,7 +173,11 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
         }
         // On the crossed side at the start: a crossing only for a guard on zero that
         // moves into that side (not one that stays on zero: a stuck beam on a band edge).
-        let into = if use_up { start_side > 0.0 } else { start_side < 0.0 };
+        let into = if use_up {
+            start_side > 0.0
+        } else {
+            start_side < 0.0
+        };
         if g0.abs() <= ZERO_START && b > 0.0 && into && dir != 0 {
             return Some((0.0, start_side));
         }
@@ -332,7 +345,11 @@ pub(crate) fn find_event_checked<S: OdeSystem>(
         (Some((i, t, from)), s) if s.as_ref().is_none_or(|f| f.t >= t) => {
             // Onto the crossed side of the guard itself (the polynomial and the
             // interpolant round differently), by at most a few ulps to EVENT_TOL.
-            let (mut te, mut xe) = if t == tb { (tb, *xb) } else { (t, dense.eval(t)) };
+            let (mut te, mut xe) = if t == tb {
+                (tb, *xb)
+            } else {
+                (t, dense.eval(t))
+            };
             let mut d = 4.0 * f64::EPSILON * te.abs().max(1.0);
             while !on_crossed_side(sys, i, te, &xe, from) && te < tb && d <= 64.0 * EVENT_TOL {
                 te = (te + d).min(tb);

@@ -320,8 +320,14 @@ mod tests {
         sign_sets(&[-0.25, 1.0, -1.0, 0.0, 0.0], 1e-13, &mut up, &mut down);
         assert_eq!(up, vec![(0.5, 0.5)]);
         assert_eq!(down, vec![(0.0, 1.0)]);
-        assert_eq!(intersection(&[(0.0, 0.4), (0.6, 1.0)], &[(0.3, 0.7)]), vec![(0.3, 0.4), (0.6, 0.7)]);
-        assert_eq!(union(&[(0.0, 0.4)], &[(0.3, 0.7), (0.9, 1.0)]), vec![(0.0, 0.7), (0.9, 1.0)]);
+        assert_eq!(
+            intersection(&[(0.0, 0.4), (0.6, 1.0)], &[(0.3, 0.7)]),
+            vec![(0.3, 0.4), (0.6, 0.7)]
+        );
+        assert_eq!(
+            union(&[(0.0, 0.4)], &[(0.3, 0.7), (0.9, 1.0)]),
+            vec![(0.0, 0.7), (0.9, 1.0)]
+        );
     }
 
     #[test]
@@ -350,7 +356,14 @@ mod tests {
             f0[i] = 1.0 - 0.5 * i as f64;
             f1[i] = 0.25 * i as f64;
         }
-        let herm = Dense::Hermite { t0: 2.0, h: 0.5, y0, y1, f0, f1 };
+        let herm = Dense::Hermite {
+            t0: 2.0,
+            h: 0.5,
+            y0,
+            y1,
+            f0,
+            f1,
+        };
         let mut w = State::zeros();
         w[2] = 2.0;
         w[3] = -0.5;

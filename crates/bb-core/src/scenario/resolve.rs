@@ -4,7 +4,7 @@
 use super::file::*;
 pub use crate::controller::ControllerInfo;
 use crate::controller::{resolve_controller, ControllerModel};
-use crate::error::{check_finite, check_nonnegative, check_positive, invalid, Error, Result};
+use crate::error::{check_finite, check_positive, check_sensor_level, invalid, Error, Result};
 use crate::integrate::{Dopri5, IntegratorModel, Rk4, State, NX_MAX};
 use crate::plant::PlantModel;
 use crate::rig::Rig;
@@ -686,16 +686,16 @@ impl Scenario {
         let sensors = match &file.sensors {
             None => Sensors::default(),
             Some(ss) => Sensors {
-                x_quantum: check_nonnegative("sensors.x_quantum", ss.x_quantum.unwrap_or(0.0))?,
-                alpha_quantum: check_nonnegative(
+                x_quantum: check_sensor_level("sensors.x_quantum", ss.x_quantum.unwrap_or(0.0))?,
+                alpha_quantum: check_sensor_level(
                     "sensors.alpha_quantum",
                     ss.alpha_quantum.unwrap_or(0.0),
                 )?,
-                x_noise_std: check_nonnegative(
+                x_noise_std: check_sensor_level(
                     "sensors.x_noise_std",
                     ss.x_noise_std.unwrap_or(0.0),
                 )?,
-                alpha_noise_std: check_nonnegative(
+                alpha_noise_std: check_sensor_level(
                     "sensors.alpha_noise_std",
                     ss.alpha_noise_std.unwrap_or(0.0),
                 )?,
