@@ -244,10 +244,11 @@ pub(crate) enum Search {
 /// at `tb`.
 ///
 /// Guards that are affine in the state (or a max of affine parts: the band's edges and
-/// Omega, the friction stops, the beam's ends) are polynomials along the step: their
-/// crossings are located exactly ([`affine_crossing`]), however short the visit. The
-/// others (the friction break-away torques, a law's domain) are sampled at
-/// [`GUARD_SUBSAMPLES`] points and refined by [`illinois`].
+/// Omega, the friction stops, the beam's ends, the break-away terms of the linear
+/// equations) are polynomials along the step: their crossings are located exactly
+/// ([`affine_crossing`]), however short the visit. The others (the nonlinear break-away
+/// terms, a law's domain) are sampled at [`GUARD_SUBSAMPLES`] points and refined by
+/// [`illinois`].
 pub(crate) fn find_event<S: OdeSystem>(
     sys: &S,
     dense: &Dense,
