@@ -291,17 +291,20 @@ pub(crate) fn find_event_checked<S: OdeSystem>(
         }
     }
     let mut affine = [false; NG_MAX];
-    let mut parts = [(State::zeros(), 0.0); 4];
+    // Each affine guard's parts, read once for the crossing and the near-graze check.
+    let mut parts = [[(State::zeros(), 0.0); 4]; NG_MAX];
+    let mut nparts = [0usize; NG_MAX];
     let mut best: Option<(usize, f64, f64)> = None;
     let mut pc: Option<[State; 5]> = None;
     for (i, is_affine) in affine.iter_mut().enumerate().take(ng) {
-        let k = sys.guard_affine(i, &mut parts);
+        let k = sys.guard_affine(i, &mut parts[i]);
         if k == 0 {
             continue;
         }
         *is_affine = true;
+        nparts[i] = k;
         let pc = pc.get_or_insert_with(|| dense.power_coeffs());
-        if let Some((s, from)) = affine_crossing(pc, &parts[..k], sys.direction(i)) {
+        if let Some((s, from)) = affine_crossing(pc, &parts[i][..k], sys.direction(i)) {
             if best.is_none_or(|(_, sb, _)| s < sb) {
                 best = Some((i, s, from));
             }
@@ -311,8 +314,7 @@ pub(crate) fn find_event_checked<S: OdeSystem>(
         let until = best.map_or(1.0, |b| b.1);
         let mut first: Option<f64> = None;
         for i in (0..ng).filter(|i| affine[*i]) {
-            let k = sys.guard_affine(i, &mut parts);
-            if let Some(sc) = near_graze(pc, &parts[..k], e) {
+            if let Some(sc) = near_graze(pc, &parts[i][..nparts[i]], e) {
                 if sc < until && first.is_none_or(|f| sc < f) {
                     first = Some(sc);
                 }

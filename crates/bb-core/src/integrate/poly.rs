@@ -61,7 +61,7 @@ pub fn affine_poly(pc: &[State; 5], w: &State, c: f64) -> Poly {
 /// `p(s)` by Horner.
 #[inline]
 pub fn eval(c: &Poly, s: f64) -> f64 {
-    (((c[4] * s + c[3]) * s + c[2]) * s + c[1]) * s + c[0]
+    eval_slice(c, s)
 }
 
 /// Whether `p` keeps one strict sign on `[0, 1]`: all its Bernstein coefficients share it
