@@ -284,6 +284,17 @@ where
             Some(&(tsw, _)) if tsw < tk1 => tsw,
             _ => tk1,
         };
+        // A settled actuator lag: the segment stops where the lag's decay has fallen below
+        // the double's resolution (see `lag_settle_time`), and the lag state is set there.
+        let t_settle = match law {
+            None => lag_settle_time(rig, x, *u_in, t),
+            Some(_) => None,
+        };
+        if t_settle.is_some_and(|ts| ts <= t) {
+            settle_lag(rig, x, *u_in);
+        }
+        let settle = t_settle.filter(|&ts| ts > t && ts < t_stop);
+        let t_stop = settle.unwrap_or(t_stop);
         let (m_now, u_now) = (*modes, *u_in);
         let mut obs = |ta: f64, tb: f64, d: &Dense| observe(ta, tb, d, m_now, u_now);
         let (seg, kind_of) = match law {
@@ -310,7 +321,9 @@ where
         *x = seg.x;
         match kind_of {
             None => {
-                if t_stop >= tk1 {
+                if settle.is_some() {
+                    settle_lag(rig, x, *u_in);
+                } else if t_stop >= tk1 {
                     return Ok(());
                 }
             }
@@ -342,6 +355,37 @@ where
                 }
             }
         }
+    }
+}
+
+/// Relative size below which an actuator lag's remaining decay is dropped: that of the
+/// double's resolution, far below any integrator tolerance.
+const LAG_SETTLED: f64 = 1e-14;
+
+/// When the actuator lag, driven from `x` at `t` by the held input `u_in`, has decayed to
+/// within [`LAG_SETTLED`] of the input: `t + tau ln(|d| / eps)` for the deviation `d`
+/// (the lag's exact solution under a held input); `Some(t)` when it already has, `None`
+/// without a lag. A lag much shorter than a segment is otherwise stiff for an explicit
+/// integrator to its end (steps of a few tau): from this time on, its state equals the
+/// input exactly, its rate is exactly 0, and the steps are free to grow.
+fn lag_settle_time(rig: &Rig, x: &State, u_in: f64, t: f64) -> Option<f64> {
+    let (tau, i) = (rig.effects.actuator_lag?, rig.lag_index()?);
+    let u = crate::effects::input::saturate(&rig.effects, u_in);
+    let d = (x[i] - u).abs();
+    if d == 0.0 {
+        return None;
+    }
+    let eps = LAG_SETTLED * u.abs().max(x[i].abs());
+    if d <= eps {
+        return Some(t);
+    }
+    Some(t + tau * (d / eps).ln())
+}
+
+/// Set a settled lag's state to its input (see [`lag_settle_time`]).
+fn settle_lag(rig: &Rig, x: &mut State, u_in: f64) {
+    if let Some(i) = rig.lag_index() {
+        x[i] = crate::effects::input::saturate(&rig.effects, u_in);
     }
 }
 

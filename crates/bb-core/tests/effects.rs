@@ -77,6 +77,31 @@ fn test_actuator_lag_first_order_response() {
 }
 
 #[test]
+fn test_short_actuator_lag_settles_and_stays_cheap() {
+    // A lag of ts/500: after its decay the lag state equals the input exactly and the steps
+    // grow again (an explicit integrator would otherwise keep steps of a few tau to the end
+    // of every sample interval). The response is that of the input delayed by tau, to
+    // second order in tau.
+    let tau: f64 = 1e-4;
+    let (_, r) = beam_angle_run(
+        &format!("[[effect]]\nkind = \"actuator_lag\"\ntau = {tau}\n"),
+        "kind = \"steps\"\ntimes = [0.1]\nvalues = [0.02]\nsample_time = 0.05",
+        2.0,
+        "",
+    );
+    // 40 sample intervals: a few dozen steps resolve the one decay, then a step or two per
+    // interval (unsettled: about 150 per interval at this tolerance).
+    assert!(r.stats.steps < 400, "{} steps", r.stats.steps);
+    let a = 9.81 * 0.02f64.sin() / 1.4;
+    for t in [0.5, 1.0, 2.0] {
+        let shifted = 0.5 * a * (t - 0.1 - tau).powi(2);
+        let got = at(&r, "x", t);
+        assert!((got - shifted).abs() < 1e-8, "t = {t}: {got} vs {shifted}");
+        assert_eq!(at(&r, "u_lag", t), 0.02, "t = {t}: the lag has settled");
+    }
+}
+
+#[test]
 fn test_saturation_clips_applied_input() {
     let (_, r) = beam_angle_run(
         "[[effect]]\nkind = \"saturation\"\nlimit = 0.01\n",

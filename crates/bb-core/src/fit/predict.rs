@@ -9,7 +9,7 @@
 //! from the band's rules run over the beam's history ([`BeamTrack`]); only a band whose input
 //! is not observed gets a free memory.
 
-use super::lm::{levenberg_marquardt, LmOptions};
+use super::lm::{jacobian, levenberg_marquardt, LmOptions};
 use crate::effects::band::{deadzone, rate_reversed, Band, BandMode, SampledPlay};
 use crate::integrate::{Dopri5, IntegratorModel, State, StepStats, Workspace};
 use crate::measured::MeasuredData;
@@ -22,6 +22,9 @@ use std::collections::VecDeque;
 /// Residual put in place of a prediction that failed (non-finite state): large, finite, so
 /// the optimiser backs away instead of stopping.
 const FAILED: f64 = 1e3;
+
+/// Relative finite-difference step of the window fits' Jacobians.
+const WINDOW_FD_REL: f64 = 1e-6;
 
 /// Prediction of the log by one model, window by window.
 pub struct WindowModel<'a> {
@@ -601,19 +604,42 @@ impl<'a> WindowModel<'a> {
     ) -> WindowFit {
         let (p0, lo, hi, scale) = self.inner_start(k0);
         let n = p0.len();
+        // Where the frozen steps stopped short: the fallback starts there.
+        let mut stopped: Option<Vec<f64>> = None;
         if let Some(WindowFit {
             p, jac: Some(j), ..
         }) = warm
         {
             if p.len() == n && j.ncols() == n && j.nrows() == self.n_resid() {
-                if let Some(f) = self.frozen_gauss_newton(k0, p, j, &lo, &hi, start_mode) {
-                    return f;
+                match self.frozen_gauss_newton(k0, p, j, &lo, &hi, start_mode) {
+                    Ok(f) => {
+                        return f;
+                    }
+                    Err((q, r)) => {
+                        // The warm Jacobian was another model's: one fresh Jacobian at the
+                        // point reached, and frozen steps with it, before the full solver.
+                        let fresh = jacobian(
+                            &mut |x: &[f64]| self.residuals_from(k0, x, start_mode),
+                            &q,
+                            &r,
+                            &hi,
+                            &scale,
+                            WINDOW_FD_REL,
+                        );
+                        match self.frozen_gauss_newton(k0, &q, &fresh, &lo, &hi, start_mode) {
+                            Ok(f) => {
+                                return f;
+                            }
+                            Err((q2, _)) => stopped = Some(q2),
+                        }
+                    }
                 }
             }
         }
-        let start = match warm {
-            Some(w) if w.p.len() == n => w.p.clone(),
-            Some(w) if w.p.len() + 1 == n => {
+        let start = match (stopped, warm) {
+            (Some(q), _) => q,
+            (None, Some(w)) if w.p.len() == n => w.p.clone(),
+            (None, Some(w)) if w.p.len() + 1 == n => {
                 let mut q = w.p.clone();
                 q.push(0.0);
                 q
@@ -624,7 +650,7 @@ impl<'a> WindowModel<'a> {
             max_iter: 30,
             ftol: 1e-9,
             xtol: 1e-9,
-            fd_rel: 1e-6,
+            fd_rel: WINDOW_FD_REL,
         };
         let res = levenberg_marquardt(
             |p| self.residuals_from(k0, p, start_mode),
@@ -634,6 +660,7 @@ impl<'a> WindowModel<'a> {
             &scale,
             opts,
         );
+
         WindowFit {
             p: res.p,
             r: res.r,
@@ -650,14 +677,14 @@ impl<'a> WindowModel<'a> {
         lo: &[f64],
         hi: &[f64],
         start: BandStart,
-    ) -> Option<WindowFit> {
+    ) -> std::result::Result<WindowFit, (Vec<f64>, Vec<f64>)> {
         let n = p.len();
         let lu = (j.transpose() * j).lu();
         let mut p = p.to_vec();
         let mut r = self.residuals_from(k0, &p, start);
         let mut cost: f64 = r.iter().map(|v| v * v).sum();
         let done = |p: Vec<f64>, r: Vec<f64>| {
-            Some(WindowFit {
+            Ok(WindowFit {
                 p,
                 r,
                 jac: Some(j.clone()),
@@ -666,7 +693,9 @@ impl<'a> WindowModel<'a> {
         };
         for _ in 0..10 {
             let g = j.transpose() * DVector::from_column_slice(&r);
-            let step = lu.solve(&(-&g))?;
+            let Some(step) = lu.solve(&(-&g)) else {
+                return Err((p, r));
+            };
             // Decrease predicted by the linear model: converged when it is negligible.
             let predicted = -(g.dot(&step));
             if predicted <= 1e-8 * cost.max(1e-300) {
@@ -697,7 +726,7 @@ impl<'a> WindowModel<'a> {
                 return if predicted <= 1e-5 * cost {
                     done(p, r)
                 } else {
-                    None
+                    Err((p, r))
                 };
             }
         }
