@@ -54,6 +54,43 @@ fn test_daisy_choice_is_not_beaten_by_a_single_effect_in_cross_validation() {
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap();
         eprintln!("{horizon} s: chosen {effects:?} cross-validated {chosen:.1}; best single {best_single:?}");
+        // A chosen sensor gain or rolling inertia beyond what the physical effect can be is
+        // reported as standing in for something else, in the evidence and the warnings.
+        let warnings: Vec<&str> = r["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|w| w.as_str())
+            .collect();
+        for e in r["effects"].as_array().unwrap() {
+            let kind = e["kind"].as_str().unwrap();
+            let off = match kind {
+                "ball_sensor" | "angle_sensor" => {
+                    let s = e["params"]["scale"].as_f64().unwrap();
+                    !(0.8..=1.25).contains(&s)
+                }
+                "rolling_inertia" => {
+                    let s = e["params"]["ratio"].as_f64().unwrap();
+                    !(0.5..=5.0).contains(&s)
+                }
+                _ => false,
+            };
+            let said = e["evidence"].as_str().unwrap().contains("is not plausible")
+                && warnings
+                    .iter()
+                    .any(|w| w.starts_with(kind) && w.contains("catalogue lacks"));
+            assert_eq!(
+                off, said,
+                "{horizon} s: {kind} {} warnings {warnings:?}",
+                e["params"]
+            );
+            if said {
+                eprintln!(
+                    "{horizon} s: {}",
+                    warnings.iter().find(|w| w.starts_with(kind)).unwrap()
+                );
+            }
+        }
         assert!(
             chosen <= best_single.1,
             "{horizon} s: {effects:?} ({chosen}) is beaten by {best_single:?}"

@@ -202,6 +202,10 @@ pub struct FitParam {
     /// golden section (empty: none). For costs with plateaus and narrow minima, which a
     /// bracket from the coarse grid can miss.
     pub scan: Vec<f64>,
+    /// The values the physical effect can have, and what they stand for (`None`: any value
+    /// within the bounds). A fitted value outside them is reported as not plausible: the
+    /// effect is then standing in for something the catalogue lacks.
+    pub plausible: Option<(f64, f64, &'static str)>,
 }
 
 impl FitParam {
@@ -222,7 +226,29 @@ impl FitParam {
             grid,
             neutral,
             scan: Vec::new(),
+            plausible: None,
         }
+    }
+
+    /// The same parameter with a plausible range (see [`FitParam::plausible`]).
+    pub fn plausible(self, lo: f64, hi: f64, why: &'static str) -> FitParam {
+        FitParam {
+            plausible: Some((lo, hi, why)),
+            ..self
+        }
+    }
+
+    /// Why `v` is not plausible for this parameter, if it is not.
+    pub fn implausible(&self, v: f64) -> Option<String> {
+        let (lo, hi, why) = self.plausible?;
+        (!(lo..=hi).contains(&v)).then(|| {
+            format!(
+                "{} = {v:.4} is not plausible: {why} gives {} to {}",
+                self.name,
+                crate::error::num(lo),
+                crate::error::num(hi)
+            )
+        })
     }
 }
 

@@ -182,6 +182,11 @@ impl EffectDef for RollingInertia {
             1.0,
             vec![0.25, 0.5, 0.75, 1.5, 2.0, 3.0, 5.0],
             NEUTRAL_ROLLING_RATIO,
+        )
+        .plausible(
+            0.5,
+            5.0,
+            "a ball rolling on a track or on rails (a solid ball on a flat track is 1, a hollow one 5/3, a solid one on rails 1.8 radii apart about 5)",
         )])
     }
     fn acts_through(&self) -> &'static str {

@@ -1611,6 +1611,7 @@ pub fn fit_validated(
         }
     }
     // Parameters and intervals of the final joint fit, in the order the effects were added.
+    let mut implausible: Vec<String> = Vec::new();
     let mut offset = 0;
     let mut plant_parameters = None;
     let mut k = 0;
@@ -1643,6 +1644,23 @@ pub fn fit_validated(
         if let Some(f) = found.get_mut(k) {
             f.params = params;
             f.ci95 = ci95;
+            // A value the physical effect cannot have: the effect stands in for another.
+            let why: Vec<String> = cand
+                .params
+                .iter()
+                .enumerate()
+                .filter_map(|(j, ps)| ps.implausible(p[j]))
+                .collect();
+            if !why.is_empty() {
+                let line = format!(
+                    "{}: {}; the effect is standing in for something the catalogue lacks",
+                    f.kind,
+                    why.join("; ")
+                );
+                f.evidence.push_str(&format!("; {line}"));
+                progress.say(&format!("warning: {line}"));
+                implausible.push(line);
+            }
         }
         k += 1;
     }
@@ -1728,7 +1746,7 @@ pub fn fit_validated(
         },
         model,
         validation,
-        warnings: data.warnings.clone(),
+        warnings: data.warnings.iter().cloned().chain(implausible).collect(),
     };
     Ok(FitOutcome { report, series })
 }
