@@ -66,15 +66,6 @@ fn load_average() -> String {
         .unwrap_or_else(|| "?".into())
 }
 
-/// CPU seconds of this process (user + system), from /proc.
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit(')').next().unwrap_or("");
-    let f: Vec<&str> = after.split_whitespace().collect();
-    let get = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    (get(11) + get(12)) / 100.0
-}
-
 fn run(label: &str, manifest: &std::path::Path) {
     let data = match MeasuredData::load(manifest) {
         Ok(d) => d,
@@ -84,9 +75,9 @@ fn run(label: &str, manifest: &std::path::Path) {
         }
     };
     let load0 = load_average();
-    let (t0, cpu0) = (Instant::now(), cpu_seconds());
+    let (t0, cpu0) = (Instant::now(), common::cpu_seconds());
     let outcome = fit_with_series(&data, SearchOptions::default(), &mut ());
-    let (wall, cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - cpu0);
+    let (wall, cpu) = (t0.elapsed().as_secs_f64(), common::cpu_seconds() - cpu0);
     let found = match outcome {
         Ok(o) => {
             let v = serde_json::to_value(&o.report).unwrap_or_default();

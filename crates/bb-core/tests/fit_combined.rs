@@ -50,10 +50,10 @@ fn combined(effects: &[Injected], seed: u64) {
     let data = MeasuredData::load(&manifest).unwrap();
     let val = MeasuredData::load(&val).unwrap();
     let t0 = Instant::now();
-    let cpu0 = cpu_seconds();
+    let cpu0 = common::cpu_seconds();
     let outcome = fit_validated(&data, Some(&val), SearchOptions::default(), &mut ()).unwrap();
     let wall = t0.elapsed().as_secs_f64();
-    let cpu = cpu_seconds() - cpu0;
+    let cpu = common::cpu_seconds() - cpu0;
     let report = serde_json::to_value(&outcome.report).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&vdir);
@@ -149,16 +149,6 @@ fn check(report: &Value, effects: &[Injected], label: &str) {
         "{label}: found {kinds:?}, injected {}",
         effects.len()
     );
-}
-
-/// CPU seconds of this process (user + system), from /proc.
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit(')').next().unwrap_or("");
-    let f: Vec<&str> = after.split_whitespace().collect();
-    let tick = 100.0;
-    let get = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    (get(11) + get(12)) / tick
 }
 
 #[test]

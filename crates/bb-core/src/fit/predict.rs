@@ -612,9 +612,7 @@ impl<'a> WindowModel<'a> {
         {
             if p.len() == n && j.ncols() == n && j.nrows() == self.n_resid() {
                 match self.frozen_gauss_newton(k0, p, j, &lo, &hi, start_mode) {
-                    Ok(f) => {
-                        return f;
-                    }
+                    Ok(f) => return f,
                     Err((q, r)) => {
                         // The warm Jacobian was another model's: one fresh Jacobian at the
                         // point reached, and frozen steps with it, before the full solver.
@@ -627,9 +625,7 @@ impl<'a> WindowModel<'a> {
                             WINDOW_FD_REL,
                         );
                         match self.frozen_gauss_newton(k0, &q, &fresh, &lo, &hi, start_mode) {
-                            Ok(f) => {
-                                return f;
-                            }
+                            Ok(f) => return f,
                             Err((q2, _)) => stopped = Some(q2),
                         }
                     }
@@ -660,7 +656,6 @@ impl<'a> WindowModel<'a> {
             &scale,
             opts,
         );
-
         WindowFit {
             p: res.p,
             r: res.r,
