@@ -80,31 +80,19 @@ fn run(label: &str, manifest: &std::path::Path) {
     let (wall, cpu) = (t0.elapsed().as_secs_f64(), common::cpu_seconds() - cpu0);
     let found = match outcome {
         Ok(o) => {
-            let v = serde_json::to_value(&o.report).unwrap_or_default();
-            let kinds: Vec<String> = v["effects"]
-                .as_array()
-                .map(|a| {
-                    a.iter()
-                        .map(|f| {
-                            let params: Vec<String> = f["params"]
-                                .as_object()
-                                .map(|p| {
-                                    p.iter()
-                                        .map(|(k, x)| {
-                                            format!("{k} {:.4}", x.as_f64().unwrap_or(f64::NAN))
-                                        })
-                                        .collect()
-                                })
-                                .unwrap_or_default();
-                            format!(
-                                "{} ({})",
-                                f["kind"].as_str().unwrap_or("?"),
-                                params.join(", ")
-                            )
-                        })
-                        .collect()
+            let kinds: Vec<String> = o
+                .report
+                .effects
+                .iter()
+                .map(|f| {
+                    let params: Vec<String> = f
+                        .params
+                        .iter()
+                        .map(|(k, x)| format!("{k} {x:.4}"))
+                        .collect();
+                    format!("{} ({})", f.kind, params.join(", "))
                 })
-                .unwrap_or_default();
+                .collect();
             if kinds.is_empty() {
                 "none".to_string()
             } else {

@@ -611,7 +611,7 @@ impl<'a> WindowModel<'a> {
         }) = warm
         {
             if p.len() == n && j.ncols() == n && j.nrows() == self.n_resid() {
-                match self.frozen_gauss_newton(k0, p, j, &lo, &hi, start_mode) {
+                match self.frozen_gauss_newton(k0, p, None, j, &lo, &hi, start_mode) {
                     Ok(f) => return f,
                     Err((q, r)) => {
                         // The warm Jacobian was another model's: one fresh Jacobian at the
@@ -624,7 +624,15 @@ impl<'a> WindowModel<'a> {
                             &scale,
                             WINDOW_FD_REL,
                         );
-                        match self.frozen_gauss_newton(k0, &q, &fresh, &lo, &hi, start_mode) {
+                        match self.frozen_gauss_newton(
+                            k0,
+                            &q,
+                            Some(r),
+                            &fresh,
+                            &lo,
+                            &hi,
+                            start_mode,
+                        ) {
                             Ok(f) => return f,
                             Err((q2, _)) => stopped = Some(q2),
                         }
@@ -668,6 +676,7 @@ impl<'a> WindowModel<'a> {
         &self,
         k0: usize,
         p: &[f64],
+        r0: Option<Vec<f64>>,
         j: &DMatrix<f64>,
         lo: &[f64],
         hi: &[f64],
@@ -676,7 +685,8 @@ impl<'a> WindowModel<'a> {
         let n = p.len();
         let lu = (j.transpose() * j).lu();
         let mut p = p.to_vec();
-        let mut r = self.residuals_from(k0, &p, start);
+        // The residuals at `p`, unless the caller has them already.
+        let mut r = r0.unwrap_or_else(|| self.residuals_from(k0, &p, start));
         let mut cost: f64 = r.iter().map(|v| v * v).sum();
         let done = |p: Vec<f64>, r: Vec<f64>| {
             Ok(WindowFit {
