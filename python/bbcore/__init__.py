@@ -96,6 +96,7 @@ def fit(
     validate: Any = None,
     progress: Callable[[int, int, str], object] | None = None,
     horizon_s: float | None = None,
+    discover: bool | None = None,
 ) -> FitReport:
     """The measured-data loop: simulate the declared model on the log by windowed prediction,
     find the residual, trace it to the catalogue's effects, add them one by one (BIC and
@@ -110,11 +111,16 @@ def fit(
     progress: ``progress(done, total, message)``, called at every step (candidates done, the
         total if the search stops after this round, and the line ``bb fit`` prints).
     horizon_s: the prediction window (s), in place of ``[fit] horizon_s``.
+    discover: look beyond the catalogue for named terms (forces on the ball and the beam,
+        position-sensor errors) that explain the residual: ``None`` (default) when a residual
+        test fails after the catalogue, ``True`` always, ``False`` never. The report's
+        ``"discovery"`` holds the terms proposed and kept, their stability, the residual force
+        per window and the residual tests before and after.
 
     Returns a :class:`FitReport`: the dict of FORMATS.md section 7 plus ``"series"``.
     """
     rep = _bbcore.fit(_manifest(manifest), _columns(data), validate=None if validate is None else _manifest(validate),
-                      progress=progress, horizon_s=horizon_s)
+                      progress=progress, horizon_s=horizon_s, discover=discover)
     return FitReport(rep)
 
 

@@ -91,9 +91,11 @@ def fit(
     validate: str | PathLike[str] | dict[str, Any] | None = None,
     progress: Callable[[int, int, str], object] | None = None,
     horizon_s: float | None = None,
+    discover: bool | None = None,
 ) -> dict[str, Any]:
     """The measured-data loop on a manifest (path or dict): the fit report of FORMATS.md
-    section 7 plus ``"series"``. ``data``: the log as a dict of 1-D float arrays, in place of
+    section 7 plus ``"series"``. ``discover``: look beyond the catalogue for named terms
+    (``None``: when a residual test fails, ``True``: always, ``False``: never). ``data``: the log as a dict of 1-D float arrays, in place of
     the CSV. ``validate``: a second log's manifest, on which every step's model is evaluated
     (the report's ``"validation"``). ``progress(done, total, message)`` is called with every
     step (round, candidates done, time left, cross-validation)."""

@@ -199,6 +199,41 @@ def resid(report: Mapping[str, Any], ax: Any = None, *, output: str | None = Non
     return fig
 
 
+def residual_force(report: Mapping[str, Any], *, title: str | None = None) -> Any:
+    """What the model lacks, as a force: the discovery stage's residual force on the ball
+    per window (the constant force that best explains each window's residual, with its
+    initial state), with +-2 standard errors, against time and against the window's mean
+    ball position; the terms found are named in the legend.
+
+    report: what :func:`bbcore.fit` returns when the discovery stage ran (``"discovery"``).
+    """
+    d = report.get("discovery")
+    if not d:
+        raise ValueError("the report has no \"discovery\": fit with discover=True")
+    rf = d["residual_force"]
+    t = np.asarray(rf["t"], dtype=float)
+    f = np.asarray(rf["ball_force"], dtype=float)
+    sd = np.asarray(rf["ball_force_std"], dtype=float)
+    xm = np.asarray(rf["x_mean"], dtype=float)
+    fig = Figure(figsize=(9.0, 4.2), layout="constrained")
+    a1, a2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
+    found = d.get("found") or []
+    label = "terms found: " + ", ".join(f"{x['term']} = {x['value']:.3g} {x['unit']}" for x in found) if found \
+        else "nothing found beyond the catalogue"
+    for a, xs, xl in ((a1, t, "time (s)"), (a2, xm * 1e3, "mean ball position of the window (mm)")):
+        a.errorbar(xs, f * 1e3, yerr=2 * sd * 1e3, fmt="o", ms=3, lw=0.8, capsize=2, color="tab:blue",
+                   label="residual force, +-2 s.e.")
+        a.axhline(0, color="black", lw=0.5)
+        a.set_xlabel(xl)
+        _tidy(a)
+    a1.set_ylabel("force on the ball (mN)")
+    a1.legend(loc="upper left", fontsize="small", title=label, title_fontsize="small")
+    if title is None:
+        title = f"Residual force on the ball per window: {_source(report)}"
+    fig.suptitle(title)
+    return fig
+
+
 def trajectory(result: Any, *, title: str | None = None) -> Any:
     """A simulation: ball position with its reference, beam angle and the angle the ball
     sees, the input, and the mode; for a square-wave reference every half period is marked

@@ -284,3 +284,23 @@ def test_sweep_keeps_trajectories_only_when_asked():
     assert tr["states"].shape == one.states.shape
     assert np.array_equal(tr["states"], one.states) and np.array_equal(tr["time"], one.time)
     assert np.array_equal(lean["lc_peak_to_peak"], full["lc_peak_to_peak"])
+
+
+def test_fit_discover_kwarg_runs_the_stage_and_plots_it():
+    null = SHARED / "data" / "synthetic" / "null" / "fit.toml"
+    off = bbcore.fit(null, discover=False)
+    assert "discovery" not in off
+    on = bbcore.fit(null, discover=True)
+    d = on["discovery"]
+    # A null log: nothing is kept beyond the catalogue, and the report says why.
+    assert d["accepted"] is False and d["found"] == [], d
+    assert d["reason"], d
+    assert d["ran_because"] == "asked for"
+    rf = d["residual_force"]
+    assert len(rf["t"]) == len(rf["ball_force"]) == len(rf["ball_force_std"]) > 0
+    pytest.importorskip("matplotlib")
+    import bbcore.plot
+    fig = bbcore.plot.residual_force(on)
+    assert len(fig.axes) == 2
+    with pytest.raises(ValueError, match="discovery"):
+        bbcore.plot.residual_force(off)

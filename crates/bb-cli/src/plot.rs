@@ -665,7 +665,17 @@ pub fn fit_svg(
 ) -> anyhow::Result<String> {
     let mut buf = String::new();
     let no = series.outputs.len();
-    let rows = 2 * no + 2;
+    // The discovery stage's residual force on the ball per window, when it ran.
+    let rf = &report["discovery"]["residual_force"];
+    let nums = |k: &str| -> Vec<f64> {
+        rf[k]
+            .as_array()
+            .map(|a| a.iter().map(|v| v.as_f64().unwrap_or(f64::NAN)).collect())
+            .unwrap_or_default()
+    };
+    let (rf_t, rf_f, rf_s) = (nums("t"), nums("ball_force"), nums("ball_force_std"));
+    let has_rf = !rf_t.is_empty() && rf_t.len() == rf_f.len() && rf_f.len() == rf_s.len();
+    let rows = 2 * no + 2 + usize::from(has_rf);
     {
         let root =
             SVGBackend::with_string(&mut buf, (1200, 40 + 300 * rows as u32)).into_drawing_area();
@@ -756,6 +766,26 @@ pub fn fit_svg(
                 &xcorr(&e, &series.u, &lags),
                 band,
                 false,
+            )?;
+        }
+        if has_rf {
+            let mn: Vec<f64> = rf_f.iter().map(|f| f * 1e3).collect();
+            let hi: Vec<f64> = rf_f.iter().zip(&rf_s).map(|(f, s)| (f + 2.0 * s) * 1e3).collect();
+            let lo: Vec<f64> = rf_f.iter().zip(&rf_s).map(|(f, s)| (f - 2.0 * s) * 1e3).collect();
+            let found = report["discovery"]["summary"].as_str().unwrap_or("");
+            panel(
+                &areas[2 * no + 2],
+                &format!("residual force on the ball per window, +-2 s.e. (found: {found})"),
+                "t [s]",
+                "force [mN]",
+                &[
+                    ("residual force", &rf_t, &mn, FITTED),
+                    ("+2 s.e.", &rf_t, &hi, DECLARED),
+                    ("-2 s.e.", &rf_t, &lo, DECLARED),
+                ],
+                xr,
+                &[],
+                None,
             )?;
         }
         root.present().map_err(err)?;

@@ -207,6 +207,10 @@ impl Rig {
         if self.effects.n_custom > 0 {
             f += self.custom_ball_force(x);
         }
+        if let Some(t) = &self.effects.terms {
+            let alpha = if self.plant.nx() >= 4 { x[2] } else { theta };
+            f += t.ball_force(x, theta, alpha, ad);
+        }
         (mb, f)
     }
 
@@ -217,6 +221,9 @@ impl Rig {
         let (j, mut t) = self.plant.beam_drive(&self.effects, x, u_app);
         if self.effects.n_custom > 0 {
             t += self.custom_beam_torque(x);
+        }
+        if let Some(terms) = &self.effects.terms {
+            t += terms.beam_torque(x);
         }
         (j, t)
     }
@@ -537,7 +544,10 @@ impl Rig {
                 let (Some(u), true) = (held, linear) else {
                     return 0;
                 };
-                if self.effects.n_custom > 0 || m.band == BandMode::Omega {
+                if self.effects.n_custom > 0
+                    || self.effects.terms.is_some()
+                    || m.band == BandMode::Omega
+                {
                     return 0;
                 }
                 let g = |x: &State| self.guard_value_k(kind, m, x, &self.kinematics(x, u));

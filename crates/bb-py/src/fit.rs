@@ -157,8 +157,11 @@ fn series_to_py<'py>(py: Python<'py>, s: &bb_core::fit::FitSeries) -> PyResult<B
 /// added); `done` counts the candidate fits made, `total` the ones the search makes if it
 /// stops after the current round (it grows when an effect is added). An exception it
 /// raises stops the fit and is raised here.
+///
+/// `discover`: `None` (default) looks beyond the catalogue only when a residual test fails
+/// after it, `True` always, `False` never (the report's `"discovery"`).
 #[pyfunction]
-#[pyo3(signature = (manifest, data=None, *, validate=None, progress=None, horizon_s=None))]
+#[pyo3(signature = (manifest, data=None, *, validate=None, progress=None, horizon_s=None, discover=None))]
 pub(crate) fn fit(
     py: Python<'_>,
     manifest: &Bound<'_, PyAny>,
@@ -166,6 +169,7 @@ pub(crate) fn fit(
     validate: Option<&Bound<'_, PyAny>>,
     progress: Option<Py<PyAny>>,
     horizon_s: Option<f64>,
+    discover: Option<bool>,
 ) -> PyResult<Py<PyAny>> {
     let src = ManifestSrc::from_py(manifest, "manifest")?;
     let cols = data.map(data_columns).transpose()?;
@@ -188,7 +192,14 @@ pub(crate) fn fit(
         let outcome = bb_core::fit::fit_validated(
             &data,
             other.as_ref(),
-            bb_core::fit::SearchOptions::default(),
+            bb_core::fit::SearchOptions {
+                discover: match discover {
+                    None => bb_core::fit::discover::DiscoverMode::Auto,
+                    Some(true) => bb_core::fit::discover::DiscoverMode::On,
+                    Some(false) => bb_core::fit::discover::DiscoverMode::Off,
+                },
+                ..bb_core::fit::SearchOptions::default()
+            },
             &mut check,
         )?;
         let v = serde_json::to_value(&outcome.report).map_err(|e| {

@@ -1,4 +1,4 @@
-//! `bb fit MANIFEST --out report.json [--plot report.svg] [--validate OTHER]`: the
+//! `bb fit MANIFEST --out report.json [--plot report.svg] [--validate OTHER] [--discover]`: the
 //! measured-data loop.
 
 use crate::output::write_all_or_nothing;
@@ -23,6 +23,14 @@ pub struct Args {
     /// each added effect) is evaluated on it, in the report's `validation` section.
     #[arg(long, value_name = "OTHER_MANIFEST")]
     pub validate: Option<PathBuf>,
+    /// Look beyond the catalogue for the terms that explain the residual (named forces on the
+    /// ball and the beam, position-sensor errors), even when the residual tests pass after
+    /// the catalogue. Without it the stage runs only when they fail.
+    #[arg(long, conflicts_with = "no_discover")]
+    pub discover: bool,
+    /// Never look beyond the catalogue.
+    #[arg(long)]
+    pub no_discover: bool,
 }
 
 /// Run the loop; progress (the fit's lines, with a bar on a terminal) goes to stderr, the report to `--out` (and stdout without it).
@@ -55,7 +63,16 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let outcome = bb_core::fit::fit_validated(
         &data,
         validate.as_ref(),
-        bb_core::fit::SearchOptions::default(),
+        bb_core::fit::SearchOptions {
+            discover: if a.discover {
+                bb_core::fit::discover::DiscoverMode::On
+            } else if a.no_discover {
+                bb_core::fit::discover::DiscoverMode::Off
+            } else {
+                bb_core::fit::discover::DiscoverMode::Auto
+            },
+            ..bb_core::fit::SearchOptions::default()
+        },
         &mut progress,
     );
     progress.finish();

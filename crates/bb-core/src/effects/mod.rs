@@ -19,6 +19,7 @@ pub mod friction;
 pub mod input;
 pub mod sensor;
 pub mod smooth;
+pub mod terms;
 
 pub use band::{deadzone, Band, BandGuard, BandMode, SampledPlay};
 pub use friction::{Friction, FrictionChange, StickGuard};
@@ -276,6 +277,11 @@ pub trait EffectDef: Send + Sync + 'static {
     fn exclusive_group(&self) -> Option<&'static str> {
         None
     }
+    /// Checks of the values that need the plant or several keys at once (after each key's
+    /// range): `Err((key, reason))`.
+    fn check_with(&self, _v: &Values, _plant: &PlantModel) -> Result<(), (String, String)> {
+        Ok(())
+    }
     /// Put the validated values into the rig's effects. Effects outside the catalogue keep
     /// the default, which stores them for [`EffectDef::ball_force`] and
     /// [`EffectDef::beam_torque`].
@@ -330,6 +336,9 @@ pub enum EffectKind {
     CoulombBeam,
     /// `angle_sensor` ([`sensor`]).
     AngleSensor,
+    /// `force_terms` ([`terms`]): not in the catalogue the search tries; the fit's
+    /// discovery stage writes the terms it finds with it.
+    ForceTerms,
     /// An effect registered with [`register`].
     Custom(&'static dyn EffectDef),
 }
@@ -389,6 +398,7 @@ impl EffectKind {
             EffectKind::ViscousBeam => &smooth::ViscousBeam,
             EffectKind::CoulombBeam => &friction::CoulombBeam,
             EffectKind::AngleSensor => &sensor::AngleSensor,
+            EffectKind::ForceTerms => &terms::ForceTermsDef,
             EffectKind::Custom(d) => d,
         }
     }
@@ -402,6 +412,9 @@ impl EffectKind {
     pub fn from_name(name: &str) -> Option<EffectKind> {
         if let Some(k) = CATALOGUE.iter().find(|k| k.name() == name) {
             return Some(*k);
+        }
+        if name == EffectKind::ForceTerms.name() {
+            return Some(EffectKind::ForceTerms);
         }
         let reg = REGISTRY.read().unwrap_or_else(|e| e.into_inner());
         reg.iter()
@@ -574,6 +587,7 @@ impl<'de> Deserialize<'de> for EffectSpec {
         let Some(kind) = EffectKind::from_name(&kind_name) else {
             let names: Vec<String> = EffectKind::all()
                 .iter()
+                .chain([EffectKind::ForceTerms].iter())
                 .map(|k| format!("`{}`", k.name()))
                 .collect();
             return Err(D::Error::custom(format!(
@@ -686,6 +700,8 @@ pub struct Effects {
     pub custom: [Option<CustomEffect>; CUSTOM_MAX],
     /// Number of effects from outside the catalogue.
     pub n_custom: usize,
+    /// `force_terms`: named terms found beyond the catalogue.
+    pub terms: Option<terms::ForceTerms>,
 }
 
 impl Default for Effects {
@@ -704,6 +720,7 @@ impl Default for Effects {
             sensor: sensor::SensorMap::default(),
             custom: [None; CUSTOM_MAX],
             n_custom: 0,
+            terms: None,
         }
     }
 }
@@ -766,6 +783,9 @@ pub fn resolve_effects(plant: &PlantModel, list: &[EffectSpec]) -> crate::Result
         }
         seen.push((kind, group));
         let values = spec.checked_values(&format!("effect.{i}"))?;
+        if let Err((key, reason)) = def.check_with(&values, plant) {
+            return Err(invalid(format!("effect.{i}.{key}"), reason).into());
+        }
         def.resolve(&values, &mut e)?;
         if let Err(reason) = def.applies_to(plant) {
             return Err(invalid(format!("effect.{i}.kind"), reason).into());

@@ -15,6 +15,10 @@ pub struct SensorMap {
     pub ball_scale: f64,
     /// `angle_sensor.scale`, 1 when absent.
     pub angle_scale: f64,
+    /// `force_terms.sensor_x2` (1/m): the ball sensor reads `+ c x^2` more (0 when absent).
+    pub ball_x2: f64,
+    /// `force_terms.sensor_x3` (1/m^2): the ball sensor reads `+ c x^3` more.
+    pub ball_x3: f64,
 }
 
 impl Default for SensorMap {
@@ -23,6 +27,8 @@ impl Default for SensorMap {
             ball_offset: 0.0,
             ball_scale: 1.0,
             angle_scale: 1.0,
+            ball_x2: 0.0,
+            ball_x3: 0.0,
         }
     }
 }
@@ -41,14 +47,44 @@ impl SensorMap {
     #[inline]
     pub fn measure(&self, role: Role, v: f64) -> f64 {
         let (s, o) = self.gain(role);
-        s * v + o
+        match role {
+            Role::Ball if self.nonlinear() => s * v + o + self.ball_x2 * v * v + self.ball_x3 * v * v * v,
+            _ => s * v + o,
+        }
+    }
+
+    /// Whether the ball sensor has a nonlinear error (`force_terms` sensor terms).
+    #[inline]
+    fn nonlinear(&self) -> bool {
+        self.ball_x2 != 0.0 || self.ball_x3 != 0.0
     }
 
     /// The position behind a reading `y` of the sensor of `role`.
     #[inline]
     pub fn unmeasure(&self, role: Role, y: f64) -> f64 {
         let (s, o) = self.gain(role);
-        (y - o) / s
+        let mut v = (y - o) / s;
+        if role == Role::Ball && self.nonlinear() {
+            // Newton on the polynomial from the linear reading (a few steps: the error terms
+            // are small corrections); kept at the linear reading if it does not converge.
+            let lin = v;
+            for _ in 0..20 {
+                let f = self.measure(role, v) - y;
+                let d = s + 2.0 * self.ball_x2 * v + 3.0 * self.ball_x3 * v * v;
+                if d == 0.0 || !d.is_finite() {
+                    return lin;
+                }
+                let step = f / d;
+                v -= step;
+                if step.abs() <= 1e-15 * (1.0 + v.abs()) {
+                    return v;
+                }
+            }
+            if !v.is_finite() {
+                return lin;
+            }
+        }
+        v
     }
 }
 

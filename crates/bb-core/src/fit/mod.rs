@@ -11,6 +11,7 @@
 //! (variable projection: the cost of a parameter value is the cost at the best initial
 //! states), so an effect is credited only with what initial conditions cannot explain.
 
+pub mod discover;
 pub mod lm;
 pub mod predict;
 pub mod report;
@@ -555,6 +556,9 @@ pub struct SearchOptions {
     pub confusable_delta_bic: f64,
     /// Largest number of effects added (default 4).
     pub max_effects: usize,
+    /// When the search goes beyond the catalogue (default: when a residual test fails
+    /// after it; see [`discover`]).
+    pub discover: discover::DiscoverMode,
 }
 
 impl Default for SearchOptions {
@@ -563,6 +567,7 @@ impl Default for SearchOptions {
             min_delta_bic: 10.0,
             confusable_delta_bic: 10.0,
             max_effects: 4,
+            discover: discover::DiscoverMode::default(),
         }
     }
 }
@@ -823,14 +828,28 @@ impl Search<'_, '_> {
         let p = &fs.members.last().expect("member").1;
         let mut out = Intervals::new();
         let mut excludes = false;
+        // Terms beyond the catalogue: every coefficient's interval must exclude 0 (each is
+        // an effect of its own); the wavelength has no neutral value.
+        let terms = cand.kind == CandidateKind::Effect(EffectKind::ForceTerms);
+        let mut all_exclude = true;
         for (j, ps) in cand.params.iter().enumerate() {
             let hw = fs.half_width.get(offset + j).copied().unwrap_or(f64::NAN);
             if hw.is_finite() {
                 out.insert(ps.name.into(), Some([p[j] - hw, p[j] + hw]));
-                excludes |= (p[j] - ps.neutral).abs() > hw;
+                let ex = (p[j] - ps.neutral).abs() > hw;
+                excludes |= ex;
+                if ps.name != "wavelength" {
+                    all_exclude &= ex;
+                }
             } else {
                 out.insert(ps.name.into(), None);
+                if ps.name != "wavelength" {
+                    all_exclude = false;
+                }
             }
+        }
+        if terms {
+            excludes = all_exclude;
         }
         (out, excludes)
     }
@@ -1196,7 +1215,7 @@ pub fn fit_validated(
         cands.push(c);
         cands.len() - 1
     });
-    let search = Search {
+    let mut search = Search {
         ev: &ev,
         cands,
         n_resid,
@@ -1290,6 +1309,24 @@ pub fn fit_validated(
     if plant_index.is_some() {
         steps.push(("uncertain plant parameters".into(), current.members.clone()));
     }
+    let resid_tests = |r: &[f64]| -> BTreeMap<String, residual::ResidTests> {
+        let u = ev.input_at_windows();
+        let per = data.window_len(horizon);
+        data.outputs
+            .iter()
+            .enumerate()
+            .map(|(o, out)| {
+                let e = ev.output_residual(r, o);
+                (out.name.clone(), residual::resid_tests(&e, &u, per, 25))
+            })
+            .collect()
+    };
+    // Beyond the catalogue: the latest proposal, the metrics and residual tests of the model
+    // the terms were added to, and why the terms were not kept.
+    let mut proposal: Option<discover::Proposal> = None;
+    let mut terms_added_to: Option<(BTreeMap<String, OutputMetric>, BTreeMap<String, residual::ResidTests>)> = None;
+    let mut terms_reason: Option<String> = None;
+    let is_terms = |c: &Candidate| c.kind == CandidateKind::Effect(EffectKind::ForceTerms);
     loop {
         if chosen.len() >= opts.max_effects + n_plant {
             break;
@@ -1298,14 +1335,55 @@ pub fn fit_validated(
         let mut paths: BTreeMap<usize, FitPath> = BTreeMap::new();
         // Progress only: the time taken so far gives the estimate of the round's rest.
         let t_round = std::time::Instant::now();
-        // The round's candidates: not chosen, not taken out, not the plant pseudo-candidate.
+        // The round's candidates: not chosen, not taken out, not the plant pseudo-candidate,
+        // not an earlier round's proposal of terms.
         let in_round: Vec<usize> = (0..search.cands.len())
             .filter(|ci| {
                 !chosen.iter().any(|(c, _)| c == ci)
                     && !search.cands[*ci].is_plant()
                     && !gone.contains(ci)
+                    && !is_terms(&search.cands[*ci])
             })
             .collect();
+        let mut in_round = in_round;
+        // The discovery's candidate: the terms beyond the catalogue that explain the current
+        // model's residual, fitted and judged beside the catalogue's.
+        let has_terms = current.members.iter().any(|(c, _)| is_terms(&search.cands[*c]));
+        let why = match opts.discover {
+            _ if has_terms => None,
+            discover::DiscoverMode::Off => None,
+            discover::DiscoverMode::On => Some("asked for".to_string()),
+            discover::DiscoverMode::Auto => {
+                let not_white: Vec<String> = resid_tests(&current.eval.r)
+                    .into_iter()
+                    .filter(|(_, t)| !t.white)
+                    .map(|(k, _)| k)
+                    .collect();
+                (!not_white.is_empty()).then(|| {
+                    format!("the residual of {} is not white", not_white.join(", "))
+                })
+            }
+        };
+        if let Some(why) = why {
+            if progress.inner.cancelled() {
+                return Err(Error::Interrupted);
+            }
+            progress.say(&format!(
+                "  [round {}] beyond the catalogue ({why})",
+                chosen.len() + 1 - n_plant
+            ));
+            let mut prop = {
+                let mut say = |line: &str| progress.say(&format!("  {line}"));
+                discover::propose(&search, &current, &why, &mut say)?
+            };
+            if let Some((cand, _)) = prop.candidate.take() {
+                search.cands.push(cand.clone());
+                signatures.push(f64::NAN);
+                in_round.push(search.cands.len() - 1);
+                prop.candidate = Some((cand, vec![]));
+            }
+            proposal = Some(prop);
+        }
         let n_round = in_round.len();
         progress.total = progress.done + n_round;
         let mut n_done = 0usize;
@@ -1321,6 +1399,13 @@ pub fn fit_validated(
             ));
             *search.path.borrow_mut() = Some(Vec::new());
             let fitted = search.fit(members, &current.eval.inner, false);
+            let fitted = match fitted {
+                Ok(fs) if is_terms(&search.cands[ci]) => {
+                    let mut say = |line: &str| progress.say(&format!("  {line}"));
+                    discover::prune(&mut search, ci, fs, &current.eval.inner, opts.min_delta_bic, &mut say)
+                }
+                other => other,
+            };
             let mut path = search.path.borrow_mut().take().unwrap_or_default();
             match fitted {
                 Ok(fs) => {
@@ -1401,11 +1486,42 @@ pub fn fit_validated(
                 if neutral_ok[i].1 { "excludes" } else { "contains" }
             ));
         }
-        let passes = |i: usize| {
+        let passes_own = |i: usize| {
             round[i].1.bic - current.bic <= -opts.min_delta_bic
                 && neutral_ok[i].1
                 && cv_delta[i] < 0.0
         };
+        // Terms beyond the catalogue are added only if they beat every catalogue effect that
+        // passes by the margin: a named effect of the catalogue, with its own physics, is the
+        // better explanation of what both explain.
+        let best_catalogue = (0..round.len())
+            .filter(|&i| passes_own(i) && !is_terms(&search.cands[round[i].0]))
+            .map(|i| round[i].1.bic)
+            .fold(f64::INFINITY, f64::min);
+        let passes = |i: usize| {
+            passes_own(i)
+                && (!is_terms(&search.cands[round[i].0])
+                    || round[i].1.bic <= best_catalogue - opts.min_delta_bic)
+        };
+        if let Some(i) = round.iter().position(|(ci, _)| is_terms(&search.cands[*ci])) {
+            let d = round[i].1.bic - current.bic;
+            terms_reason = (!passes(i)).then(|| {
+                if d > -opts.min_delta_bic {
+                    format!("the refitted terms lower BIC by {:.1}, less than {}", -d, opts.min_delta_bic)
+                } else if !neutral_ok[i].1 {
+                    "the 95 % interval of a term's coefficient contains 0".into()
+                } else if cv_delta[i] >= 0.0 {
+                    "the refitted terms do not lower the blocked cross-validated cost".into()
+                } else {
+                    format!(
+                        "a catalogue effect explains the residual within {} of BIC of the terms (delta BIC {:+.1} against {:+.1})",
+                        opts.min_delta_bic,
+                        d,
+                        best_catalogue - current.bic
+                    )
+                }
+            });
+        }
         // Among the passing candidates within the confusable margin of the best of them,
         // BIC cannot choose: the one that predicts held-out blocks best is added (the
         // others are reported as confusable with it).
@@ -1441,6 +1557,10 @@ pub fn fit_validated(
         };
         let (best_c, best) = round[pick].clone();
         let pick_cv = cv_delta[pick];
+        if is_terms(&search.cands[best_c]) {
+            terms_added_to = Some((ev.metrics(&current.eval.r), resid_tests(&current.eval.r)));
+            terms_reason = None;
+        }
         let confusable: Vec<&str> = round
             .iter()
             .enumerate()
@@ -1636,6 +1756,9 @@ pub fn fit_validated(
                 ci95.insert(ps.name.into(), None);
             }
         }
+        let hws: Vec<f64> = (0..p.len())
+            .map(|j| current.half_width.get(offset + j).copied().unwrap_or(f64::NAN))
+            .collect();
         offset += p.len();
         if cand.is_plant() {
             plant_parameters = Some(PlantParameters { ci95, params });
@@ -1644,6 +1767,28 @@ pub fn fit_validated(
         if let Some(f) = found.get_mut(k) {
             f.params = params;
             f.ci95 = ci95;
+            if is_terms(cand) {
+                if let Some(prop) = proposal.as_mut() {
+                    let (terms, summary) = prop.found(cand, p, &hws);
+                    let d = &mut prop.discovery;
+                    f.evidence = format!(
+                        "beyond the catalogue: {summary}; chosen in {} of {} block-bootstrap resamples; {}",
+                        d.proposed
+                            .iter()
+                            .map(|t| format!("{t} {:.0} %", 100.0 * d.stability.get(t).copied().unwrap_or(0.0)))
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        discover::BOOTSTRAPS,
+                        f.evidence
+                            .split_once("; delta BIC")
+                            .map_or(String::new(), |(_, rest)| format!("delta BIC{rest}"))
+                    );
+                    d.accepted = true;
+                    d.delta_bic = Some(f.delta_bic);
+                    d.found = terms;
+                    d.summary = summary;
+                }
+            }
             // A value the physical effect cannot have: the effect stands in for another.
             let why: Vec<String> = cand
                 .params
@@ -1665,6 +1810,36 @@ pub fn fit_validated(
         k += 1;
     }
     let after = ev.metrics(&current.eval.r);
+    // The discovery section: the proposal of the round the terms were added in (or the last
+    // one), with the model they were added to (or the final one) and the final model.
+    let discovery = proposal.map(|prop| {
+        let mut d = prop.discovery;
+        let (before_m, before_t) = terms_added_to
+            .clone()
+            .unwrap_or_else(|| (after.clone(), resid_tests(&current.eval.r)));
+        if !d.accepted {
+            d.reason = terms_reason.clone().or(d.reason);
+            if d.reason.is_none() && terms_added_to.is_some() {
+                d.reason = Some("the backward step took the terms out again".into());
+            }
+            if d.proposed.is_empty() {
+                d.summary = "nothing discovered beyond the catalogue".into();
+            } else {
+                d.summary = format!(
+                    "proposed {}, not kept: {}",
+                    d.proposed.join(", "),
+                    d.reason.clone().unwrap_or_default()
+                );
+            }
+        }
+        d.before = before_m;
+        d.after = after.clone();
+        d.residual_tests = Some(ResidualTests {
+            before: before_t,
+            after: resid_tests(&current.eval.r),
+        });
+        d
+    });
     let validation = match validate {
         None => None,
         Some(other) => {
@@ -1702,18 +1877,6 @@ pub fn fit_validated(
         plant: search.plant(&current.members)?,
         effect: ev.effects(&added_specs),
     };
-    let resid_tests = |r: &[f64]| -> BTreeMap<String, residual::ResidTests> {
-        let u = ev.input_at_windows();
-        let per = data.window_len(horizon);
-        data.outputs
-            .iter()
-            .enumerate()
-            .map(|(o, out)| {
-                let e = ev.output_residual(r, o);
-                (out.name.clone(), residual::resid_tests(&e, &u, per, 25))
-            })
-            .collect()
-    };
     let series = series(&ev, &base.r, &current.eval.r);
     let report = FitReport {
         manifest: data
@@ -1746,6 +1909,7 @@ pub fn fit_validated(
         },
         model,
         validation,
+        discovery,
         warnings: data.warnings.iter().cloned().chain(implausible).collect(),
     };
     Ok(FitOutcome { report, series })

@@ -24,6 +24,9 @@ pub struct FitReport {
     pub before: BTreeMap<String, OutputMetric>,
     /// BIC of the declared and the fitted model.
     pub bic: Bic,
+    /// The discovery stage beyond the catalogue (absent when it did not run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub discovery: Option<super::discover::Discovery>,
     /// The effects added, in the order they were found.
     pub effects: Vec<FoundEffect>,
     /// Prediction horizon (s).

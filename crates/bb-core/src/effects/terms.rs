@@ -1,0 +1,281 @@
+//! `force_terms`: named physical terms outside the catalogue, the form in which the fit's
+//! discovery stage ([`crate::fit::discover`]) writes what it found back into the model.
+//!
+//! Each key is the coefficient of one term, in SI units. A term on the ball is a force along
+//! the track (N; per unit mass in `hauser`), on the beam a torque (N m), on the position
+//! sensor a reading error (m). Omitted keys are 0: the term is absent.
+//!
+//! A track-slope reading of the ball terms: the ball's weight pushes it along the track with
+//! `m g theta`, so a force `c x` is the pull of a track whose slope grows by `c / (m g)` rad
+//! per metre of travel (a bowed track); `wave_sin` and `wave_cos` are a slope rippling with
+//! the ball's position at `wavelength` (a wavy track).
+
+use super::{EffectDef, Effects, FitContext, FitParam, Param, ParamRange, Values};
+use crate::error::ScenarioError;
+use crate::integrate::State;
+use crate::plant::PlantModel;
+
+/// Velocity scale of the smoothed dry friction `tanh(xd / v)` (m/s).
+pub const TANH_VELOCITY: f64 = 5e-3;
+/// Largest magnitude of any coefficient (in its own unit): beyond it no term describes a
+/// ball on a beam, and the integration would only grind.
+pub const COEF_LIMIT: f64 = 1e6;
+
+/// Where a term acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dof {
+    /// A force along the track (N).
+    Ball,
+    /// A torque on the beam (N m).
+    Beam,
+    /// An error of the position sensor's reading (m).
+    Sensor,
+}
+
+/// What a term's basis function reads.
+#[derive(Debug, Clone, Copy)]
+pub struct TermState {
+    /// Ball position (m).
+    pub x: f64,
+    /// Ball velocity (m/s).
+    pub xd: f64,
+    /// The angle the ball sees (rad).
+    pub theta: f64,
+    /// Beam angle (rad).
+    pub alpha: f64,
+    /// Beam rate (rad/s).
+    pub ad: f64,
+    /// `2 pi / wavelength` (rad/m; 0 without waviness).
+    pub wavenumber: f64,
+}
+
+/// One term of the library.
+#[derive(Debug, Clone, Copy)]
+pub struct TermDef {
+    /// Its key in `force_terms`.
+    pub key: &'static str,
+    /// Where it acts.
+    pub dof: Dof,
+    /// Unit of the coefficient.
+    pub unit: &'static str,
+    /// The term as a formula.
+    pub formula: &'static str,
+    /// What it is, physically.
+    pub meaning: &'static str,
+    /// The basis function (the coefficient multiplies it).
+    pub basis: fn(&TermState) -> f64,
+}
+
+/// The library, in key order.
+pub const TERMS: [TermDef; 20] = [
+    TermDef { key: "const", dof: Dof::Ball, unit: "N", formula: "c", meaning: "a constant force along the track: a track tilted against the beam", basis: |_| 1.0 },
+    TermDef { key: "x", dof: Dof::Ball, unit: "N/m", formula: "c x", meaning: "a force growing with the ball's position: a bowed track (its slope grows along it) or a spring-like pull", basis: |s| s.x },
+    TermDef { key: "x2", dof: Dof::Ball, unit: "N/m^2", formula: "c x^2", meaning: "a force with the square of the position: a track whose slope grows towards both ends the same way (an S-shaped track)", basis: |s| s.x * s.x },
+    TermDef { key: "x3", dof: Dof::Ball, unit: "N/m^3", formula: "c x^3", meaning: "a force with the cube of the position: a track bent up or down at both ends", basis: |s| s.x * s.x * s.x },
+    TermDef { key: "xd", dof: Dof::Ball, unit: "N s/m", formula: "c xd", meaning: "a force proportional to the ball's velocity: linear drag (rolling resistance)", basis: |s| s.xd },
+    TermDef { key: "xd_abs_xd", dof: Dof::Ball, unit: "N s^2/m^2", formula: "c xd |xd|", meaning: "a drag with the square of the ball's speed (air or rolling drag growing with speed)", basis: |s| s.xd * s.xd.abs() },
+    TermDef { key: "tanh_xd", dof: Dof::Ball, unit: "N", formula: "c tanh(xd / 5 mm/s)", meaning: "dry friction on the ball, smoothed", basis: |s| (s.xd / TANH_VELOCITY).tanh() },
+    TermDef { key: "wave_sin", dof: Dof::Ball, unit: "N", formula: "c sin(2 pi x / wavelength)", meaning: "a wavy track: a slope rippling with the position", basis: |s| (s.wavenumber * s.x).sin() },
+    TermDef { key: "wave_cos", dof: Dof::Ball, unit: "N", formula: "c cos(2 pi x / wavelength)", meaning: "a wavy track: a slope rippling with the position", basis: |s| if s.wavenumber > 0.0 { (s.wavenumber * s.x).cos() } else { 0.0 } },
+    TermDef { key: "theta3", dof: Dof::Ball, unit: "N/rad^3", formula: "c theta^3", meaning: "a slope force not proportional to the beam angle (a large-angle or cam-driven track)", basis: |s| s.theta * s.theta * s.theta },
+    TermDef { key: "ad", dof: Dof::Ball, unit: "N s/rad", formula: "c ad", meaning: "a force proportional to the beam's rate (the ball dragged along by the turning beam)", basis: |s| s.ad },
+    TermDef { key: "x_ad2", dof: Dof::Ball, unit: "N s^2/(m rad^2)", formula: "c x ad^2", meaning: "the centripetal pull on the ball as the beam turns", basis: |s| s.x * s.ad * s.ad },
+    TermDef { key: "x_xd", dof: Dof::Ball, unit: "N s/m^2", formula: "c x xd", meaning: "a drag that changes along the track (a rough patch, a track narrowing to one side)", basis: |s| s.x * s.xd },
+    TermDef { key: "beam_const", dof: Dof::Beam, unit: "N m", formula: "c", meaning: "a constant torque on the beam: an unbalanced beam or an offset in the drive", basis: |_| 1.0 },
+    TermDef { key: "beam_alpha", dof: Dof::Beam, unit: "N m/rad", formula: "c alpha", meaning: "a torque proportional to the beam angle: a spring on the beam (a cable, the drive's compliance)", basis: |s| s.alpha },
+    TermDef { key: "beam_ad", dof: Dof::Beam, unit: "N m s/rad", formula: "c ad", meaning: "a torque proportional to the beam's rate: damping of the drive", basis: |s| s.ad },
+    TermDef { key: "beam_ad_abs_ad", dof: Dof::Beam, unit: "N m s^2/rad^2", formula: "c ad |ad|", meaning: "a damping with the square of the beam's rate", basis: |s| s.ad * s.ad.abs() },
+    TermDef { key: "beam_x", dof: Dof::Beam, unit: "N m/m", formula: "c x", meaning: "a torque proportional to the ball's position beyond its weight: a ball mass or pivot not as declared", basis: |s| s.x },
+    TermDef { key: "sensor_x2", dof: Dof::Sensor, unit: "1/m", formula: "measured x += c x^2", meaning: "a position sensor that reads differently on the two sides", basis: |s| s.x * s.x },
+    TermDef { key: "sensor_x3", dof: Dof::Sensor, unit: "1/m^2", formula: "measured x += c x^3", meaning: "a position sensor whose gain changes towards the ends of the track", basis: |s| s.x * s.x * s.x },
+];
+
+/// Number of terms.
+pub const N_TERMS: usize = TERMS.len();
+
+/// Index of the wave terms in [`TERMS`].
+pub const WAVE: [usize; 2] = [7, 8];
+
+/// The term named `key`.
+pub fn term(key: &str) -> Option<(usize, &'static TermDef)> {
+    TERMS.iter().enumerate().find(|(_, t)| t.key == key)
+}
+
+/// Resolved `force_terms`: a coefficient per library term (0: absent) and the wavelength.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceTerms {
+    /// Coefficients in [`TERMS`] order.
+    pub c: [f64; N_TERMS],
+    /// `2 pi / wavelength` (rad/m), 0 without waviness.
+    pub wavenumber: f64,
+    /// Whether any beam term is set.
+    pub any_beam: bool,
+    /// Whether any sensor term is set.
+    pub any_sensor: bool,
+}
+
+impl ForceTerms {
+    #[inline]
+    fn sum(&self, dof: Dof, s: &TermState) -> f64 {
+        let mut f = 0.0;
+        for (t, c) in TERMS.iter().zip(&self.c) {
+            if *c != 0.0 && t.dof == dof {
+                f += c * (t.basis)(s);
+            }
+        }
+        f
+    }
+
+    /// Force on the ball (N).
+    #[inline]
+    pub fn ball_force(&self, x: &State, theta: f64, alpha: f64, ad: f64) -> f64 {
+        self.sum(
+            Dof::Ball,
+            &TermState {
+                x: x[0],
+                xd: x[1],
+                theta,
+                alpha,
+                ad,
+                wavenumber: self.wavenumber,
+            },
+        )
+    }
+
+    /// Torque on the beam (N m).
+    #[inline]
+    pub fn beam_torque(&self, x: &State) -> f64 {
+        if !self.any_beam {
+            return 0.0;
+        }
+        self.sum(
+            Dof::Beam,
+            &TermState {
+                x: x[0],
+                xd: x[1],
+                theta: x[2],
+                alpha: x[2],
+                ad: x[3],
+                wavenumber: self.wavenumber,
+            },
+        )
+    }
+}
+
+/// `force_terms`.
+pub struct ForceTermsDef;
+
+const fn coef(key: &'static str, unit: &'static str, doc: &'static str) -> Param {
+    Param::optional(key, unit, doc, ParamRange::Finite, 0.0)
+}
+
+/// The schema: the library's coefficients (keys and units of [`TERMS`]), then `wavelength`.
+const PARAMS: [Param; N_TERMS + 1] = [
+    coef("const", "N", "constant force along the track"),
+    coef("x", "N/m", "force per metre of ball position (bowed track)"),
+    coef("x2", "N/m^2", "force with the square of the position"),
+    coef("x3", "N/m^3", "force with the cube of the position"),
+    coef("xd", "N s/m", "linear drag on the ball"),
+    coef("xd_abs_xd", "N s^2/m^2", "quadratic drag on the ball"),
+    coef("tanh_xd", "N", "smoothed dry friction on the ball"),
+    coef("wave_sin", "N", "wavy track, sine part"),
+    coef("wave_cos", "N", "wavy track, cosine part"),
+    coef("theta3", "N/rad^3", "slope force with the cube of the angle"),
+    coef("ad", "N s/rad", "ball force with the beam rate"),
+    coef("x_ad2", "N s^2/(m rad^2)", "centripetal force"),
+    coef("x_xd", "N s/m^2", "drag changing along the track"),
+    coef("beam_const", "N m", "constant torque on the beam"),
+    coef("beam_alpha", "N m/rad", "torque per radian of beam angle"),
+    coef("beam_ad", "N m s/rad", "linear damping of the beam"),
+    coef("beam_ad_abs_ad", "N m s^2/rad^2", "quadratic damping of the beam"),
+    coef("beam_x", "N m/m", "beam torque per metre of ball position"),
+    coef("sensor_x2", "1/m", "position-sensor error with x^2"),
+    coef("sensor_x3", "1/m^2", "position-sensor error with x^3"),
+    Param::optional(
+        "wavelength",
+        "m",
+        "wavelength of the wavy track",
+        ParamRange::NonNegative,
+        0.0,
+    ),
+];
+
+impl EffectDef for ForceTermsDef {
+    fn kind(&self) -> &'static str {
+        "force_terms"
+    }
+    fn params(&self) -> &'static [Param] {
+        &PARAMS
+    }
+    fn meaning(&self) -> &'static str {
+        "named terms outside the catalogue: forces on the ball, torques on the beam, position-sensor errors (each key a coefficient, absent keys 0)"
+    }
+    fn check_with(&self, v: &Values, plant: &PlantModel) -> Result<(), (String, String)> {
+        for t in &TERMS {
+            let x = v.get(t.key);
+            if x.abs() > COEF_LIMIT {
+                return Err((
+                    t.key.to_string(),
+                    format!(
+                        "{} {} is not plausible for a ball on a beam: beyond {COEF_LIMIT:e}",
+                        crate::error::num(x),
+                        t.unit
+                    ),
+                ));
+            }
+            if t.dof == Dof::Beam && x != 0.0 && matches!(plant, PlantModel::BeamAngle(_)) {
+                return Err((
+                    t.key.to_string(),
+                    super::not_for(
+                        "force_terms",
+                        "beam_angle",
+                        "the beam angle is the input: a torque on the beam has nothing to act on",
+                    ),
+                ));
+            }
+        }
+        let waves = v.get("wave_sin") != 0.0 || v.get("wave_cos") != 0.0;
+        let lambda = v.get("wavelength");
+        if waves && !(1e-3..=1e3).contains(&lambda) {
+            return Err((
+                "wavelength".into(),
+                format!(
+                    "the wave terms need a wavelength of 1 mm to 1000 m, got {} m",
+                    crate::error::num(lambda)
+                ),
+            ));
+        }
+        Ok(())
+    }
+    fn resolve(&self, v: &Values, e: &mut Effects) -> Result<(), ScenarioError> {
+        let mut c = [0.0; N_TERMS];
+        for (slot, t) in c.iter_mut().zip(&TERMS) {
+            *slot = v.get(t.key);
+        }
+        let lambda = v.get("wavelength");
+        let wavenumber = if (c[WAVE[0]] != 0.0 || c[WAVE[1]] != 0.0) && lambda > 0.0 {
+            2.0 * std::f64::consts::PI / lambda
+        } else {
+            0.0
+        };
+        e.terms = Some(ForceTerms {
+            c,
+            wavenumber,
+            any_beam: TERMS
+                .iter()
+                .zip(&c)
+                .any(|(t, x)| t.dof == Dof::Beam && *x != 0.0),
+            any_sensor: c[18] != 0.0 || c[19] != 0.0,
+        });
+        e.sensor.ball_x2 = c[18];
+        e.sensor.ball_x3 = c[19];
+        Ok(())
+    }
+    fn fit_ranges(&self, _ctx: &FitContext) -> Option<Vec<FitParam>> {
+        // Not a catalogue effect: the discovery stage proposes its terms and ranges.
+        None
+    }
+    fn acts_through(&self) -> &'static str {
+        "the terms found beyond the catalogue"
+    }
+}

@@ -1,0 +1,182 @@
+//! Beyond the catalogue: the `force_terms` effect (parsed, validated, simulated against the
+//! catalogue effects it equals) and the fit's discovery stage on self-made logs with an effect
+//! the catalogue lacks, and on a null log.
+
+mod common;
+
+use bb_core::fit::discover::DiscoverMode;
+use bb_core::fit::{fit_with_series, SearchOptions};
+use bb_core::measured::MeasuredData;
+use bb_core::scenario::Scenario;
+use bb_core::sim::{simulate, SimResponse};
+
+fn open_loop(effects: &str, t_end: f64) -> Result<SimResponse, String> {
+    let text = format!(
+        "{}\n{effects}\n[input]\nkind = \"square\"\namplitude = 0.02\nperiod = 0.8\nsample_time = 0.05\n[initial]\nstate = [0.05, 0.05, 0.002, 0.0]\n[sim]\nt_end = {t_end}\nrtol = 1e-11\natol = 1e-13\nlog_dt = 0.01\n",
+        common::HE_PLANT_LINEAR
+    );
+    let sc = Scenario::from_toml_str(&text, "terms", None).map_err(|e| e.to_string())?;
+    simulate(&sc).map_err(|e| e.to_string())
+}
+
+fn max_diff(a: &SimResponse, b: &SimResponse) -> f64 {
+    let mut d = 0.0f64;
+    for name in ["x", "xd", "alpha", "ad"] {
+        for (u, v) in a.state(name).unwrap().iter().zip(b.state(name).unwrap()) {
+            d = d.max((u - v).abs());
+        }
+    }
+    d
+}
+
+/// m g of the shared he2007 rig (N).
+const MG: f64 = 0.27 * 9.8;
+
+#[test]
+fn test_force_terms_equal_the_catalogue_effects_they_restate() {
+    // In the linear he2007 equations the ball's gravity force is m g theta, so a constant
+    // force m g alpha0 is an angle offset alpha0; a force -c xd is viscous_ball c; a torque
+    // -b ad is viscous_beam b.
+    let pairs = [
+        (
+            "[[effect]]\nkind = \"angle_offset\"\nalpha0 = 0.004\n".to_string(),
+            format!("[[effect]]\nkind = \"force_terms\"\nconst = {}\n", MG * 0.004),
+        ),
+        (
+            "[[effect]]\nkind = \"viscous_ball\"\nc = 0.3\n".to_string(),
+            "[[effect]]\nkind = \"force_terms\"\nxd = -0.3\n".to_string(),
+        ),
+        (
+            "[[effect]]\nkind = \"viscous_beam\"\nb = 0.2\n".to_string(),
+            "[[effect]]\nkind = \"force_terms\"\nbeam_ad = -0.2\n".to_string(),
+        ),
+    ];
+    let none = open_loop("", 0.5).unwrap();
+    for (cat, terms) in &pairs {
+        let a = open_loop(cat, 0.5).unwrap();
+        let b = open_loop(terms, 0.5).unwrap();
+        assert!(max_diff(&a, &b) < 1e-9, "{cat} vs {terms}: {}", max_diff(&a, &b));
+        // And the effect does something.
+        assert!(max_diff(&a, &none) > 1e-4, "{cat} changes nothing");
+    }
+}
+
+#[test]
+fn test_bowed_track_term_is_a_slope_growing_with_x() {
+    // Beam held level (no input, alpha = ad = 0 initially and the beam torque m g x moves it
+    // only slowly): with force c x and nothing else the ball obeys mb xdd = c x. Compared over
+    // 0.2 s against the same run with the slope the term stands for put in by hand: the
+    // difference between runs with and without the term is c x / mb to first order.
+    let c = -0.5;
+    let text = |eff: &str| {
+        format!(
+            "{}\n{eff}\n[input]\nkind = \"constant\"\nvalue = 0.0\nsample_time = 0.05\n[initial]\nstate = [0.1, 0.0, 0.0, 0.0]\n[sim]\nt_end = 0.01\nrtol = 1e-12\natol = 1e-14\nlog_dt = 0.001\n",
+            common::HE_PLANT_LINEAR
+        )
+    };
+    let run = |eff: &str| simulate(&Scenario::from_toml_str(&text(eff), "bow", None).unwrap()).unwrap();
+    let with = run(&format!("[[effect]]\nkind = \"force_terms\"\nx = {c}\n"));
+    let without = run("");
+    // mb = m + Ib / r^2 of the shared plant.
+    let mb = 0.27 + 4.32e-5 / (0.02 * 0.02);
+    let t: f64 = 0.01;
+    let dx = with.state("x").unwrap().last().unwrap() - without.state("x").unwrap().last().unwrap();
+    let expect = 0.5 * c * 0.1 / mb * t * t;
+    assert!((dx - expect).abs() < 1e-3 * expect.abs(), "{dx} vs {expect}");
+}
+
+#[test]
+fn test_cubic_sensor_term_reads_and_inverts() {
+    let text = format!(
+        "{}\n[[effect]]\nkind = \"force_terms\"\nsensor_x3 = 3.0\n[input]\nkind = \"constant\"\nvalue = 0.0\nsample_time = 0.05\n[initial]\nstate = [0.1, 0.0, 0.0, 0.0]\n[sim]\nt_end = 0.05\n",
+        common::HE_PLANT_LINEAR
+    );
+    let sc = Scenario::from_toml_str(&text, "sensor", None).unwrap();
+    let r = simulate(&sc).unwrap();
+    // x = 0.1 reads 0.1 + 3 * 0.001 = 0.103.
+    assert!((r.measured[0][0] - 0.103).abs() < 1e-12, "{}", r.measured[0][0]);
+    let map = sc.rig.effects.sensor;
+    for y in [-0.2, -0.05, 0.0, 0.03, 0.103, 0.25] {
+        let x = map.unmeasure(bb_core::plant::Role::Ball, y);
+        assert!((map.measure(bb_core::plant::Role::Ball, x) - y).abs() < 1e-14, "{y}");
+    }
+}
+
+#[test]
+fn test_force_terms_bad_values_name_the_field() {
+    let cases = [
+        ("x = 1e9", "effect.0.x"),
+        ("wave_sin = 0.01", "effect.0.wavelength"),
+        ("wave_sin = 0.01\nwavelength = 1e-6", "effect.0.wavelength"),
+        ("x2 = nan", "effect.0.x2"),
+        ("wavelength = -1.0", "effect.0.wavelength"),
+        ("bow = 1.0", "bow"),
+        ("x = \"big\"", "x"),
+    ];
+    for (keys, field) in cases {
+        let err = open_loop(&format!("[[effect]]\nkind = \"force_terms\"\n{keys}\n"), 0.1)
+            .expect_err(keys);
+        assert!(err.contains(field), "{keys}: {err}");
+    }
+    // A torque on the beam of a family whose beam angle is the input.
+    let text = "[plant]\nmodel = \"beam_angle\"\n[[effect]]\nkind = \"force_terms\"\nbeam_alpha = 0.1\n[input]\nkind = \"constant\"\nvalue = 0.0\nsample_time = 0.05\n[sim]\nt_end = 0.1\n";
+    let err = Scenario::from_toml_str(text, "ba", None).unwrap_err().to_string();
+    assert!(err.contains("effect.0.beam_alpha") && err.contains("beam_angle"), "{err}");
+    // A force term on the same family is fine.
+    let ok = text.replace("beam_alpha", "x");
+    Scenario::from_toml_str(&ok, "ba", None).unwrap();
+}
+
+fn fit_log(effect: &str, seed: u64, t_end: f64, mode: DiscoverMode) -> bb_core::fit::FitReport {
+    let dir = std::env::temp_dir().join(format!(
+        "bbsim-discover-test-{}-{seed}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let manifest = common::make_log(&dir, effect, seed, t_end);
+    let data = MeasuredData::load(&manifest).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let opts = SearchOptions {
+        discover: mode,
+        ..SearchOptions::default()
+    };
+    fit_with_series(&data, opts, &mut ()).unwrap().report
+}
+
+#[test]
+fn test_discovery_finds_a_bowed_track_and_names_it() {
+    // A track sagging in the middle: slope -0.3 rad per metre of travel.
+    let truth = -0.3 * 0.27 * 9.81;
+    let r = fit_log(
+        &format!("[[effect]]\nkind = \"force_terms\"\nx = {truth}\n"),
+        501,
+        60.0,
+        DiscoverMode::On,
+    );
+    let d = r.discovery.as_ref().expect("discovery ran");
+    assert!(d.accepted, "{d:#?}\n{:#?}", r.effects);
+    let terms: Vec<&str> = d.found.iter().map(|t| t.term.as_str()).collect();
+    assert_eq!(terms, ["x"], "{d:#?}");
+    let got = d.found[0].value;
+    assert!((got - truth).abs() < 0.25 * truth.abs(), "x = {got}, truth {truth}");
+    assert!(d.summary.contains("rad per metre"), "{}", d.summary);
+    // No catalogue effect is claimed beside it.
+    let kinds: Vec<&str> = r.effects.iter().map(|e| e.kind.as_str()).collect();
+    assert_eq!(kinds, ["force_terms"], "{:#?}", r.effects);
+    // The model in scenario syntax carries the term.
+    let model = serde_json::to_value(&r.model).unwrap();
+    let eff = &model["effect"].as_array().unwrap()[0];
+    assert_eq!(eff["kind"], "force_terms");
+    assert!(eff["x"].as_f64().is_some(), "{eff}");
+    // The residual force along the log is reported per window, with its uncertainty.
+    assert!(!d.residual_force.t.is_empty());
+    assert_eq!(d.residual_force.t.len(), d.residual_force.ball_force_std.len());
+}
+
+#[test]
+fn test_discovery_finds_nothing_on_a_null_log() {
+    let r = fit_log("", 502, 60.0, DiscoverMode::On);
+    let d = r.discovery.as_ref().expect("discovery ran");
+    assert!(!d.accepted, "{d:#?}");
+    assert!(r.effects.is_empty(), "{:#?}", r.effects);
+}
