@@ -299,8 +299,8 @@ def test_fit_discover_kwarg_runs_the_stage_and_plots_it():
     rf = d["residual_force"]
     assert len(rf["t"]) == len(rf["ball_force"]) == len(rf["ball_force_std"]) > 0
     pytest.importorskip("matplotlib")
-    import bbcore.plot
-    fig = bbcore.plot.residual_force(on)
+    from bbcore import plot
+    fig = plot.residual_force(on)
     assert len(fig.axes) == 2
     with pytest.raises(ValueError, match="discovery"):
-        bbcore.plot.residual_force(off)
+        plot.residual_force(off)

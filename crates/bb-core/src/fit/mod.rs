@@ -1326,6 +1326,7 @@ pub fn fit_validated(
     let mut proposal: Option<discover::Proposal> = None;
     let mut terms_added_to: Option<(BTreeMap<String, OutputMetric>, BTreeMap<String, residual::ResidTests>)> = None;
     let mut terms_reason: Option<String> = None;
+    let mut terms_cv: Option<f64> = None;
     let is_terms = |c: &Candidate| c.kind == CandidateKind::Effect(EffectKind::ForceTerms);
     loop {
         if chosen.len() >= opts.max_effects + n_plant {
@@ -1372,17 +1373,28 @@ pub fn fit_validated(
                 "  [round {}] beyond the catalogue ({why})",
                 chosen.len() + 1 - n_plant
             ));
-            let mut prop = {
+            let prop = {
                 let mut say = |line: &str| progress.say(&format!("  {line}"));
-                discover::propose(&search, &current, &why, &mut say)?
+                discover::propose(&search, &current, &why, &mut say)
             };
-            if let Some((cand, _)) = prop.candidate.take() {
-                search.cands.push(cand.clone());
-                signatures.push(f64::NAN);
-                in_round.push(search.cands.len() - 1);
-                prop.candidate = Some((cand, vec![]));
+            match prop {
+                Ok(mut prop) => {
+                    if let Some((cand, _)) = prop.candidate.take() {
+                        search.cands.push(cand.clone());
+                        signatures.push(f64::NAN);
+                        in_round.push(search.cands.len() - 1);
+                        prop.candidate = Some((cand, vec![]));
+                    }
+                    proposal = Some(prop);
+                }
+                // A model the engine cannot evaluate with a term switched on (a scenario
+                // error) ends the stage, not the fit: the catalogue's answer stands.
+                Err(Error::Scenario(e)) => {
+                    progress.say(&format!("  beyond the catalogue: skipped ({e})"));
+                    terms_reason = Some(format!("the stage could not run: {e}"));
+                }
+                Err(e) => return Err(e),
             }
-            proposal = Some(prop);
         }
         let n_round = in_round.len();
         progress.total = progress.done + n_round;
@@ -1507,7 +1519,10 @@ pub fn fit_validated(
             let d = round[i].1.bic - current.bic;
             terms_reason = (!passes(i)).then(|| {
                 if d > -opts.min_delta_bic {
-                    format!("the refitted terms lower BIC by {:.1}, less than {}", -d, opts.min_delta_bic)
+                    format!(
+                        "the refitted terms change BIC by {d:+.1}; an effect must lower it by {}",
+                        opts.min_delta_bic
+                    )
                 } else if !neutral_ok[i].1 {
                     "the 95 % interval of a term's coefficient contains 0".into()
                 } else if cv_delta[i] >= 0.0 {
@@ -1560,6 +1575,7 @@ pub fn fit_validated(
         if is_terms(&search.cands[best_c]) {
             terms_added_to = Some((ev.metrics(&current.eval.r), resid_tests(&current.eval.r)));
             terms_reason = None;
+            terms_cv = Some(round2(pick_cv, 2));
         }
         let confusable: Vec<&str> = round
             .iter()
@@ -1834,6 +1850,9 @@ pub fn fit_validated(
         }
         d.before = before_m;
         d.after = after.clone();
+        if d.accepted {
+            d.cv_delta = terms_cv;
+        }
         d.residual_tests = Some(ResidualTests {
             before: before_t,
             after: resid_tests(&current.eval.r),
