@@ -49,7 +49,11 @@ def load(manifest: pathlib.Path):
     names = csv.read_text().splitlines()[0].split(",")
     raw = np.genfromtxt(csv, delimiter=",", skip_header=1)
     col = {n.strip(): raw[:, i] for i, n in enumerate(names)}
-    t = col[m["data"].get("time_column", "t")]
+    tc = m["data"].get("time_column")
+    if tc is not None:
+        t = col[tc]
+    else:  # no time column: the samples are sample_time apart
+        t = np.arange(raw.shape[0]) * float(m["data"]["sample_time"])
     u = col[m["signals"]["input"]]
     outs = m["signals"]["outputs"]
     x = col[outs.get("x", next(iter(outs.values())))]
@@ -102,7 +106,7 @@ def sindy_rhs(xi, beam):
     return f
 
 
-def simulate_window(f, x0, u, ts, substeps=5):
+def simulate_window(f, x0, u, ts, substeps=2):
     n = len(u)
     out = np.empty((n, len(x0)))
     X = np.array(x0, dtype=float)
@@ -137,7 +141,7 @@ def windowed_rmse_x(f, t, u, x, alpha, horizon, X0):
             r = np.concatenate(r)
             return np.where(np.isfinite(r), r, 1e3)
 
-        fit = least_squares(resid, X0[k0], method="lm", max_nfev=200)
+        fit = least_squares(resid, X0[k0], method="lm", max_nfev=80)
         sim = simulate_window(f, fit.x, uw, ts)
         e = sim[:, 0] - x[k0:k0 + per]
         errs.append(np.where(np.isfinite(e), e, 1.0))
