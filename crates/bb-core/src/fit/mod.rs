@@ -1510,10 +1510,26 @@ pub fn fit_validated(
             .filter(|&i| passes_own(i) && !is_terms(&search.cands[round[i].0]))
             .map(|i| round[i].1.bic)
             .fold(f64::INFINITY, f64::min);
+        // While the model holds an effect at a value the physical effect cannot have, the
+        // search's path is suspect (a rolling inertia of 20 standing in for dry friction, say):
+        // terms added then would patch what a later catalogue effect and the backward step
+        // put right, so the catalogue goes first and terms are added only in a round where
+        // no catalogue effect passes.
+        let held_implausible = current.members.iter().any(|(c, p)| {
+            let cand = &search.cands[*c];
+            !cand.is_plant()
+                && cand
+                    .params
+                    .iter()
+                    .zip(p)
+                    .any(|(ps, v)| ps.implausible(*v).is_some())
+        });
+        let terms_ok = |i: usize| {
+            round[i].1.bic <= best_catalogue - opts.min_delta_bic
+                && !(held_implausible && best_catalogue.is_finite())
+        };
         let passes = |i: usize| {
-            passes_own(i)
-                && (!is_terms(&search.cands[round[i].0])
-                    || round[i].1.bic <= best_catalogue - opts.min_delta_bic)
+            passes_own(i) && (!is_terms(&search.cands[round[i].0]) || terms_ok(i))
         };
         if let Some(i) = round.iter().position(|(ci, _)| is_terms(&search.cands[*ci])) {
             let d = round[i].1.bic - current.bic;
@@ -1527,6 +1543,8 @@ pub fn fit_validated(
                     "the 95 % interval of a term's coefficient contains 0".into()
                 } else if cv_delta[i] >= 0.0 {
                     "the refitted terms do not lower the blocked cross-validated cost".into()
+                } else if held_implausible && best_catalogue.is_finite() {
+                    "the model holds an effect at an implausible value and a catalogue effect still passes: the catalogue goes first".into()
                 } else {
                     format!(
                         "a catalogue effect explains the residual within {} of BIC of the terms (delta BIC {:+.1} against {:+.1})",
@@ -1570,6 +1588,45 @@ pub fn fit_validated(
             }
             break;
         };
+        // Terms that win a round after the first are compared once more with the round's
+        // best passing catalogue effect, both refitted jointly with the earlier effects (the
+        // same effort for both sides): terms fitted beside fixed earlier effects can take up
+        // what a refit of those would absorb (a band's width, say), and a catalogue effect
+        // that is as good after the refit is the better explanation.
+        let best_cat_i = (0..round.len())
+            .filter(|&i| passes_own(i) && !is_terms(&search.cands[round[i].0]))
+            .min_by(|&a, &b| round[a].1.bic.total_cmp(&round[b].1.bic));
+        let mut pick = pick;
+        let has_earlier = current.members.iter().any(|(c, _)| !search.cands[*c].is_plant());
+        if let (true, Some(ic), true) =
+            (is_terms(&search.cands[round[pick].0]), best_cat_i, has_earlier)
+        {
+            if progress.inner.cancelled() {
+                return Err(Error::Interrupted);
+            }
+            let jc = search.fit(round[ic].1.members.clone(), &round[ic].1.eval.inner, true)?;
+            let jt = search.fit(round[pick].1.members.clone(), &round[pick].1.eval.inner, true)?;
+            let kind = search.cands[round[ic].0].name();
+            progress.say(&format!(
+                "  refitted jointly: force_terms delta BIC {:+.1}, {kind} {:+.1}",
+                jt.bic - current.bic,
+                jc.bic - current.bic
+            ));
+            if jt.bic > jc.bic - opts.min_delta_bic {
+                terms_reason = Some(format!(
+                    "refitted jointly with the earlier effects, the terms (delta BIC {:+.1}) do not beat {kind} ({:+.1}) by {}",
+                    jt.bic - current.bic,
+                    jc.bic - current.bic,
+                    opts.min_delta_bic
+                ));
+                if jc.bic <= round[ic].1.bic {
+                    round[ic].1 = jc;
+                }
+                pick = ic;
+            } else if jt.bic <= round[pick].1.bic {
+                round[pick].1 = jt;
+            }
+        }
         let (best_c, best) = round[pick].clone();
         let pick_cv = cv_delta[pick];
         if is_terms(&search.cands[best_c]) {
