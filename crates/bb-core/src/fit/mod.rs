@@ -1327,6 +1327,9 @@ pub fn fit_validated(
     let mut terms_added_to: Option<(BTreeMap<String, OutputMetric>, BTreeMap<String, residual::ResidTests>)> = None;
     let mut terms_reason: Option<String> = None;
     let mut terms_cv: Option<f64> = None;
+    // Auto mode: a round with the terms as its only candidate, after a catalogue round that
+    // added nothing (the stage runs after the catalogue).
+    let mut terms_only_round = false;
     let is_terms = |c: &Candidate| c.kind == CandidateKind::Effect(EffectKind::ForceTerms);
     loop {
         if chosen.len() >= opts.max_effects + n_plant {
@@ -1346,7 +1349,7 @@ pub fn fit_validated(
                     && !is_terms(&search.cands[*ci])
             })
             .collect();
-        let mut in_round = in_round;
+        let mut in_round = if terms_only_round { Vec::new() } else { in_round };
         // The discovery's candidate: the terms beyond the catalogue that explain the current
         // model's residual, fitted and judged beside the catalogue's.
         let has_terms = current.members.iter().any(|(c, _)| is_terms(&search.cands[*c]));
@@ -1354,6 +1357,7 @@ pub fn fit_validated(
             _ if has_terms => None,
             discover::DiscoverMode::Off => None,
             discover::DiscoverMode::On => Some("asked for".to_string()),
+            discover::DiscoverMode::Auto if !terms_only_round => None,
             discover::DiscoverMode::Auto => {
                 let not_white: Vec<String> = resid_tests(&current.eval.r)
                     .into_iter()
@@ -1586,8 +1590,16 @@ pub fn fit_validated(
                     signature_r: round2(signatures[*ci], 3),
                 });
             }
+            // By default the stage beyond the catalogue runs once the catalogue has nothing
+            // more to add: one more round, with the terms as its only candidate.
+            let has_terms = current.members.iter().any(|(c, _)| is_terms(&search.cands[*c]));
+            if opts.discover == discover::DiscoverMode::Auto && !terms_only_round && !has_terms {
+                terms_only_round = true;
+                continue;
+            }
             break;
         };
+        terms_only_round = false;
         // Terms that win a round after the first are compared once more with the round's
         // best passing catalogue effect, both refitted jointly with the earlier effects (the
         // same effort for both sides): terms fitted beside fixed earlier effects can take up
