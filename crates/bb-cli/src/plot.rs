@@ -770,8 +770,16 @@ pub fn fit_svg(
         }
         if has_rf {
             let mn: Vec<f64> = rf_f.iter().map(|f| f * 1e3).collect();
-            let hi: Vec<f64> = rf_f.iter().zip(&rf_s).map(|(f, s)| (f + 2.0 * s) * 1e3).collect();
-            let lo: Vec<f64> = rf_f.iter().zip(&rf_s).map(|(f, s)| (f - 2.0 * s) * 1e3).collect();
+            let hi: Vec<f64> = rf_f
+                .iter()
+                .zip(&rf_s)
+                .map(|(f, s)| (f + 2.0 * s) * 1e3)
+                .collect();
+            let lo: Vec<f64> = rf_f
+                .iter()
+                .zip(&rf_s)
+                .map(|(f, s)| (f - 2.0 * s) * 1e3)
+                .collect();
             let found = report["discovery"]["summary"].as_str().unwrap_or("");
             panel(
                 &areas[2 * no + 2],

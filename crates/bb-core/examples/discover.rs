@@ -131,7 +131,11 @@ fn main() {
             .iter()
             .filter(|e| e.kind != "force_terms")
             .map(|e| {
-                let p: Vec<String> = e.params.iter().map(|(k, v)| format!("{k} {v:.4}")).collect();
+                let p: Vec<String> = e
+                    .params
+                    .iter()
+                    .map(|(k, v)| format!("{k} {v:.4}"))
+                    .collect();
                 format!("{} {}", e.kind, p.join(" "))
             })
             .collect();
@@ -140,8 +144,11 @@ fn main() {
                 .effects
                 .iter()
                 .map(|e| {
-                    let p: Vec<String> =
-                        e.params.iter().map(|(k, v)| format!("{k} {v:.4}")).collect();
+                    let p: Vec<String> = e
+                        .params
+                        .iter()
+                        .map(|(k, v)| format!("{k} {v:.4}"))
+                        .collect();
                     format!("{} {} (delta BIC {:.0})", e.kind, p.join(" "), e.delta_bic)
                 })
                 .collect();
@@ -183,7 +190,11 @@ fn main() {
         };
         println!(
             "| {label} | {} | {} | {:.2} / {:.2} | {} / {} | {wall:.1} / {cpu:.1} ({load0}-{}) |",
-            if kept.is_empty() { "none".into() } else { kept.join(", ") },
+            if kept.is_empty() {
+                "none".into()
+            } else {
+                kept.join(", ")
+            },
             if found.is_empty() {
                 format!("none ({})", d.reason.clone().unwrap_or_default())
             } else {

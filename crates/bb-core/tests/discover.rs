@@ -40,7 +40,10 @@ fn test_force_terms_equal_the_catalogue_effects_they_restate() {
     let pairs = [
         (
             "[[effect]]\nkind = \"angle_offset\"\nalpha0 = 0.004\n".to_string(),
-            format!("[[effect]]\nkind = \"force_terms\"\nconst = {}\n", MG * 0.004),
+            format!(
+                "[[effect]]\nkind = \"force_terms\"\nconst = {}\n",
+                MG * 0.004
+            ),
         ),
         (
             "[[effect]]\nkind = \"viscous_ball\"\nc = 0.3\n".to_string(),
@@ -55,7 +58,11 @@ fn test_force_terms_equal_the_catalogue_effects_they_restate() {
     for (cat, terms) in &pairs {
         let a = open_loop(cat, 0.5).unwrap();
         let b = open_loop(terms, 0.5).unwrap();
-        assert!(max_diff(&a, &b) < 1e-9, "{cat} vs {terms}: {}", max_diff(&a, &b));
+        assert!(
+            max_diff(&a, &b) < 1e-9,
+            "{cat} vs {terms}: {}",
+            max_diff(&a, &b)
+        );
         // And the effect does something.
         assert!(max_diff(&a, &none) > 1e-4, "{cat} changes nothing");
     }
@@ -74,7 +81,8 @@ fn test_bowed_track_term_is_a_slope_growing_with_x() {
             common::HE_PLANT_LINEAR
         )
     };
-    let run = |eff: &str| simulate(&Scenario::from_toml_str(&text(eff), "bow", None).unwrap()).unwrap();
+    let run =
+        |eff: &str| simulate(&Scenario::from_toml_str(&text(eff), "bow", None).unwrap()).unwrap();
     let with = run(&format!("[[effect]]\nkind = \"force_terms\"\nx = {c}\n"));
     let without = run("");
     // mb = m + Ib / r^2 of the shared plant.
@@ -82,7 +90,10 @@ fn test_bowed_track_term_is_a_slope_growing_with_x() {
     let t: f64 = 0.01;
     let dx = with.state("x").unwrap().last().unwrap() - without.state("x").unwrap().last().unwrap();
     let expect = 0.5 * c * 0.1 / mb * t * t;
-    assert!((dx - expect).abs() < 1e-3 * expect.abs(), "{dx} vs {expect}");
+    assert!(
+        (dx - expect).abs() < 1e-3 * expect.abs(),
+        "{dx} vs {expect}"
+    );
 }
 
 #[test]
@@ -94,11 +105,18 @@ fn test_cubic_sensor_term_reads_and_inverts() {
     let sc = Scenario::from_toml_str(&text, "sensor", None).unwrap();
     let r = simulate(&sc).unwrap();
     // x = 0.1 reads 0.1 + 3 * 0.001 = 0.103.
-    assert!((r.measured[0][0] - 0.103).abs() < 1e-12, "{}", r.measured[0][0]);
+    assert!(
+        (r.measured[0][0] - 0.103).abs() < 1e-12,
+        "{}",
+        r.measured[0][0]
+    );
     let map = sc.rig.effects.sensor;
     for y in [-0.2, -0.05, 0.0, 0.03, 0.103, 0.25] {
         let x = map.unmeasure(bb_core::plant::Role::Ball, y);
-        assert!((map.measure(bb_core::plant::Role::Ball, x) - y).abs() < 1e-14, "{y}");
+        assert!(
+            (map.measure(bb_core::plant::Role::Ball, x) - y).abs() < 1e-14,
+            "{y}"
+        );
     }
 }
 
@@ -114,24 +132,30 @@ fn test_force_terms_bad_values_name_the_field() {
         ("x = \"big\"", "x"),
     ];
     for (keys, field) in cases {
-        let err = open_loop(&format!("[[effect]]\nkind = \"force_terms\"\n{keys}\n"), 0.1)
-            .expect_err(keys);
+        let err = open_loop(
+            &format!("[[effect]]\nkind = \"force_terms\"\n{keys}\n"),
+            0.1,
+        )
+        .expect_err(keys);
         assert!(err.contains(field), "{keys}: {err}");
     }
     // A torque on the beam of a family whose beam angle is the input.
     let text = "[plant]\nmodel = \"beam_angle\"\n[[effect]]\nkind = \"force_terms\"\nbeam_alpha = 0.1\n[input]\nkind = \"constant\"\nvalue = 0.0\nsample_time = 0.05\n[sim]\nt_end = 0.1\n";
-    let err = Scenario::from_toml_str(text, "ba", None).unwrap_err().to_string();
-    assert!(err.contains("effect.0.beam_alpha") && err.contains("beam_angle"), "{err}");
+    let err = Scenario::from_toml_str(text, "ba", None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("effect.0.beam_alpha") && err.contains("beam_angle"),
+        "{err}"
+    );
     // A force term on the same family is fine.
     let ok = text.replace("beam_alpha", "x");
     Scenario::from_toml_str(&ok, "ba", None).unwrap();
 }
 
 fn fit_log(effect: &str, seed: u64, t_end: f64, mode: DiscoverMode) -> bb_core::fit::FitReport {
-    let dir = std::env::temp_dir().join(format!(
-        "bbsim-discover-test-{}-{seed}",
-        std::process::id()
-    ));
+    let dir =
+        std::env::temp_dir().join(format!("bbsim-discover-test-{}-{seed}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let manifest = common::make_log(&dir, effect, seed, t_end);
     let data = MeasuredData::load(&manifest).unwrap();
@@ -158,7 +182,10 @@ fn test_discovery_finds_a_bowed_track_and_names_it() {
     let terms: Vec<&str> = d.found.iter().map(|t| t.term.as_str()).collect();
     assert_eq!(terms, ["x"], "{d:#?}");
     let got = d.found[0].value;
-    assert!((got - truth).abs() < 0.25 * truth.abs(), "x = {got}, truth {truth}");
+    assert!(
+        (got - truth).abs() < 0.25 * truth.abs(),
+        "x = {got}, truth {truth}"
+    );
     assert!(d.summary.contains("rad per metre"), "{}", d.summary);
     // No catalogue effect is claimed beside it.
     let kinds: Vec<&str> = r.effects.iter().map(|e| e.kind.as_str()).collect();
@@ -170,7 +197,10 @@ fn test_discovery_finds_a_bowed_track_and_names_it() {
     assert!(eff["x"].as_f64().is_some(), "{eff}");
     // The residual force along the log is reported per window, with its uncertainty.
     assert!(!d.residual_force.t.is_empty());
-    assert_eq!(d.residual_force.t.len(), d.residual_force.ball_force_std.len());
+    assert_eq!(
+        d.residual_force.t.len(),
+        d.residual_force.ball_force_std.len()
+    );
 }
 
 #[test]

@@ -48,7 +48,9 @@ impl SensorMap {
     pub fn measure(&self, role: Role, v: f64) -> f64 {
         let (s, o) = self.gain(role);
         match role {
-            Role::Ball if self.nonlinear() => s * v + o + self.ball_x2 * v * v + self.ball_x3 * v * v * v,
+            Role::Ball if self.nonlinear() => {
+                s * v + o + self.ball_x2 * v * v + self.ball_x3 * v * v * v
+            }
             _ => s * v + o,
         }
     }

@@ -179,7 +179,9 @@ struct Scales {
 
 fn scales(search: &Search, members: &Members) -> Result<Scales> {
     let data = search.ev.data;
-    let rig = search.ev.rig_with(&search.plant(members)?, &search.specs(members))?;
+    let rig = search
+        .ev
+        .rig_with(&search.plant(members)?, &search.specs(members))?;
     let ctx = crate::effects::FitContext {
         plant: &rig.plant,
         ts: data.ts,
@@ -218,7 +220,9 @@ fn scales(search: &Search, members: &Members) -> Result<Scales> {
         .collect();
     let (lo, hi) = x
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
     Ok(Scales {
         m,
         g,
@@ -358,8 +362,7 @@ fn best_subset(
     n_eff: f64,
 ) -> (Vec<usize>, Vec<f64>, f64) {
     let nf = n as f64;
-    let bic =
-        |rss: f64, k: usize| n_eff * (rss.max(1e-300) / nf).ln() + k as f64 * n_eff.ln();
+    let bic = |rss: f64, k: usize| n_eff * (rss.max(1e-300) / nf).ln() + k as f64 * n_eff.ln();
     let mut best = (Vec::new(), Vec::new(), bic(e0, 0));
     let ng = groups.len();
     let mut stack: Vec<usize> = Vec::new();
@@ -580,7 +583,9 @@ pub(super) fn propose(
     let dk = WAVE_PHASE_STEP / s.x_abs_max.max(1e-3);
     let n_k = (((k_hi - k_lo) / dk).ceil() as usize + 1).min(MAX_WAVELENGTHS);
     let lambdas: Vec<f64> = (0..n_k)
-        .map(|i| 2.0 * std::f64::consts::PI / (k_lo + (k_hi - k_lo) * i as f64 / (n_k - 1).max(1) as f64))
+        .map(|i| {
+            2.0 * std::f64::consts::PI / (k_lo + (k_hi - k_lo) * i as f64 / (n_k - 1).max(1) as f64)
+        })
         .collect();
     let e0: f64 = base.r.iter().map(|v| v * v).sum();
     // The scan's columns at the fitted initial states (one simulation per window each): the
@@ -592,7 +597,12 @@ pub(super) fn propose(
         let specs = search.specs(&members);
         let rig = search.ev.rig_with(&plant, &specs)?;
         let track = search.ev.track(&plant, &rig)?;
-        let wm = super::predict::WindowModel::with_track(data, rig, search.ev.horizon_s, track.as_deref());
+        let wm = super::predict::WindowModel::with_track(
+            data,
+            rig,
+            search.ev.horizon_s,
+            track.as_deref(),
+        );
         wm.map_windows(|w, k0| wm.residuals(k0, &base.inner[w].p))
     };
     let mut best_wave: Option<(f64, f64, [Vec<f64>; 2], [f64; 2])> = None;
@@ -604,14 +614,34 @@ pub(super) fn propose(
         let (Some(ps), Some(pc)) = (probe(WAVE[0], &s, k), probe(WAVE[1], &s, k)) else {
             continue;
         };
-        let cs = column_fixed(search, &members, base, &r_hist, &bases, &[(WAVE[0], ps)], Some(l))?;
-        let cc = column_fixed(search, &members, base, &r_hist, &bases, &[(WAVE[1], pc)], Some(l))?;
+        let cs = column_fixed(
+            search,
+            &members,
+            base,
+            &r_hist,
+            &bases,
+            &[(WAVE[0], ps)],
+            Some(l),
+        )?;
+        let cc = column_fixed(
+            search,
+            &members,
+            base,
+            &r_hist,
+            &bases,
+            &[(WAVE[1], pc)],
+            Some(l),
+        )?;
         let g = DMatrix::from_fn(2, 2, |i, j| {
             let (a, b) = ([&cs, &cc][i], [&cs, &cc][j]);
             a.iter().zip(b.iter()).map(|(x, y)| x * y).sum::<f64>()
         });
         let b = DVector::from_fn(2, |i, _| {
-            [&cs, &cc][i].iter().zip(&base.r).map(|(x, y)| x * y).sum::<f64>()
+            [&cs, &cc][i]
+                .iter()
+                .zip(&base.r)
+                .map(|(x, y)| x * y)
+                .sum::<f64>()
         });
         let explained = g.cholesky().map_or(0.0, |ch| b.dot(&ch.solve(&b)));
         if best_wave.as_ref().is_none_or(|w| explained > w.1) {
@@ -698,10 +728,7 @@ pub(super) fn propose(
     for w in 0..nw {
         let rows = w * per_w..(w + 1) * per_w;
         let g = DMatrix::from_fn(k, k, |i, j| {
-            rows.clone()
-                .map(|r| cols[i][r] * cols[j][r])
-                .sum::<f64>()
-                / (norms[i] * norms[j])
+            rows.clone().map(|r| cols[i][r] * cols[j][r]).sum::<f64>() / (norms[i] * norms[j])
         });
         let b = DVector::from_fn(k, |i, _| {
             rows.clone().map(|r| cols[i][r] * base.r[r]).sum::<f64>() / norms[i]
@@ -969,8 +996,8 @@ pub(super) fn propose(
         // Within 2 rad of phase at the ends of the travel: the cost is close to periodic
         // in that phase, with a minimum per period, and the scan's linearised optimum can
         // be several steps from the refitted one when the ripple is strong.
-        let w = (WAVE_REFIT_PHASE / (2.0 * std::f64::consts::PI * s.x_abs_max.max(1e-3) / l))
-            .min(0.3);
+        let w =
+            (WAVE_REFIT_PHASE / (2.0 * std::f64::consts::PI * s.x_abs_max.max(1e-3) / l)).min(0.3);
         params.push(FitParam::new(
             "wavelength",
             l * (1.0 - w),
@@ -1015,8 +1042,8 @@ pub(super) fn prune(
 /// The candidate's parameters without the coefficients `drop` (and without the wavelength
 /// when no wave coefficient is left), each starting at its value in `p`.
 fn without(params: &[FitParam], p: &[f64], drop: &[usize]) -> (Vec<FitParam>, Vec<f64>) {
-    let wave_left = (0..params.len())
-        .any(|j| !drop.contains(&j) && params[j].name.starts_with("wave_"));
+    let wave_left =
+        (0..params.len()).any(|j| !drop.contains(&j) && params[j].name.starts_with("wave_"));
     let keep: Vec<usize> = (0..params.len())
         .filter(|j| !drop.contains(j))
         .filter(|&j| params[j].name != "wavelength" || wave_left)
@@ -1071,7 +1098,11 @@ fn prune_bic(
             members.last_mut().expect("member").1 = start;
             let r = search.fit(members, warm, false)?;
             let d = r.bic - fs.bic;
-            let names = g.iter().map(|&j| params[j].name).collect::<Vec<_>>().join(" + ");
+            let names = g
+                .iter()
+                .map(|&j| params[j].name)
+                .collect::<Vec<_>>()
+                .join(" + ");
             say(&format!("discovery: without {names}: delta BIC {d:+.1}"));
             if best.as_ref().is_none_or(|b| d < b.2) {
                 best = Some((reduced, r, d, names));
@@ -1122,7 +1153,10 @@ fn prune_intervals(
         let (reduced, start) = without(&params, &p, &weak);
         say(&format!(
             "discovery: dropping {} (95 % interval contains 0), refitting {}",
-            weak.iter().map(|&j| params[j].name).collect::<Vec<_>>().join(", "),
+            weak.iter()
+                .map(|&j| params[j].name)
+                .collect::<Vec<_>>()
+                .join(", "),
             reduced
                 .iter()
                 .filter(|q| q.name != "wavelength")

@@ -1324,7 +1324,10 @@ pub fn fit_validated(
     // Beyond the catalogue: the latest proposal, the metrics and residual tests of the model
     // the terms were added to, and why the terms were not kept.
     let mut proposal: Option<discover::Proposal> = None;
-    let mut terms_added_to: Option<(BTreeMap<String, OutputMetric>, BTreeMap<String, residual::ResidTests>)> = None;
+    let mut terms_added_to: Option<(
+        BTreeMap<String, OutputMetric>,
+        BTreeMap<String, residual::ResidTests>,
+    )> = None;
     let mut terms_reason: Option<String> = None;
     let mut terms_cv: Option<f64> = None;
     // Auto mode: a round with the terms as its only candidate, after a catalogue round that
@@ -1349,10 +1352,17 @@ pub fn fit_validated(
                     && !is_terms(&search.cands[*ci])
             })
             .collect();
-        let mut in_round = if terms_only_round { Vec::new() } else { in_round };
+        let mut in_round = if terms_only_round {
+            Vec::new()
+        } else {
+            in_round
+        };
         // The discovery's candidate: the terms beyond the catalogue that explain the current
         // model's residual, fitted and judged beside the catalogue's.
-        let has_terms = current.members.iter().any(|(c, _)| is_terms(&search.cands[*c]));
+        let has_terms = current
+            .members
+            .iter()
+            .any(|(c, _)| is_terms(&search.cands[*c]));
         let why = match opts.discover {
             _ if has_terms => None,
             discover::DiscoverMode::Off => None,
@@ -1364,9 +1374,8 @@ pub fn fit_validated(
                     .filter(|(_, t)| !t.white)
                     .map(|(k, _)| k)
                     .collect();
-                (!not_white.is_empty()).then(|| {
-                    format!("the residual of {} is not white", not_white.join(", "))
-                })
+                (!not_white.is_empty())
+                    .then(|| format!("the residual of {} is not white", not_white.join(", ")))
             }
         };
         if let Some(why) = why {
@@ -1418,7 +1427,14 @@ pub fn fit_validated(
             let fitted = match fitted {
                 Ok(fs) if is_terms(&search.cands[ci]) => {
                     let mut say = |line: &str| progress.say(&format!("  {line}"));
-                    discover::prune(&mut search, ci, fs, &current.eval.inner, opts.min_delta_bic, &mut say)
+                    discover::prune(
+                        &mut search,
+                        ci,
+                        fs,
+                        &current.eval.inner,
+                        opts.min_delta_bic,
+                        &mut say,
+                    )
                 }
                 other => other,
             };
@@ -1532,10 +1548,12 @@ pub fn fit_validated(
             round[i].1.bic <= best_catalogue - opts.min_delta_bic
                 && !(held_implausible && best_catalogue.is_finite())
         };
-        let passes = |i: usize| {
-            passes_own(i) && (!is_terms(&search.cands[round[i].0]) || terms_ok(i))
-        };
-        if let Some(i) = round.iter().position(|(ci, _)| is_terms(&search.cands[*ci])) {
+        let passes =
+            |i: usize| passes_own(i) && (!is_terms(&search.cands[round[i].0]) || terms_ok(i));
+        if let Some(i) = round
+            .iter()
+            .position(|(ci, _)| is_terms(&search.cands[*ci]))
+        {
             let d = round[i].1.bic - current.bic;
             terms_reason = (!passes(i)).then(|| {
                 if d > -opts.min_delta_bic {
@@ -1592,7 +1610,10 @@ pub fn fit_validated(
             }
             // By default the stage beyond the catalogue runs once the catalogue has nothing
             // more to add: one more round, with the terms as its only candidate.
-            let has_terms = current.members.iter().any(|(c, _)| is_terms(&search.cands[*c]));
+            let has_terms = current
+                .members
+                .iter()
+                .any(|(c, _)| is_terms(&search.cands[*c]));
             if opts.discover == discover::DiscoverMode::Auto && !terms_only_round && !has_terms {
                 terms_only_round = true;
                 continue;
@@ -1609,15 +1630,24 @@ pub fn fit_validated(
             .filter(|&i| passes_own(i) && !is_terms(&search.cands[round[i].0]))
             .min_by(|&a, &b| round[a].1.bic.total_cmp(&round[b].1.bic));
         let mut pick = pick;
-        let has_earlier = current.members.iter().any(|(c, _)| !search.cands[*c].is_plant());
-        if let (true, Some(ic), true) =
-            (is_terms(&search.cands[round[pick].0]), best_cat_i, has_earlier)
-        {
+        let has_earlier = current
+            .members
+            .iter()
+            .any(|(c, _)| !search.cands[*c].is_plant());
+        if let (true, Some(ic), true) = (
+            is_terms(&search.cands[round[pick].0]),
+            best_cat_i,
+            has_earlier,
+        ) {
             if progress.inner.cancelled() {
                 return Err(Error::Interrupted);
             }
             let jc = search.fit(round[ic].1.members.clone(), &round[ic].1.eval.inner, true)?;
-            let jt = search.fit(round[pick].1.members.clone(), &round[pick].1.eval.inner, true)?;
+            let jt = search.fit(
+                round[pick].1.members.clone(),
+                &round[pick].1.eval.inner,
+                true,
+            )?;
             let kind = search.cands[round[ic].0].name();
             progress.say(&format!(
                 "  refitted jointly: force_terms delta BIC {:+.1}, {kind} {:+.1}",
@@ -1842,7 +1872,13 @@ pub fn fit_validated(
             }
         }
         let hws: Vec<f64> = (0..p.len())
-            .map(|j| current.half_width.get(offset + j).copied().unwrap_or(f64::NAN))
+            .map(|j| {
+                current
+                    .half_width
+                    .get(offset + j)
+                    .copied()
+                    .unwrap_or(f64::NAN)
+            })
             .collect();
         offset += p.len();
         if cand.is_plant() {
