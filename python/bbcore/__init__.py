@@ -112,8 +112,8 @@ def fit(
         total if the search stops after this round, and the line ``bb fit`` prints).
     horizon_s: the prediction window (s), in place of ``[fit] horizon_s``.
     discover: look beyond the catalogue for named terms (forces on the ball and the beam,
-        position-sensor errors) that explain the residual: ``None`` (default) when a residual
-        test fails after the catalogue, ``True`` always, ``False`` never. The report's
+        position-sensor errors) that explain the residual, in every round of the search:
+        ``True``; ``None`` (default) or ``False``: the catalogue alone. The report's
         ``"discovery"`` holds the terms proposed and kept, their stability, the residual force
         per window and the residual tests before and after.
 

@@ -95,7 +95,7 @@ def fit(
 ) -> dict[str, Any]:
     """The measured-data loop on a manifest (path or dict): the fit report of FORMATS.md
     section 7 plus ``"series"``. ``discover``: look beyond the catalogue for named terms
-    (``None``: when a residual test fails, ``True``: always, ``False``: never). ``data``: the log as a dict of 1-D float arrays, in place of
+    (``True``: in every round; ``None`` or ``False``: the catalogue alone). ``data``: the log as a dict of 1-D float arrays, in place of
     the CSV. ``validate``: a second log's manifest, on which every step's model is evaluated
     (the report's ``"validation"``). ``progress(done, total, message)`` is called with every
     step (round, candidates done, time left, cross-validation)."""

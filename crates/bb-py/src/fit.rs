@@ -158,8 +158,8 @@ fn series_to_py<'py>(py: Python<'py>, s: &bb_core::fit::FitSeries) -> PyResult<B
 /// stops after the current round (it grows when an effect is added). An exception it
 /// raises stops the fit and is raised here.
 ///
-/// `discover`: `None` (default) looks beyond the catalogue only when a residual test fails
-/// after it, `True` always, `False` never (the report's `"discovery"`).
+/// `discover`: `True` looks beyond the catalogue in every round (the report's
+/// `"discovery"`); `None` (default) or `False`: the catalogue alone.
 #[pyfunction]
 #[pyo3(signature = (manifest, data=None, *, validate=None, progress=None, horizon_s=None, discover=None))]
 pub(crate) fn fit(
@@ -194,7 +194,7 @@ pub(crate) fn fit(
             other.as_ref(),
             bb_core::fit::SearchOptions {
                 discover: match discover {
-                    None => bb_core::fit::discover::DiscoverMode::Auto,
+                    None => bb_core::fit::discover::DiscoverMode::Off,
                     Some(true) => bb_core::fit::discover::DiscoverMode::On,
                     Some(false) => bb_core::fit::discover::DiscoverMode::Off,
                 },

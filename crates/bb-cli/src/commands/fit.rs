@@ -24,11 +24,14 @@ pub struct Args {
     #[arg(long, value_name = "OTHER_MANIFEST")]
     pub validate: Option<PathBuf>,
     /// Look beyond the catalogue for the terms that explain the residual (named forces on the
-    /// ball and the beam, position-sensor errors), even when the residual tests pass after
-    /// the catalogue. Without it the stage runs only when they fail.
+    /// ball and the beam, position-sensor errors), judged beside the catalogue's effects in
+    /// every round. Without it the fit uses the catalogue alone.
     #[arg(long, conflicts_with = "no_discover")]
     pub discover: bool,
-    /// Never look beyond the catalogue.
+    /// After the catalogue, look beyond it only if a residual test still fails.
+    #[arg(long, conflicts_with = "no_discover")]
+    pub discover_after: bool,
+    /// The catalogue alone (the default).
     #[arg(long)]
     pub no_discover: bool,
 }
@@ -66,10 +69,10 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         bb_core::fit::SearchOptions {
             discover: if a.discover {
                 bb_core::fit::discover::DiscoverMode::On
-            } else if a.no_discover {
-                bb_core::fit::discover::DiscoverMode::Off
-            } else {
+            } else if a.discover_after {
                 bb_core::fit::discover::DiscoverMode::Auto
+            } else {
+                bb_core::fit::discover::DiscoverMode::Off
             },
             ..bb_core::fit::SearchOptions::default()
         },

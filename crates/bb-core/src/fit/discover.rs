@@ -39,10 +39,10 @@ use std::collections::BTreeMap;
 /// When the discovery stage runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DiscoverMode {
-    /// Never.
-    Off,
-    /// When a residual test fails after the catalogue (default).
+    /// Never (default).
     #[default]
+    Off,
+    /// After the catalogue, when a residual test still fails.
     Auto,
     /// Always.
     On,
