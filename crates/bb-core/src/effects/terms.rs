@@ -110,8 +110,6 @@ pub struct ForceTerms {
     pub wavenumber: f64,
     /// Whether any beam term is set.
     pub any_beam: bool,
-    /// Whether any sensor term is set.
-    pub any_sensor: bool,
 }
 
 impl ForceTerms {
@@ -273,7 +271,6 @@ impl EffectDef for ForceTermsDef {
                 .iter()
                 .zip(&c)
                 .any(|(t, x)| t.dof == Dof::Beam && *x != 0.0),
-            any_sensor: c[18] != 0.0 || c[19] != 0.0,
         });
         e.sensor.ball_x2 = c[18];
         e.sensor.ball_x3 = c[19];
