@@ -1,6 +1,8 @@
 //! Exact grazing: the four minimal scenarios of the grazing study (a switch missed between
 //! guard sub-samples, Omega entered and left at one instant, a guard within rounding of zero
-//! at a step start, RK4 re-contact at release), each against its true switch times.
+//! at a step start, RK4 re-contact at release), each against its true switch times; and a
+//! graze of a guard that is not affine in the state (a break-away on the nonlinear
+//! equations) against a fine reference.
 
 mod common;
 
@@ -116,4 +118,59 @@ fn test_rk4_release_is_not_undone() {
         "contact restored after 0.136 s:\n{}",
         show(&ev)
     );
+}
+
+/// A guard that is not affine in the state (the break-away force on a stuck ball in the
+/// nonlinear equations, m x alphadot^2 + m g sin(alpha)) reaching the static friction for
+/// 0.34 ms at the beam's turning point: far shorter than the gaps between the four
+/// sub-samples of a default dopri5 step that the search used to look at. The threshold is
+/// set 1e-6 below (above) the force's peak, taken from a fine reference run that stays
+/// stuck: the break-away must (must not) happen.
+#[test]
+fn test_nonlinear_break_away_graze_is_made() {
+    let plant = common::HE_PLANT_LINEAR.replace("\"linear\"", "\"nonlinear\"");
+    let run_f = |f: f64, sim: &str| {
+        let text = format!(
+            "{plant}\n[[effect]]\nkind = \"coulomb_ball\"\nf = {f:?}\n\
+             [input]\nkind = \"constant\"\nvalue = -0.5\nsample_time = 0.05\n\
+             [initial]\nstate = [0.05, 0.0, 0.01, 0.05]\n[sim]\nt_end = 0.15\n{sim}"
+        );
+        let sc = Scenario::from_toml_str(&text, "grazing", None)
+            .unwrap_or_else(|e| panic!("{e}\n{text}"));
+        simulate(&sc).unwrap()
+    };
+    let fine = run_f(
+        100.0,
+        "rtol = 1e-13\natol = 1e-15\nh_max = 0.001\nlog_dt = 0.00001\n",
+    );
+    let force: Vec<f64> = (0..fine.time.len())
+        .map(|k| {
+            let (x, a, ad) = (fine.states[0][k], fine.states[2][k], fine.states[3][k]);
+            0.27 * x * ad * ad + 0.27 * 9.8 * a.sin()
+        })
+        .collect();
+    let k = (1..force.len() - 1)
+        .max_by(|a, b| force[*a].total_cmp(&force[*b]))
+        .unwrap();
+    let (a, b, c) = (force[k - 1], force[k], force[k + 1]);
+    let peak = b + 0.125 * (c - a) * (c - a) / (2.0 * b - a - c);
+    let t_peak = fine.time[k];
+    assert!(t_peak > 0.05 && t_peak < 0.08, "peak at {t_peak}");
+    for integ in ["", "integrator = \"rk4\"\ndt = 0.0005\n"] {
+        let must = run_f(peak * (1.0 - 1e-6), integ);
+        let brk = times(&must.events, "coulomb_ball.break_plus");
+        assert_eq!(brk.len(), 1, "{integ}events:\n{}", show(&must.events));
+        // Half the visit before the peak: sqrt(2 depth / |F''|) = 0.17 ms.
+        assert!(
+            (brk[0] - (t_peak - 1.7e-4)).abs() < 3e-5,
+            "{integ}break-away at {}, peak at {t_peak}",
+            brk[0]
+        );
+        let must_not = run_f(peak * (1.0 + 1e-6), integ);
+        assert!(
+            times(&must_not.events, "coulomb_ball.break_plus").is_empty(),
+            "{integ}events:\n{}",
+            show(&must_not.events)
+        );
+    }
 }

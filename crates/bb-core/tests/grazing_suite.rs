@@ -13,7 +13,11 @@
 //! the ball at a turning point of |x| at the beam's end (`x_limit`, a terminal event); an
 //! edge crossed 1e-13..1e-7 s from a delayed input switch (`input_delay`); Omega entered at
 //! its corner (the angle and the rate bound reached at one instant, each by a margin); a
-//! stuck beam whose torque rises to a maximum at its friction torque (break-away).
+//! stuck beam whose torque rises to a maximum at its friction torque (break-away); the same
+//! for a stuck ball (its force m g alpha); a stuck ball on the nonlinear equations, whose
+//! force m x alphadot^2 + m g sin(alpha) is not affine in the state (its truth a fine
+//! reference run, see [`nonlinear_break_case`]); two grazes at one instant (the play's edge and
+//! Omega's angle bound at one turning point of the beam angle).
 //!
 //! A switch is on time within 1e-9 s of the exact one, or within the time the exact guard
 //! stays within 10 (rtol scale + atol) of its threshold around it (a graze's crossing time is
@@ -322,6 +326,9 @@ enum Family {
     EdgeNearDelayedSwitch,
     OmegaCorner,
     BeamBreakAway,
+    BallBreakAway,
+    NonlinearBallBreakAway,
+    EdgeAndOmegaInOneStep,
 }
 
 #[derive(Default, Debug)]
@@ -403,6 +410,12 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
     }
     if family == Family::BeamBreakAway {
         return break_case(rng, &lp, t_end);
+    }
+    if family == Family::BallBreakAway {
+        return ball_break_case(rng, &lp, t_end);
+    }
+    if family == Family::NonlinearBallBreakAway {
+        return nonlinear_break_case(rng, &lp, t_end);
     }
     // The delayed switches of the input (k Ts + delay) are segment boundaries as well.
     let delay = if family == Family::EdgeNearDelayedSwitch {
@@ -532,7 +545,72 @@ fn make_case(family: Family, rng: &mut ChaCha8Rng, integ: &str) -> Option<Case> 
                 must,
             })
         }
-        Family::BeamBreakAway => unreachable!("break_case"),
+        Family::BeamBreakAway | Family::BallBreakAway | Family::NonlinearBallBreakAway => {
+            unreachable!("break cases")
+        }
+        Family::EdgeAndOmegaInOneStep => {
+            // Two grazes at one instant: the beam angle's first turning point t1 is both a
+            // maximum of |alpha - alpha0| (the play's edge) and a minimum of |alpha| (Omega's
+            // angle bound; its rate bound out of the way), each threshold set by a margin of
+            // its own. The engine must take the earlier of the two crossings (the deeper
+            // graze's), or none.
+            let t1 = first_extremum(&alpha, &ex.monotone_pieces(2), alpha0 < 0.0)?;
+            let at1 = alpha(t1);
+            if t1 >= t_end - 1e-9
+                || at1.signum() != alpha0.signum()
+                || at1.abs() >= alpha0.abs()
+                || at1.abs() < 1e-4
+            {
+                return None;
+            }
+            let e_edge = (at1 - alpha0).abs();
+            if e_edge < 1e-5 {
+                return None;
+            }
+            let m2 = log_uniform(rng, 1e-9, 1e-4);
+            let must2 = rng.gen_bool(0.5);
+            let a1 = e_edge * if must { 1.0 - margin } else { 1.0 + margin };
+            let big = at1.abs() * if must2 { 1.0 + m2 } else { 1.0 - m2 };
+            if alpha0.abs() <= big * (1.0 + 1e-6) {
+                return None;
+            }
+            let (al, al2) = (alpha.clone(), alpha.clone());
+            let he = move |t: f64| (al(t) - alpha0).abs();
+            let ho = move |t: f64| al2(t).abs();
+            let t_edge = ex.first_crossing(
+                &he,
+                &abs_pieces(&alpha, &ex.monotone_pieces(2), alpha0),
+                a1,
+                true,
+            );
+            let t_omega = ex.first_crossing(
+                &ho,
+                &abs_pieces(&alpha, &ex.monotone_pieces(2), 0.0),
+                big,
+                false,
+            );
+            let truth = match (t_edge, t_omega) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            };
+            let dalpha = 0.1 * big;
+            let text = format!(
+                "{}\n[[effect]]\nkind = \"backlash_deadzone\"\na1 = {a1:?}\na2 = {:?}\ndalpha = {dalpha:?}\ndalphadot = 100.0\n{lp}",
+                plant_text(),
+                big - dalpha
+            );
+            // Past zero once either threshold is passed.
+            let h = move |t: f64| (he(t) - a1).max(big - ho(t));
+            Some(Case {
+                h: Box::new(h),
+                level: 0.0,
+                text,
+                truth,
+                depth: (e_edge * margin).min(at1.abs() * m2),
+                scale: a1.min(big),
+                must: must || must2,
+            })
+        }
         Family::OmegaCorner => {
             // Omega entered at its corner: |alpha| and |rate| both falling, the angle and
             // rate bounds set so that both are reached at one instant t*, each by a margin
@@ -863,6 +941,211 @@ fn break_case(rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
     })
 }
 
+/// A ball stuck by its dry friction (at rest at the start) while the beam moves: the force on
+/// it, m g alpha (the linear equations, no band), rises to a maximum that just reaches the
+/// static friction f (it must break away) or just misses it.
+fn ball_break_case(rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
+    let lp = at_rest(lp, 1)?;
+    let text_f = |f: f64| {
+        format!(
+            "{}\n[[effect]]\nkind = \"coulomb_ball\"\nf = {f:?}\n{lp}",
+            plant_text()
+        )
+    };
+    let sc = Scenario::from_toml_str(&text_f(100.0), "graze", None).ok()?;
+    let modes = Modes {
+        band: BandMode::Hold,
+        memory: sc.initial[2],
+        beam: Friction::Absent,
+        ball: Friction::Stuck,
+    };
+    let ex = std::rc::Rc::new(Exact::in_modes(&sc, modes));
+    if ex.z.iter().any(|z| z[2].abs() > 0.5) {
+        return None;
+    }
+    let e2 = ex.clone();
+    let force = move |t: f64| 0.27 * 9.8 * e2.at(t)[2];
+    let pieces = abs_pieces(&force, &ex.monotone_pieces(2), 0.0);
+    let fo = force.clone();
+    let h = move |t: f64| fo(t).abs();
+    let t1 = first_extremum(&h, &pieces, true)?;
+    let e1 = h(t1);
+    if t1 >= t_end - 1e-9 || e1 < 1e-3 || e1 - h(0.0) < 1e-3 * e1 {
+        return None;
+    }
+    let margin = log_uniform(rng, 1e-9, 1e-4);
+    let must = rng.gen_bool(0.5);
+    let f = if must {
+        e1 * (1.0 - margin)
+    } else {
+        e1 * (1.0 + margin)
+    };
+    if h(0.0) >= f {
+        return None;
+    }
+    let truth = ex.first_crossing(&h, &pieces, f, true);
+    Some(Case {
+        h: Box::new(h),
+        level: f,
+        text: text_f(f),
+        truth,
+        depth: e1 * margin,
+        scale: f,
+        must,
+    })
+}
+
+/// The loop `lp` with the initial state's component `comp` set to 0 (at rest).
+fn at_rest(lp: &str, comp: usize) -> Option<String> {
+    let start = lp.find("[initial]")?;
+    let end = start + lp[start..].find("[sim]")?;
+    let sc0 = Scenario::from_toml_str(&format!("{}\n{lp}", plant_text()), "graze", None).ok()?;
+    let mut v = sc0.initial;
+    v[comp] = 0.0;
+    Some(format!(
+        "{}[initial]\nstate = [{:?}, {:?}, {:?}, {:?}]\n{}",
+        &lp[..start],
+        v[0],
+        v[1],
+        v[2],
+        v[3],
+        &lp[end..]
+    ))
+}
+
+/// Samples of a smooth function on a uniform grid, read back by cubic Lagrange
+/// interpolation.
+struct Sampled {
+    dt: f64,
+    v: Vec<f64>,
+}
+
+impl Sampled {
+    /// The maximum on `[lo, hi]` (unimodal there) by golden sections: (value, time).
+    fn peak(&self, mut lo: f64, mut hi: f64) -> (f64, f64) {
+        for _ in 0..100 {
+            let m1 = lo + 0.381966 * (hi - lo);
+            let m2 = lo + 0.618034 * (hi - lo);
+            if self.at(m1) < self.at(m2) {
+                lo = m1;
+            } else {
+                hi = m2;
+            }
+        }
+        let t = 0.5 * (lo + hi);
+        (self.at(t), t)
+    }
+
+    fn at(&self, t: f64) -> f64 {
+        let n = self.v.len();
+        let k = ((t / self.dt).floor() as usize).clamp(1, n - 3);
+        let s = t / self.dt - k as f64;
+        let (a, b, c, d) = (self.v[k - 1], self.v[k], self.v[k + 1], self.v[k + 2]);
+        // Nodes at -1, 0, 1, 2.
+        -a * s * (s - 1.0) * (s - 2.0) / 6.0 + b * (s + 1.0) * (s - 1.0) * (s - 2.0) / 2.0
+            - c * (s + 1.0) * s * (s - 2.0) / 2.0
+            + d * (s + 1.0) * s * (s - 1.0) / 6.0
+    }
+}
+
+/// The ball stuck at rest on the nonlinear equations (no band): the force on it,
+/// m x alphadot^2 + m g sin(alpha), is not affine in the state, so its guard is not a
+/// polynomial along a step. Its truth is a fine reference (dopri5 at rtol 1e-13, h_max 1 ms)
+/// of the run that stays stuck, logged every 20 us and read by cubic interpolation; the
+/// static friction is set at the first maximum of |force| by a margin.
+fn nonlinear_break_case(rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
+    let lp = at_rest(lp, 1)?;
+    let plant = plant_text().replace("\"linear\"", "\"nonlinear\"");
+    let text_f = |f: f64, sim: &str| {
+        let cut = lp.find("[sim]").unwrap_or(lp.len());
+        let sim = if sim.is_empty() { &lp[cut..] } else { sim };
+        format!(
+            "{plant}\n[[effect]]\nkind = \"coulomb_ball\"\nf = {f:?}\n{}{sim}",
+            &lp[..cut]
+        )
+    };
+    let dt = 2e-5;
+    let fine = format!(
+        "[sim]\nt_end = {t_end:?}\nrtol = 1e-13\natol = 1e-15\nh_max = 0.001\nlog_dt = {dt:?}\n"
+    );
+    let sc = Scenario::from_toml_str(&text_f(100.0, &fine), "graze", None).ok()?;
+    let r = simulate(&sc).ok()?;
+    if !r.events.iter().all(|e| e.t == 0.0) {
+        return None;
+    }
+    let (x, al, ad) = (&r.states[0], &r.states[2], &r.states[3]);
+    if al.iter().any(|a| a.abs() > 0.5) {
+        return None;
+    }
+    let v: Vec<f64> = (0..r.time.len())
+        .map(|k| (0.27 * x[k] * ad[k] * ad[k] + 0.27 * 9.8 * al[k].sin()).abs())
+        .collect();
+    // The first maximum of |force| (rising from the start), refined by a parabola.
+    if v.len() < 8 || v[1] <= v[0] {
+        return None;
+    }
+    let k = (1..v.len() - 1).find(|&k| v[k] >= v[k - 1] && v[k] > v[k + 1])?;
+    let t1 = k as f64 * dt;
+    if t1 >= t_end - 0.01 || k < 2 {
+        return None;
+    }
+    let v0 = v[0];
+    let s = Sampled { dt, v };
+    // The maximum on the interpolant (a parabola through the samples is off by the third
+    // derivative times dt^3, 1e-10 N on a fast beam).
+    let (e1, _) = s.peak(t1 - dt, t1 + dt);
+    if e1 < 1e-3 || e1 - v0 < 1e-3 * e1 {
+        return None;
+    }
+    let margin = log_uniform(rng, 1e-9, 1e-4);
+    let must = rng.gen_bool(0.5);
+    let f = if must {
+        e1 * (1.0 - margin)
+    } else {
+        e1 * (1.0 + margin)
+    };
+    // The first crossing over the whole run (a later maximum may be higher), on the
+    // interpolant: a sample reaching f, or a peak between samples (at a samples' maximum).
+    let mut truth = None;
+    for j in 1..s.v.len() - 1 {
+        let (t0, t1) = ((j - 1) as f64 * dt, j as f64 * dt);
+        let hi = if s.v[j] >= f {
+            Some(t1)
+        } else if s.v[j] >= s.v[j - 1] && s.v[j] >= s.v[j + 1] {
+            let (p, tp) = s.peak(t0, t1 + dt);
+            (p >= f).then_some(tp)
+        } else {
+            None
+        };
+        if let Some(mut hi) = hi {
+            let mut lo = t0;
+            if s.at(lo) >= f {
+                return None;
+            }
+            for _ in 0..100 {
+                let m = 0.5 * (lo + hi);
+                if s.at(m) >= f {
+                    hi = m;
+                } else {
+                    lo = m;
+                }
+            }
+            truth = Some(hi);
+            break;
+        }
+    }
+    let h = move |t: f64| s.at(t);
+    Some(Case {
+        h: Box::new(h),
+        level: f,
+        text: text_f(f, ""),
+        truth,
+        depth: e1 * margin,
+        scale: f,
+        must,
+    })
+}
+
 fn run_suite(
     integ: &str,
     rtol: f64,
@@ -881,6 +1164,9 @@ fn run_suite(
         Family::EdgeNearDelayedSwitch,
         Family::OmegaCorner,
         Family::BeamBreakAway,
+        Family::BallBreakAway,
+        Family::NonlinearBallBreakAway,
+        Family::EdgeAndOmegaInOneStep,
     ];
     let show = std::env::var("BB_GRAZE_SHOW").is_ok();
     let mut out: BTreeMap<Family, Count> = BTreeMap::new();
@@ -923,6 +1209,7 @@ fn run_suite(
             Family::BeamStop => "coulomb_beam.",
             // The stuck mode's own record at the start is not a switch.
             Family::BeamBreakAway => "coulomb_beam.break",
+            Family::BallBreakAway | Family::NonlinearBallBreakAway => "coulomb_ball.break",
             _ => "band.",
         };
         let band: Vec<_> = r

@@ -2,9 +2,10 @@
 //! sub-sampled detection and Illinois refinement for the others.
 
 use super::poly::{
-    affine_poly, eval, intersection, roots, sign_after_start, sign_on_unit, sign_sets, union, Poly,
+    affine_poly, eval, intersection, lobatto_quartic, roots, sign_after_start, sign_on_unit,
+    sign_sets, union, Poly, LOBATTO,
 };
-use super::{Dense, Guards, OdeSystem, State, EVENT_TOL, GUARD_SUBSAMPLES, NG_MAX};
+use super::{Dense, Guards, OdeSystem, State, EVENT_TOL, NG_MAX};
 
 /// Whether a guard going from `ga` to `gb` crosses zero in direction `dir`
 /// (+1: from below to zero or above; -1: from above to zero or below; 0: either).
@@ -247,7 +248,7 @@ pub(crate) enum Search {
 /// Omega, the friction stops, the beam's ends, the break-away terms of the linear
 /// equations) are polynomials along the step: their crossings are located exactly
 /// ([`affine_crossing`]), however short the visit. The others (the nonlinear break-away
-/// terms, a law's domain) are sampled at [`GUARD_SUBSAMPLES`] points and refined by
+/// terms, a law's domain) are searched by validated subdivision ([`sampled_crossing`]), refined by
 /// [`illinois`].
 pub(crate) fn find_event<S: OdeSystem>(
     sys: &S,
@@ -371,8 +372,19 @@ pub(crate) fn find_event_checked<S: OdeSystem>(
     Search::Event(Found { index, t, x })
 }
 
-/// The earliest crossing of the guards not marked `skip`, by sub-sampling the step (see
-/// [`find_event`]); the search stops at `until` when an earlier guard already crossed.
+/// The earliest crossing of the guards not marked `skip` (those that are not affine in the
+/// state), by validated subdivision of the step (see [`find_event`]); the search stops at
+/// `until` when an earlier guard already crossed.
+///
+/// On an interval of the step each guard is interpolated by a quartic at the
+/// Chebyshev-Lobatto nodes, with an estimate `e` of its interpolation error
+/// ([`lobatto_quartic`]). A guard whose quartic stays farther than `e` from zero on the
+/// interval (the Bernstein hull) has no root there; one whose quartic is monotone and whose
+/// values at the interval's ends cross in its direction has its crossing bracketed, refined
+/// by [`illinois`]. Any other interval is halved, the earlier half first, down to
+/// [`MIN_SPLIT`] seconds, where the ends' signs decide. A visit shorter than the nodes'
+/// spacing is so seen (the quartic dips towards zero and the interval is split), however
+/// short, down to that width.
 #[allow(clippy::too_many_arguments)]
 fn sampled_crossing<S: OdeSystem>(
     sys: &S,
@@ -385,8 +397,8 @@ fn sampled_crossing<S: OdeSystem>(
     until: Option<f64>,
 ) -> Option<Found> {
     let ng = sys.nguards();
-    let mut t_prev = ta;
-    let mut g_prev = *ga;
+    let mut t_start = ta;
+    let mut g_start = *ga;
     // A guard that starts on zero (the mode was entered on its own boundary, or a state was
     // reset onto it, as a bouncing ball on the ground) takes its starting sign from a probe
     // just after the start, so a crossing later in the same step is not mistaken for "no
@@ -397,69 +409,175 @@ fn sampled_crossing<S: OdeSystem>(
     // initial rate of -2e-16 rad/s in Slip-) whose force drives the velocity the other way.
     // It fires at the probe instead of being taken for a departure. A guard on zero or past
     // it (the one just handled) and one that does not move (a stuck beam resting on a band
-    // edge) do not.
-    if (0..ng).any(|i| !skip[i] && g_prev[i].abs() <= ZERO_START) {
+    // edge) do not. The others are searched from the start to the probe by their signs.
+    if (0..ng).any(|i| !skip[i] && g_start[i].abs() <= ZERO_START) {
         let tp = ta + PROBE * (tb - ta);
         let xp = dense.eval(tp);
         let mut gp = [0.0; NG_MAX];
         sys.guards(tp, &xp, &mut gp);
-        for i in 0..ng {
-            if !skip[i] && g_prev[i].abs() <= ZERO_START {
-                let dir = sys.direction(i);
-                if dir != 0 && crossed(g_prev[i], gp[i], dir) {
-                    return Some(Found {
-                        index: i,
-                        t: tp,
-                        x: xp,
-                    });
-                }
-                g_prev[i] = gp[i];
-            }
-        }
-    }
-    for j in 1..=GUARD_SUBSAMPLES {
-        let (tj, xj) = if j == GUARD_SUBSAMPLES {
-            (tb, *xb)
-        } else {
-            let tj = ta + (tb - ta) * (j as f64) / (GUARD_SUBSAMPLES as f64);
-            (tj, dense.eval(tj))
-        };
-        if until.is_some_and(|u| t_prev >= u) {
-            return None;
-        }
-        let mut gj = [0.0; NG_MAX];
-        sys.guards(tj, &xj, &mut gj);
         let mut best: Option<(usize, f64)> = None;
         for i in 0..ng {
             if skip[i] {
                 continue;
             }
             let dir = sys.direction(i);
-            if crossed(g_prev[i], gj[i], dir) {
-                let tol = EVENT_TOL.max(4.0 * f64::EPSILON * tj.abs());
-                let (_, t_hi) = illinois(
-                    |t| {
-                        let mut g = [0.0; NG_MAX];
-                        sys.guards(t, &dense.eval(t), &mut g);
-                        g[i]
-                    },
-                    t_prev,
-                    tj,
-                    g_prev[i],
-                    gj[i],
-                    tol,
-                );
-                if best.is_none_or(|(_, tb_)| t_hi < tb_) {
-                    best = Some((i, t_hi));
+            if g_start[i].abs() <= ZERO_START {
+                if dir != 0 && crossed(g_start[i], gp[i], dir) {
+                    return Some(Found {
+                        index: i,
+                        t: tp,
+                        x: xp,
+                    });
+                }
+            } else if crossed(g_start[i], gp[i], dir) {
+                let t = refine(sys, dense, i, ta, tp, g_start[i], gp[i]);
+                if best.is_none_or(|(_, b)| t < b) {
+                    best = Some((i, t));
                 }
             }
         }
         if let Some((index, t)) = best {
-            let x = if t == tb { *xb } else { dense.eval(t) };
-            return Some(Found { index, t, x });
+            return Some(Found {
+                index,
+                t,
+                x: dense.eval(t),
+            });
         }
-        t_prev = tj;
-        g_prev = gj;
+        t_start = tp;
+        g_start = gp;
     }
-    None
+    let t_stop = until.map_or(tb, |u| u.min(tb));
+    if t_stop <= t_start {
+        return None;
+    }
+    let g_stop = if t_stop == tb {
+        let mut g = [0.0; NG_MAX];
+        sys.guards(tb, xb, &mut g);
+        g
+    } else {
+        let mut g = [0.0; NG_MAX];
+        sys.guards(t_stop, &dense.eval(t_stop), &mut g);
+        g
+    };
+    let mut active = [false; NG_MAX];
+    for i in 0..ng {
+        active[i] = !skip[i];
+    }
+    let mut budget = SPLIT_BUDGET;
+    let (index, t) = subdivide(
+        sys,
+        dense,
+        (t_start, t_stop),
+        (&g_start, &g_stop),
+        active,
+        &mut budget,
+    )?;
+    let x = if t == tb { *xb } else { dense.eval(t) };
+    Some(Found { index, t, x })
+}
+
+/// Narrowest interval [`sampled_crossing`] splits (s).
+pub(crate) const MIN_SPLIT: f64 = 1e-12;
+/// Most intervals one step's subdivision examines (a guard that hovers on zero for a
+/// whole step, which no physical guard does, is then decided by the signs at the ends of
+/// the intervals reached).
+const SPLIT_BUDGET: usize = 4096;
+
+/// The crossing of guard `i` bracketed by `[a, b]`, to [`EVENT_TOL`] (the time on the
+/// crossed side).
+fn refine<S: OdeSystem>(sys: &S, dense: &Dense, i: usize, a: f64, b: f64, ga: f64, gb: f64) -> f64 {
+    let tol = EVENT_TOL.max(4.0 * f64::EPSILON * b.abs());
+    illinois(
+        |t| {
+            let mut g = [0.0; NG_MAX];
+            sys.guards(t, &dense.eval(t), &mut g);
+            g[i]
+        },
+        a,
+        b,
+        ga,
+        gb,
+        tol,
+    )
+    .1
+}
+
+/// The earliest crossing on `[a, b]` of the `active` guards, with their values at the ends
+/// (see [`sampled_crossing`]).
+fn subdivide<S: OdeSystem>(
+    sys: &S,
+    dense: &Dense,
+    (a, b): (f64, f64),
+    (ga, gb): (&Guards, &Guards),
+    mut active: [bool; NG_MAX],
+    budget: &mut usize,
+) -> Option<(usize, f64)> {
+    let ng = sys.nguards();
+    let w = b - a;
+    // The interior nodes.
+    let mut gn = [[0.0; NG_MAX]; 5];
+    gn[0] = *ga;
+    gn[4] = *gb;
+    for k in 1..4 {
+        let t = a + w * LOBATTO[k];
+        sys.guards(t, &dense.eval(t), &mut gn[k]);
+    }
+    *budget = budget.saturating_sub(1);
+    let narrow = w <= MIN_SPLIT || *budget == 0;
+    let mut best: Option<(usize, f64)> = None;
+    let mut split = false;
+    for i in 0..ng {
+        if !active[i] {
+            continue;
+        }
+        let dir = sys.direction(i);
+        let v = [gn[0][i], gn[1][i], gn[2][i], gn[3][i], gn[4][i]];
+        let (p, e) = lobatto_quartic(&v);
+        let (mut lo, mut hi) = (p, p);
+        lo[0] -= e;
+        hi[0] += e;
+        if sign_on_unit(&lo) == Some(1.0) || sign_on_unit(&hi) == Some(-1.0) {
+            // No root on the interval.
+            active[i] = false;
+            continue;
+        }
+        let dp = [p[1], 2.0 * p[2], 3.0 * p[3], 4.0 * p[4], 0.0];
+        let ends_cross = crossed(v[0], v[4], dir);
+        // Monotone, with the ends farther than the error from zero unless they cross (or as
+        // narrow as it gets): the ends' signs decide.
+        let monotone = sign_on_unit(&dp).is_some();
+        if narrow || (monotone && (ends_cross || v[0].abs().min(v[4].abs()) > e)) {
+            active[i] = false;
+            if ends_cross {
+                let t = if narrow {
+                    b
+                } else {
+                    refine(sys, dense, i, a, b, v[0], v[4])
+                };
+                if best.is_none_or(|(_, tb)| t < tb) {
+                    best = Some((i, t));
+                }
+            }
+            continue;
+        }
+        split = true;
+    }
+    if split {
+        // Only a crossing earlier than the best one found can matter.
+        let m = a + 0.5 * w;
+        if let Some(e) = subdivide(sys, dense, (a, m), (&gn[0], &gn[2]), active, budget) {
+            if best.is_none_or(|(_, tb)| e.1 < tb) {
+                best = Some(e);
+            }
+            return best;
+        }
+        if best.is_none_or(|(_, tb)| tb > m) {
+            if let Some(e) = subdivide(sys, dense, (m, b), (&gn[2], &gn[4]), active, budget) {
+                if best.is_none_or(|(_, tb)| e.1 < tb) {
+                    best = Some(e);
+                }
+            }
+        }
+    }
+    best
 }

@@ -15,10 +15,14 @@
 //!   for Dormand-Prince, a cubic for Hermite). Every root in the step is isolated exactly
 //!   ([`poly`]), so a visit of any length is seen: a graze deeper than the integration error
 //!   is always made. A guard on zero at the step start takes its side from its derivative;
-//! - the other guards (the friction break-away torques, a law's domain) are evaluated at
-//!   [`GUARD_SUBSAMPLES`]` - 1` interior points of the step and at its end, and the first
-//!   bracket with a sign change in the guard's direction is refined by the Illinois method
-//!   to [`EVENT_TOL`] seconds.
+//! - the other guards (the friction break-away forces of the nonlinear equations, a law's
+//!   domain, the guards of the beam-angle plants) are searched by validated subdivision:
+//!   on an interval of the step each is interpolated by a quartic at the Chebyshev-Lobatto
+//!   nodes with an estimate of the interpolation error ([`poly::lobatto_quartic`]); an
+//!   interval where the quartic stays farther than that from zero has no root, one where it
+//!   is monotone and the ends cross has its crossing bracketed and refined by the Illinois
+//!   method to [`EVENT_TOL`] seconds, and any other is halved, down to 1e-12 s. A visit
+//!   between the nodes is so seen, however short, down to that width.
 //!
 //! When several guards cross in one step, the earliest crossing wins and the rest of the
 //! step is discarded, so crossings are handled in time order.
@@ -39,8 +43,6 @@ use nalgebra::SVector;
 pub const NX_MAX: usize = 6;
 /// Largest number of guards a hybrid mode may expose at once.
 pub const NG_MAX: usize = 10;
-/// Number of guard evaluations per accepted step (the last one at the step end).
-pub const GUARD_SUBSAMPLES: usize = 4;
 /// Absolute tolerance of event times (s).
 pub const EVENT_TOL: f64 = 1e-12;
 

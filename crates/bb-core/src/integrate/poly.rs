@@ -100,6 +100,64 @@ pub fn sign_on_unit(c: &Poly) -> Option<f64> {
     Some(sign)
 }
 
+/// The Chebyshev-Lobatto nodes of degree 4 on `[0, 1]`: `(1 - cos(k pi / 4)) / 2`.
+pub const LOBATTO: [f64; 5] = [
+    0.0,
+    0.146_446_609_406_726_24,
+    0.5,
+    0.853_553_390_593_273_8,
+    1.0,
+];
+
+/// The quartic through the values `v` of a smooth function at the [`LOBATTO`] nodes (power
+/// basis in the fraction of the interval), and an estimate of its interpolation error. The
+/// Chebyshev coefficients of a function analytic near the interval decay geometrically, and
+/// the error is about the first ones dropped, `c5` and `c6`: each is estimated from the two
+/// before it of its own parity (`|c5| ~ |c3| |c3 / c1|`, `|c6| ~ |c4| |c4 / c2|`, the ratio
+/// at most 1; by parity, so that an even and an odd part of different sizes do not mix),
+/// doubled, plus the rounding of the values.
+pub fn lobatto_quartic(v: &[f64; 5]) -> (Poly, f64) {
+    // Newton's divided differences, then the nested form expanded to the power basis.
+    let x = LOBATTO;
+    let mut d = *v;
+    for j in 1..5 {
+        for i in (j..5).rev() {
+            d[i] = (d[i] - d[i - 1]) / (x[i] - x[i - j]);
+        }
+    }
+    let mut p: Poly = [0.0; 5];
+    for k in (0..5).rev() {
+        // p <- p (s - x_k) + d_k
+        let mut q = [0.0; 5];
+        for i in 0..4 {
+            q[i + 1] += p[i];
+            q[i] -= p[i] * x[k];
+        }
+        q[0] += d[k];
+        p = q;
+    }
+    // Chebyshev coefficients 3 and 4 from the values (DCT-I of order 4; the nodes run from
+    // -1 to 1 in the Chebyshev variable, which flips the sign of the odd ones).
+    let r = std::f64::consts::FRAC_1_SQRT_2;
+    let c1 = 0.5 * (0.5 * v[0] + r * v[1] - r * v[3] - 0.5 * v[4]);
+    let c2 = 0.5 * (0.5 * v[0] - v[2] + 0.5 * v[4]);
+    let c3 = 0.5 * (0.5 * v[0] - r * v[1] + r * v[3] - 0.5 * v[4]);
+    let c4 = 0.25 * (0.5 * v[0] - v[1] + v[2] - v[3] + 0.5 * v[4]);
+    let next = |hi: f64, lo: f64| {
+        let (hi, lo) = (hi.abs(), lo.abs());
+        if hi < lo {
+            hi * hi / lo
+        } else {
+            hi
+        }
+    };
+    let scale = v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    (
+        p,
+        2.0 * (next(c3, c1) + next(c4, c2)) + 16.0 * f64::EPSILON * scale,
+    )
+}
+
 /// Degree of `c` (leading exact zeros dropped); `None` for the zero polynomial.
 fn degree(c: &[f64]) -> Option<usize> {
     c.iter().rposition(|v| *v != 0.0)
@@ -328,6 +386,33 @@ mod tests {
             union(&[(0.0, 0.4)], &[(0.3, 0.7), (0.9, 1.0)]),
             vec![(0.0, 0.7), (0.9, 1.0)]
         );
+    }
+
+    #[test]
+    fn lobatto_quartic_interpolates_and_estimates_its_error() {
+        // A quartic is reproduced (its error estimate is its own top coefficients).
+        let q = |s: f64| 0.3 - 1.2 * s + 0.7 * s * s - 0.2 * s.powi(3) + 0.05 * s.powi(4);
+        let v = LOBATTO.map(q);
+        let (p, _) = lobatto_quartic(&v);
+        for (a, b) in p.iter().zip([0.3, -1.2, 0.7, -0.2, 0.05]) {
+            assert!((a - b).abs() < 1e-13, "{p:?}");
+        }
+        // A smooth function: the estimate bounds the true error, and is not far above it.
+        for w in [0.05, 0.5, 2.0, 6.0] {
+            let f = |s: f64| (w * s).sin() + 0.1 * (1.3 * w * s).cos();
+            let (p, e) = lobatto_quartic(&LOBATTO.map(f));
+            let err = (0..=200)
+                .map(|j| {
+                    let s = j as f64 / 200.0;
+                    (eval(&p, s) - f(s)).abs()
+                })
+                .fold(0.0, f64::max);
+            assert!(err <= e, "w {w}: error {err:e} above the estimate {e:e}");
+            assert!(
+                e < 100.0 * err.max(1e-15),
+                "w {w}: estimate {e:e}, error {err:e}"
+            );
+        }
     }
 
     #[test]
