@@ -193,3 +193,66 @@ fn test_grazing_crossing_inside_one_step_is_located() {
     // Located on the step's cubic interpolant: close to, not exactly, the true time.
     assert!((seg.t - exact).abs() < 0.1, "{} vs {exact}", seg.t);
 }
+
+/// A guard that is not affine and rests on zero for the whole run (a beam-angle plant's
+/// beam rate under a held input) has nothing to find: the search must not subdivide it
+/// (a first version of the validated subdivision did, down to its budget, and made a DaISy
+/// fit 30 times slower). A second guard, sin(3 t) - 0.999 (not affine either), grazes
+/// its threshold for 0.03 s at t = pi / 6 and must still be found there.
+#[test]
+fn test_guard_resting_on_zero_is_not_subdivided() {
+    use bb_core::integrate::{Guards, OdeSystem};
+    use std::cell::Cell;
+    struct Resting {
+        calls: Cell<usize>,
+    }
+    impl OdeSystem for Resting {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, _t: f64, _x: &State) -> State {
+            let mut d = State::zeros();
+            d[0] = 1.0;
+            d
+        }
+        fn nguards(&self) -> usize {
+            2
+        }
+        fn guards(&self, _t: f64, x: &State, out: &mut Guards) {
+            self.calls.set(self.calls.get() + 1);
+            out[0] = 0.0;
+            out[1] = (3.0 * x[0]).sin() - 0.999;
+        }
+        fn direction(&self, _i: usize) -> i8 {
+            1
+        }
+    }
+    let sys = Resting {
+        calls: Cell::new(0),
+    };
+    let integ = IntegratorModel::Dopri5(Dopri5 {
+        h_max: 0.05,
+        ..Dopri5::default()
+    });
+    let (mut ws, mut stats) = (Workspace::default(), StepStats::default());
+    let seg = integ
+        .advance(
+            &sys,
+            0.0,
+            State::zeros(),
+            1.0,
+            &mut ws,
+            &mut stats,
+            &mut noop,
+        )
+        .unwrap();
+    assert!(
+        matches!(seg.reason, StopReason::Guard { index: 1 }),
+        "{:?}",
+        seg.reason
+    );
+    // sin(3 t) = 0.999 first at t = asin(0.999) / 3.
+    assert!((seg.t - 0.999f64.asin() / 3.0).abs() < 1e-9, "at {}", seg.t);
+    let per_step = sys.calls.get() as f64 / stats.steps as f64;
+    assert!(per_step < 40.0, "{per_step} guard evaluations per step");
+}

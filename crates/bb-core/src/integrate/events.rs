@@ -478,9 +478,8 @@ fn sampled_crossing<S: OdeSystem>(
 
 /// Narrowest interval [`sampled_crossing`] splits (s).
 pub(crate) const MIN_SPLIT: f64 = 1e-12;
-/// Most intervals one step's subdivision examines (a guard that hovers on zero for a
-/// whole step, which no physical guard does, is then decided by the signs at the ends of
-/// the intervals reached).
+/// Most intervals one step's subdivision examines (past it, the signs at the ends of the
+/// intervals reached decide: a safeguard; a guard resting on zero is decided at once).
 const SPLIT_BUDGET: usize = 4096;
 
 /// The crossing of guard `i` bracketed by `[a, b]`, to [`EVENT_TOL`] (the time on the
@@ -543,13 +542,19 @@ fn subdivide<S: OdeSystem>(
         }
         let dp = [p[1], 2.0 * p[2], 3.0 * p[3], 4.0 * p[4], 0.0];
         let ends_cross = crossed(v[0], v[4], dir);
+        // A guard that does not move on the interval beyond rounding or ZERO_START (one
+        // resting on zero: the beam rate of a beam-angle plant under a held input) has no
+        // visit a split could find: the ends decide.
+        let scale = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let flat = p[1..].iter().map(|c| c.abs()).sum::<f64>()
+            <= ZERO_START.max(16.0 * f64::EPSILON * scale);
         // Monotone, with the ends farther than the error from zero unless they cross (or as
         // narrow as it gets): the ends' signs decide.
         let monotone = sign_on_unit(&dp).is_some();
-        if narrow || (monotone && (ends_cross || v[0].abs().min(v[4].abs()) > e)) {
+        if narrow || flat || (monotone && (ends_cross || v[0].abs().min(v[4].abs()) > e)) {
             active[i] = false;
             if ends_cross {
-                let t = if narrow {
+                let t = if narrow || flat {
                     b
                 } else {
                     refine(sys, dense, i, a, b, v[0], v[4])
