@@ -97,3 +97,40 @@ fn test_daisy_choice_is_not_beaten_by_a_single_effect_in_cross_validation() {
         );
     }
 }
+
+/// A model with a position-periodic term (what the stage beyond the catalogue adds on DaISy
+/// at 1 s) has window costs with several minima in the initial state: `bb predict`, which
+/// fitted each window from its cold start only, gave 1.173 mm where the fit's own windows
+/// gave 1.163 mm. Each window is now also fitted from the declared model's fit of it (the
+/// search's own path starts there), and the prediction reproduces the fit.
+#[test]
+fn test_predict_reproduces_the_fit_of_a_model_with_a_wave_term() {
+    let m = common::shared_synthetic().join("../daisy/fit.toml");
+    let data = MeasuredData::load_with_horizon(&m, Some(1.0)).unwrap();
+    let opts = SearchOptions {
+        discover: bb_core::fit::discover::DiscoverMode::Auto,
+        ..SearchOptions::default()
+    };
+    let report = serde_json::to_value(bb_core::fit::fit(&data, opts, &mut ()).unwrap()).unwrap();
+    let kinds: Vec<&str> = report["effects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|e| e["kind"].as_str())
+        .collect();
+    // The check needs a wave term in the model (the multimodal case).
+    let wave = report["effects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|e| e["kind"] == "force_terms" && e["params"].get("wavelength").is_some());
+    assert!(wave, "no wave term chosen: {kinds:?}");
+    let fit_rmse = report["after"]["x"]["rmse"].as_f64().unwrap();
+    let pred = bb_core::fit::predict(&data, &report).unwrap();
+    let pred_rmse = pred["after"]["x"]["rmse"].as_f64().unwrap();
+    eprintln!("{kinds:?}: fit {fit_rmse:.6e}, predict {pred_rmse:.6e}");
+    assert!(
+        (pred_rmse - fit_rmse).abs() <= 1e-3 * fit_rmse,
+        "predict {pred_rmse:e} against the fit's {fit_rmse:e}"
+    );
+}

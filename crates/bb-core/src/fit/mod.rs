@@ -335,20 +335,32 @@ impl<'a> Evaluator<'a> {
     /// [`Evaluator::evaluate`] without the windows' Jacobians (a prediction needs only the
     /// residuals): memory per window stays at its residuals, whatever the log's length.
     pub fn evaluate_lean(&self, added: &[EffectSpec]) -> Result<Evaluation> {
-        self.evaluate_lean_ticked(added, &|| {})
+        self.evaluate_lean_ticked(added, None, &|| {})
     }
 
     /// [`Evaluator::evaluate_lean`], calling `tick` after each window (from any thread).
+    /// With `also_from`, each window is also fitted from that window fit (another model's,
+    /// of the same log: the declared model's, as the search reaches a model from it) and
+    /// the better fit is kept: the window costs of a model with a position-periodic term
+    /// have several minima, and a cold start alone can stop in a worse one than the path
+    /// the search took.
     pub fn evaluate_lean_ticked(
         &self,
         added: &[EffectSpec],
+        also_from: Option<&[WindowFit]>,
         tick: &(dyn Fn() + Sync),
     ) -> Result<Evaluation> {
         let rig = self.rig_with(&self.plant_spec, added)?;
         let track = self.track(&self.plant_spec, &rig)?;
         let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
-        let per = wm.map_windows(|_, k0| {
+        let per = wm.map_windows(|w, k0| {
             let mut f = wm.fit_window(k0, None);
+            if let Some(from) = also_from.and_then(|a| a.get(w)) {
+                let g = wm.fit_window(k0, Some(from));
+                if window_cost(&g) < window_cost(&f) {
+                    f = g;
+                }
+            }
             f.jac = None;
             tick();
             f
@@ -2174,10 +2186,10 @@ fn predict_inner(
         progress(d, total);
     };
     let declared = Evaluator::new(data, horizon);
-    let before = declared.evaluate_lean_ticked(&[], &tick)?;
+    let before = declared.evaluate_lean_ticked(&[], None, &tick)?;
     declared.forget_tracks();
     let fitted = Evaluator::for_model(data, plant, effects, horizon);
-    let after = fitted.evaluate_lean_ticked(&[], &tick)?;
+    let after = fitted.evaluate_lean_ticked(&[], Some(&before.inner), &tick)?;
     fitted.forget_tracks();
     let series = if with_series {
         series(&declared, &before.r, &after.r)
