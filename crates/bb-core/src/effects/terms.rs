@@ -60,6 +60,8 @@ pub struct TermDef {
     pub unit: &'static str,
     /// The term as a formula.
     pub formula: &'static str,
+    /// What its coefficient is, in a few words (the schema's `doc`, in error messages).
+    pub short: &'static str,
     /// What it is, physically.
     pub meaning: &'static str,
     /// The basis function (the coefficient multiplies it).
@@ -68,26 +70,26 @@ pub struct TermDef {
 
 /// The library, in key order.
 pub const TERMS: [TermDef; 20] = [
-    TermDef { key: "const", dof: Dof::Ball, unit: "N", formula: "c", meaning: "a constant force along the track: a track tilted against the beam", basis: |_| 1.0 },
-    TermDef { key: "x", dof: Dof::Ball, unit: "N/m", formula: "c x", meaning: "a force growing with the ball's position: a bowed track (its slope grows along it) or a spring-like pull", basis: |s| s.x },
-    TermDef { key: "x2", dof: Dof::Ball, unit: "N/m^2", formula: "c x^2", meaning: "a force with the square of the position: a track whose slope grows towards both ends the same way (an S-shaped track)", basis: |s| s.x * s.x },
-    TermDef { key: "x3", dof: Dof::Ball, unit: "N/m^3", formula: "c x^3", meaning: "a force with the cube of the position: a track bent up or down at both ends", basis: |s| s.x * s.x * s.x },
-    TermDef { key: "xd", dof: Dof::Ball, unit: "N s/m", formula: "c xd", meaning: "a force proportional to the ball's velocity: linear drag (rolling resistance)", basis: |s| s.xd },
-    TermDef { key: "xd_abs_xd", dof: Dof::Ball, unit: "N s^2/m^2", formula: "c xd |xd|", meaning: "a drag with the square of the ball's speed (air or rolling drag growing with speed)", basis: |s| s.xd * s.xd.abs() },
-    TermDef { key: "tanh_xd", dof: Dof::Ball, unit: "N", formula: "c tanh(xd / 5 mm/s)", meaning: "dry friction on the ball, smoothed", basis: |s| (s.xd / TANH_VELOCITY).tanh() },
-    TermDef { key: "wave_sin", dof: Dof::Ball, unit: "N", formula: "c sin(2 pi x / wavelength)", meaning: "a wavy track: a slope rippling with the position", basis: |s| (s.wavenumber * s.x).sin() },
-    TermDef { key: "wave_cos", dof: Dof::Ball, unit: "N", formula: "c cos(2 pi x / wavelength)", meaning: "a wavy track: a slope rippling with the position", basis: |s| if s.wavenumber > 0.0 { (s.wavenumber * s.x).cos() } else { 0.0 } },
-    TermDef { key: "theta3", dof: Dof::Ball, unit: "N/rad^3", formula: "c theta^3", meaning: "a slope force not proportional to the beam angle (a large-angle or cam-driven track)", basis: |s| s.theta * s.theta * s.theta },
-    TermDef { key: "ad", dof: Dof::Ball, unit: "N s/rad", formula: "c ad", meaning: "a force proportional to the beam's rate (the ball dragged along by the turning beam)", basis: |s| s.ad },
-    TermDef { key: "x_ad2", dof: Dof::Ball, unit: "N s^2/(m rad^2)", formula: "c x ad^2", meaning: "the centripetal pull on the ball as the beam turns", basis: |s| s.x * s.ad * s.ad },
-    TermDef { key: "x_xd", dof: Dof::Ball, unit: "N s/m^2", formula: "c x xd", meaning: "a drag that changes along the track (a rough patch, a track narrowing to one side)", basis: |s| s.x * s.xd },
-    TermDef { key: "beam_const", dof: Dof::Beam, unit: "N m", formula: "c", meaning: "a constant torque on the beam: an unbalanced beam or an offset in the drive", basis: |_| 1.0 },
-    TermDef { key: "beam_alpha", dof: Dof::Beam, unit: "N m/rad", formula: "c alpha", meaning: "a torque proportional to the beam angle: a spring on the beam (a cable, the drive's compliance)", basis: |s| s.alpha },
-    TermDef { key: "beam_ad", dof: Dof::Beam, unit: "N m s/rad", formula: "c ad", meaning: "a torque proportional to the beam's rate: damping of the drive", basis: |s| s.ad },
-    TermDef { key: "beam_ad_abs_ad", dof: Dof::Beam, unit: "N m s^2/rad^2", formula: "c ad |ad|", meaning: "a damping with the square of the beam's rate", basis: |s| s.ad * s.ad.abs() },
-    TermDef { key: "beam_x", dof: Dof::Beam, unit: "N m/m", formula: "c x", meaning: "a torque proportional to the ball's position beyond its weight: a ball mass or pivot not as declared", basis: |s| s.x },
-    TermDef { key: "sensor_x2", dof: Dof::Sensor, unit: "1/m", formula: "measured x += c x^2", meaning: "a position sensor that reads differently on the two sides", basis: |s| s.x * s.x },
-    TermDef { key: "sensor_x3", dof: Dof::Sensor, unit: "1/m^2", formula: "measured x += c x^3", meaning: "a position sensor whose gain changes towards the ends of the track", basis: |s| s.x * s.x * s.x },
+    TermDef { key: "const", dof: Dof::Ball, unit: "N", formula: "c", short: "constant force along the track", meaning: "a constant force along the track: a track tilted against the beam", basis: |_| 1.0 },
+    TermDef { key: "x", dof: Dof::Ball, unit: "N/m", formula: "c x", short: "force per metre of ball position (bowed track)", meaning: "a force growing with the ball's position: a bowed track (its slope grows along it) or a spring-like pull", basis: |s| s.x },
+    TermDef { key: "x2", dof: Dof::Ball, unit: "N/m^2", formula: "c x^2", short: "force with the square of the position", meaning: "a force with the square of the position: a track whose slope grows towards both ends the same way (an S-shaped track)", basis: |s| s.x * s.x },
+    TermDef { key: "x3", dof: Dof::Ball, unit: "N/m^3", formula: "c x^3", short: "force with the cube of the position", meaning: "a force with the cube of the position: a track bent up or down at both ends", basis: |s| s.x * s.x * s.x },
+    TermDef { key: "xd", dof: Dof::Ball, unit: "N s/m", formula: "c xd", short: "linear drag on the ball", meaning: "a force proportional to the ball's velocity: linear drag (rolling resistance)", basis: |s| s.xd },
+    TermDef { key: "xd_abs_xd", dof: Dof::Ball, unit: "N s^2/m^2", formula: "c xd |xd|", short: "quadratic drag on the ball", meaning: "a drag with the square of the ball's speed (air or rolling drag growing with speed)", basis: |s| s.xd * s.xd.abs() },
+    TermDef { key: "tanh_xd", dof: Dof::Ball, unit: "N", formula: "c tanh(xd / 5 mm/s)", short: "smoothed dry friction on the ball", meaning: "dry friction on the ball, smoothed", basis: |s| (s.xd / TANH_VELOCITY).tanh() },
+    TermDef { key: "wave_sin", dof: Dof::Ball, unit: "N", formula: "c sin(2 pi x / wavelength)", short: "wavy track, sine part", meaning: "a wavy track: a slope rippling with the position", basis: |s| (s.wavenumber * s.x).sin() },
+    TermDef { key: "wave_cos", dof: Dof::Ball, unit: "N", formula: "c cos(2 pi x / wavelength)", short: "wavy track, cosine part", meaning: "a wavy track: a slope rippling with the position", basis: |s| if s.wavenumber > 0.0 { (s.wavenumber * s.x).cos() } else { 0.0 } },
+    TermDef { key: "theta3", dof: Dof::Ball, unit: "N/rad^3", formula: "c theta^3", short: "slope force with the cube of the angle", meaning: "a slope force not proportional to the beam angle (a large-angle or cam-driven track)", basis: |s| s.theta * s.theta * s.theta },
+    TermDef { key: "ad", dof: Dof::Ball, unit: "N s/rad", formula: "c ad", short: "ball force with the beam rate", meaning: "a force proportional to the beam's rate (the ball dragged along by the turning beam)", basis: |s| s.ad },
+    TermDef { key: "x_ad2", dof: Dof::Ball, unit: "N s^2/(m rad^2)", formula: "c x ad^2", short: "centripetal force", meaning: "the centripetal pull on the ball as the beam turns", basis: |s| s.x * s.ad * s.ad },
+    TermDef { key: "x_xd", dof: Dof::Ball, unit: "N s/m^2", formula: "c x xd", short: "drag changing along the track", meaning: "a drag that changes along the track (a rough patch, a track narrowing to one side)", basis: |s| s.x * s.xd },
+    TermDef { key: "beam_const", dof: Dof::Beam, unit: "N m", formula: "c", short: "constant torque on the beam", meaning: "a constant torque on the beam: an unbalanced beam or an offset in the drive", basis: |_| 1.0 },
+    TermDef { key: "beam_alpha", dof: Dof::Beam, unit: "N m/rad", formula: "c alpha", short: "torque per radian of beam angle", meaning: "a torque proportional to the beam angle: a spring on the beam (a cable, the drive's compliance)", basis: |s| s.alpha },
+    TermDef { key: "beam_ad", dof: Dof::Beam, unit: "N m s/rad", formula: "c ad", short: "linear damping of the beam", meaning: "a torque proportional to the beam's rate: damping of the drive", basis: |s| s.ad },
+    TermDef { key: "beam_ad_abs_ad", dof: Dof::Beam, unit: "N m s^2/rad^2", formula: "c ad |ad|", short: "quadratic damping of the beam", meaning: "a damping with the square of the beam's rate", basis: |s| s.ad * s.ad.abs() },
+    TermDef { key: "beam_x", dof: Dof::Beam, unit: "N m/m", formula: "c x", short: "beam torque per metre of ball position", meaning: "a torque proportional to the ball's position beyond its weight: a ball mass or pivot not as declared", basis: |s| s.x },
+    TermDef { key: "sensor_x2", dof: Dof::Sensor, unit: "1/m", formula: "measured x += c x^2", short: "position-sensor error with x^2", meaning: "a position sensor that reads differently on the two sides", basis: |s| s.x * s.x },
+    TermDef { key: "sensor_x3", dof: Dof::Sensor, unit: "1/m^2", formula: "measured x += c x^3", short: "position-sensor error with x^3", meaning: "a position sensor whose gain changes towards the ends of the track", basis: |s| s.x * s.x * s.x },
 ];
 
 /// Number of terms.
@@ -163,48 +165,28 @@ impl ForceTerms {
 /// `force_terms`.
 pub struct ForceTermsDef;
 
-const fn coef(key: &'static str, unit: &'static str, doc: &'static str) -> Param {
-    Param::optional(key, unit, doc, ParamRange::Finite, 0.0)
-}
+/// The schema: the library's coefficients (keys, units and short docs of [`TERMS`]), then
+/// `wavelength`.
+const PARAMS: [Param; N_TERMS + 1] = params();
 
-/// The schema: the library's coefficients (keys and units of [`TERMS`]), then `wavelength`.
-const PARAMS: [Param; N_TERMS + 1] = [
-    coef("const", "N", "constant force along the track"),
-    coef("x", "N/m", "force per metre of ball position (bowed track)"),
-    coef("x2", "N/m^2", "force with the square of the position"),
-    coef("x3", "N/m^3", "force with the cube of the position"),
-    coef("xd", "N s/m", "linear drag on the ball"),
-    coef("xd_abs_xd", "N s^2/m^2", "quadratic drag on the ball"),
-    coef("tanh_xd", "N", "smoothed dry friction on the ball"),
-    coef("wave_sin", "N", "wavy track, sine part"),
-    coef("wave_cos", "N", "wavy track, cosine part"),
-    coef(
-        "theta3",
-        "N/rad^3",
-        "slope force with the cube of the angle",
-    ),
-    coef("ad", "N s/rad", "ball force with the beam rate"),
-    coef("x_ad2", "N s^2/(m rad^2)", "centripetal force"),
-    coef("x_xd", "N s/m^2", "drag changing along the track"),
-    coef("beam_const", "N m", "constant torque on the beam"),
-    coef("beam_alpha", "N m/rad", "torque per radian of beam angle"),
-    coef("beam_ad", "N m s/rad", "linear damping of the beam"),
-    coef(
-        "beam_ad_abs_ad",
-        "N m s^2/rad^2",
-        "quadratic damping of the beam",
-    ),
-    coef("beam_x", "N m/m", "beam torque per metre of ball position"),
-    coef("sensor_x2", "1/m", "position-sensor error with x^2"),
-    coef("sensor_x3", "1/m^2", "position-sensor error with x^3"),
-    Param::optional(
+/// [`PARAMS`] from [`TERMS`].
+const fn params() -> [Param; N_TERMS + 1] {
+    const WAVELENGTH: Param = Param::optional(
         "wavelength",
         "m",
         "wavelength of the wavy track",
         ParamRange::NonNegative,
         0.0,
-    ),
-];
+    );
+    let mut out = [WAVELENGTH; N_TERMS + 1];
+    let mut i = 0;
+    while i < N_TERMS {
+        let t = &TERMS[i];
+        out[i] = Param::optional(t.key, t.unit, t.short, ParamRange::Finite, 0.0);
+        i += 1;
+    }
+    out
+}
 
 impl EffectDef for ForceTermsDef {
     fn kind(&self) -> &'static str {
