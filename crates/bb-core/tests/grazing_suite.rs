@@ -914,29 +914,43 @@ fn break_case(rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
     let pieces = abs_pieces(&torque, &ex.monotone_pieces(0), 0.0);
     let tq = torque.clone();
     let h = move |t: f64| tq(t).abs();
-    let t1 = first_extremum(&h, &pieces, true)?;
+    peak_case(rng, &ex, h, &pieces, t_end, &text_tc)
+}
+
+/// The friction limit set at the first maximum of `h` (a break-away force or torque on the
+/// exact run `ex`, monotone on `pieces`) by a margin below (the break-away must happen) or
+/// above it (it must not); `text(limit)` is the case's scenario.
+fn peak_case(
+    rng: &mut ChaCha8Rng,
+    ex: &Exact,
+    h: impl Fn(f64) -> f64 + 'static,
+    pieces: &[f64],
+    t_end: f64,
+    text: &dyn Fn(f64) -> String,
+) -> Option<Case> {
+    let t1 = first_extremum(&h, pieces, true)?;
     let e1 = h(t1);
     if t1 >= t_end - 1e-9 || e1 < 1e-3 || e1 - h(0.0) < 1e-3 * e1 {
         return None;
     }
     let margin = log_uniform(rng, 1e-9, 1e-4);
     let must = rng.gen_bool(0.5);
-    let tc = if must {
+    let limit = if must {
         e1 * (1.0 - margin)
     } else {
         e1 * (1.0 + margin)
     };
-    if h(0.0) >= tc {
+    if h(0.0) >= limit {
         return None;
     }
-    let truth = ex.first_crossing(&h, &pieces, tc, true);
+    let truth = ex.first_crossing(&h, pieces, limit, true);
     Some(Case {
         h: Box::new(h),
-        level: tc,
-        text: text_tc(tc),
+        level: limit,
+        text: text(limit),
         truth,
         depth: e1 * margin,
-        scale: tc,
+        scale: limit,
         must,
     })
 }
@@ -968,31 +982,7 @@ fn ball_break_case(rng: &mut ChaCha8Rng, lp: &str, t_end: f64) -> Option<Case> {
     let pieces = abs_pieces(&force, &ex.monotone_pieces(2), 0.0);
     let fo = force.clone();
     let h = move |t: f64| fo(t).abs();
-    let t1 = first_extremum(&h, &pieces, true)?;
-    let e1 = h(t1);
-    if t1 >= t_end - 1e-9 || e1 < 1e-3 || e1 - h(0.0) < 1e-3 * e1 {
-        return None;
-    }
-    let margin = log_uniform(rng, 1e-9, 1e-4);
-    let must = rng.gen_bool(0.5);
-    let f = if must {
-        e1 * (1.0 - margin)
-    } else {
-        e1 * (1.0 + margin)
-    };
-    if h(0.0) >= f {
-        return None;
-    }
-    let truth = ex.first_crossing(&h, &pieces, f, true);
-    Some(Case {
-        h: Box::new(h),
-        level: f,
-        text: text_f(f),
-        truth,
-        depth: e1 * margin,
-        scale: f,
-        must,
-    })
+    peak_case(rng, &ex, h, &pieces, t_end, &text_f)
 }
 
 /// The loop `lp` with the initial state's component `comp` set to 0 (at rest).
