@@ -21,8 +21,10 @@
 //!
 //! A switch is on time within 1e-9 s of the exact one, or within the time the exact guard
 //! stays within 10 (rtol scale + atol) of its threshold around it (a graze's crossing time is
-//! ill-conditioned); deep grazes are those deeper than that band. `BB_GRAZE_CASES`
-//! (default 800) cases per integrator (the default dopri5, rtol 1e-8 atol
+//! ill-conditioned); deep grazes are those deeper than that band. Every case is also run
+//! with a fine reference (dopri5 at rtol 1e-13, atol 1e-15, h_max 1 ms), and the engine's
+//! first switch compared with the reference's in the same way. `BB_GRAZE_CASES`
+//! (default 1000) cases per integrator (the default dopri5, rtol 1e-8 atol
 //! 1e-10, and RK4 at dt 0.5 ms), spread over the families; `BB_GRAZE_SHOW=1` prints every
 //! miss. The 10^4 study: `BB_GRAZE_CASES=10000 cargo test --release -p bb-core --test
 //! grazing_suite -- --nocapture`.
@@ -348,6 +350,12 @@ struct Count {
     /// Largest |engine - exact| of a switch time (s).
     worst_off: f64,
     skipped: usize,
+    /// Deep (shallow) cases where the engine's first switch differs from the fine
+    /// reference's.
+    fine_differ_deep: usize,
+    fine_differ_shallow: usize,
+    /// Deep cases where the fine reference differs from the truth.
+    fine_wrong_deep: usize,
 }
 
 struct Case {
@@ -1142,6 +1150,7 @@ fn run_suite(
     atol: f64,
     cases: usize,
     seed: u64,
+    fine: bool,
 ) -> BTreeMap<Family, Count> {
     let families = [
         Family::EdgeAtTurningPoint,
@@ -1184,34 +1193,12 @@ fn run_suite(
         } else {
             c.must_not += 1;
         }
-        let sc = Scenario::from_toml_str(&case.text, "graze", None)
-            .unwrap_or_else(|e| panic!("{e}\n{}", case.text));
-        let (r, left_at) = match simulate(&sc) {
-            Ok(r) => (r, None),
-            Err(bb_core::Error::Integration(bb_core::error::IntegrationError::BallLeftBeam {
-                t,
-                ..
-            })) if family == Family::BeamEnd => (Default::default(), Some(t)),
-            Err(e) => panic!("{e}\n{}", case.text),
-        };
-        let prefix = match family {
-            Family::BallStop => "coulomb_ball.",
-            Family::BeamStop => "coulomb_beam.",
-            // The stuck mode's own record at the start is not a switch.
-            Family::BeamBreakAway => "coulomb_beam.break",
-            Family::BallBreakAway | Family::NonlinearBallBreakAway => "coulomb_ball.break",
-            _ => "band.",
-        };
+        let (first, r) = first_switch(&case.text, family);
         let band: Vec<_> = r
             .events
             .iter()
-            .filter(|e| e.guard.starts_with(prefix))
+            .filter(|e| e.guard.starts_with(switch_prefix(family)))
             .collect();
-        let first = if family == Family::BeamEnd {
-            left_at
-        } else {
-            band.first().map(|e| e.t)
-        };
         // Deep enough that the integration error cannot hide it: 10 rtol of the guard's
         // scale and 10 atol.
         let deep = case.depth >= 10.0 * rtol * case.scale + 10.0 * atol;
@@ -1280,8 +1267,90 @@ fn run_suite(
                 );
             }
         }
+        // The same case against a fine reference (dopri5 at rtol 1e-13, atol 1e-15, h_max
+        // 1 ms): does the engine's first switch agree with it, within the same window?
+        if fine {
+            let (f_first, _) = first_switch(&fine_text(&case.text), family);
+            let differs = match (f_first, first) {
+                (None, None) => false,
+                (Some(t), Some(e)) => {
+                    (e - t).abs() > 1e-9_f64.max(if (e - t).abs() > 1e-9 { window(t) } else { 0.0 })
+                }
+                _ => true,
+            };
+            let fine_wrong = match (case.truth, f_first) {
+                (None, None) => false,
+                (Some(t), Some(e)) => {
+                    (e - t).abs() > 1e-9_f64.max(if (e - t).abs() > 1e-9 { window(t) } else { 0.0 })
+                }
+                _ => true,
+            };
+            match (differs, deep) {
+                (true, true) => c.fine_differ_deep += 1,
+                (true, false) => c.fine_differ_shallow += 1,
+                _ => {}
+            }
+            if fine_wrong && deep {
+                c.fine_wrong_deep += 1;
+            }
+            if show && differs {
+                eprintln!(
+                    "{family:?} differs from the fine reference (deep {deep}): fine {f_first:?}, engine {first:?}, truth {:?}\n{}",
+                    case.truth, case.text
+                );
+            }
+        }
     }
     out
+}
+
+/// The events that count as the family's switch.
+fn switch_prefix(family: Family) -> &'static str {
+    match family {
+        Family::BallStop => "coulomb_ball.",
+        Family::BeamStop => "coulomb_beam.",
+        // The stuck mode's own record at the start is not a switch.
+        Family::BeamBreakAway => "coulomb_beam.break",
+        Family::BallBreakAway | Family::NonlinearBallBreakAway => "coulomb_ball.break",
+        _ => "band.",
+    }
+}
+
+/// The first switch of the case `text` (for the beam's end, the time the ball leaves it),
+/// and the run.
+fn first_switch(text: &str, family: Family) -> (Option<f64>, bb_core::sim::SimResponse) {
+    let sc = Scenario::from_toml_str(text, "graze", None).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    match simulate(&sc) {
+        Ok(r) => {
+            let first = r
+                .events
+                .iter()
+                .find(|e| e.guard.starts_with(switch_prefix(family)))
+                .map(|e| e.t);
+            (
+                if family == Family::BeamEnd {
+                    None
+                } else {
+                    first
+                },
+                r,
+            )
+        }
+        Err(bb_core::Error::Integration(bb_core::error::IntegrationError::BallLeftBeam {
+            t,
+            ..
+        })) if family == Family::BeamEnd => (Some(t), Default::default()),
+        Err(e) => panic!("{e}\n{text}"),
+    }
+}
+
+/// The case with the fine reference's integrator settings.
+fn fine_text(text: &str) -> String {
+    let cut = text.find("[sim]").expect("a [sim] table");
+    format!(
+        "{}[sim]\nt_end = 1.5\nrtol = 1e-13\natol = 1e-15\nh_max = 0.001\nlog_dt = 0.05\n",
+        &text[..cut]
+    )
 }
 
 fn report(name: &str, counts: &BTreeMap<Family, Count>) {
@@ -1290,9 +1359,10 @@ fn report(name: &str, counts: &BTreeMap<Family, Count>) {
         "  {:<20} {:>5} {:>5} {:>5} {:>5} | deep: {:>6} {:>6} {:>6} | shallow: {:>6} {:>6} {:>6} | {:>9} {:>10} {:>10} {:>7}",
         "family", "cases", "must", "not", "deep", "missed", "spur.", "late", "missed", "spur.", "late", "same-inst", "worst late", "worst |dt|", "skipped"
     );
+    eprintln!("  (then: differing from the fine reference, deep and shallow; the fine reference wrong on deep grazes)");
     for (f, c) in counts {
         eprintln!(
-            "  {:<20} {:>5} {:>5} {:>5} {:>5} | deep: {:>6} {:>6} {:>6} | shallow: {:>6} {:>6} {:>6} | {:>9} {:>10.2e} {:>10.2e} {:>7}",
+            "  {:<20} {:>5} {:>5} {:>5} {:>5} | deep: {:>6} {:>6} {:>6} | shallow: {:>6} {:>6} {:>6} | {:>9} {:>10.2e} {:>10.2e} {:>7} | fine: {:>4} {:>4} {:>4}",
             format!("{f:?}"),
             c.cases,
             c.must,
@@ -1307,7 +1377,10 @@ fn report(name: &str, counts: &BTreeMap<Family, Count>) {
             c.same_instant_exits,
             c.worst_late,
             c.worst_off,
-            c.skipped
+            c.skipped,
+            c.fine_differ_deep,
+            c.fine_differ_shallow,
+            c.fine_wrong_deep
         );
     }
 }
@@ -1316,7 +1389,7 @@ fn n_cases() -> usize {
     std::env::var("BB_GRAZE_CASES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(800)
+        .unwrap_or(1000)
 }
 
 fn check(counts: &BTreeMap<Family, Count>) {
@@ -1327,9 +1400,10 @@ fn check(counts: &BTreeMap<Family, Count>) {
                 c.missed_deep,
                 c.spurious_deep,
                 c.late_deep,
-                c.same_instant_exits
+                c.same_instant_exits,
+                c.fine_differ_deep
             ),
-            (0, 0, 0, 0),
+            (0, 0, 0, 0, 0),
             "{f:?}: grazes deeper than the integration error handled wrongly: {c:?}"
         );
     }
@@ -1337,7 +1411,7 @@ fn check(counts: &BTreeMap<Family, Count>) {
 
 #[test]
 fn test_grazing_suite_default_dopri5() {
-    let counts = run_suite("", 1e-8, 1e-10, n_cases(), 7);
+    let counts = run_suite("", 1e-8, 1e-10, n_cases(), 7, true);
     report("default dopri5 (rtol 1e-8, atol 1e-10)", &counts);
     check(&counts);
 }
@@ -1351,6 +1425,7 @@ fn test_grazing_suite_rk4() {
         1e-12,
         n_cases(),
         8,
+        true,
     );
     report("RK4 dt 0.5 ms", &counts);
     check(&counts);
