@@ -1418,15 +1418,21 @@ fn test_grazing_suite_default_dopri5() {
 
 #[test]
 fn test_grazing_suite_rk4() {
-    // RK4 at 0.5 ms: its error is far below the dopri5 tolerances above.
+    // RK4 at 0.5 ms: its error is far below the dopri5 tolerances above. `BB_GRAZE_RK4_DT`
+    // sets another step; the error scale of "deep" grows with dt^4 from 1e-10 at 0.5 ms.
+    let dt: f64 = std::env::var("BB_GRAZE_RK4_DT")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.0005);
+    let scale = (dt / 0.0005).powi(4);
     let counts = run_suite(
-        "integrator = \"rk4\"\ndt = 0.0005\n",
-        1e-10,
-        1e-12,
+        &format!("integrator = \"rk4\"\ndt = {dt:?}\n"),
+        1e-10 * scale,
+        1e-12 * scale,
         n_cases(),
         8,
         true,
     );
-    report("RK4 dt 0.5 ms", &counts);
+    report(&format!("RK4 dt {} ms", dt * 1e3), &counts);
     check(&counts);
 }
