@@ -256,3 +256,64 @@ fn test_guard_resting_on_zero_is_not_subdivided() {
     let per_step = sys.calls.get() as f64 / stats.steps as f64;
     assert!(per_step < 40.0, "{per_step} guard evaluations per step");
 }
+
+/// A guard that is not affine, x^3 - c on a harmonic oscillator of unit amplitude (its
+/// maximum 1 at every turning point), with c = 1 - d: the graze is made whenever d is at
+/// least the tolerance, for rtol 1e-3 to 1e-8, random frequencies and phases (600 runs).
+/// Shallower grazes are within the step's error: the search shortens the step where the
+/// quartic's extremum comes within the guard's error (from the step's error vector) of zero,
+/// and counts them here only for the record.
+#[test]
+fn test_nonaffine_graze_deeper_than_the_tolerance_is_made() {
+    use bb_core::integrate::{Guards, OdeSystem};
+    struct Osc {
+        c: f64,
+        w: f64,
+    }
+    impl OdeSystem for Osc {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, x: &State) -> State {
+            let mut d = State::zeros();
+            d[0] = x[1];
+            d[1] = -self.w * self.w * x[0];
+            d
+        }
+        fn nguards(&self) -> usize {
+            1
+        }
+        fn guards(&self, _t: f64, x: &State, out: &mut Guards) {
+            out[0] = x[0] * x[0] * x[0] - self.c;
+        }
+        fn direction(&self, _i: usize) -> i8 {
+            1
+        }
+    }
+    for rtol in [1e-3, 1e-5, 1e-8] {
+        let mut missed = [0usize; 3];
+        for k in 0..200 {
+            let depth = [10.0, 3.0, 1.0][k % 3] * rtol;
+            let w = 1.0 + 5.0 * (0.37 * (k as f64).sin()).abs();
+            let phase = 0.3 + (k as f64 * 0.77).sin().abs();
+            let sys = Osc { c: 1.0 - depth, w };
+            let mut x = State::zeros();
+            x[0] = phase.cos();
+            x[1] = w * phase.sin();
+            let integ = IntegratorModel::Dopri5(Dopri5 {
+                rtol,
+                atol: 1e-2 * rtol,
+                ..Dopri5::default()
+            });
+            let (mut ws, mut stats) = (Workspace::default(), StepStats::default());
+            let period = 2.0 * std::f64::consts::PI / w;
+            let seg = integ
+                .advance(&sys, 0.0, x, period, &mut ws, &mut stats, &mut noop)
+                .unwrap();
+            if !matches!(seg.reason, StopReason::Guard { index: 0 }) {
+                missed[k % 3] += 1;
+            }
+        }
+        assert_eq!(missed, [0, 0, 0], "rtol {rtol:e}: missed at 10, 3, 1 rtol");
+    }
+}

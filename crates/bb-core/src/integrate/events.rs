@@ -340,11 +340,34 @@ pub(crate) fn find_event_checked<S: OdeSystem>(
         (i, t, from)
     });
     // The other guards, sampled; only up to the exact crossing when there is one.
+    let mut near = Near::new(err);
     let sampled = if affine[..ng].iter().all(|a| *a) {
         None
     } else {
-        sampled_crossing(sys, dense, ta, tb, xb, ga, &affine, exact.map(|e| e.1))
+        sampled_crossing(
+            sys,
+            dense,
+            ta,
+            tb,
+            xb,
+            ga,
+            &affine,
+            exact.map(|e| e.1),
+            &mut near,
+        )
     };
+    // One of them has an extremum within the step's error of zero before any crossing.
+    if let Some(tn) = near.first {
+        let t_event = match (&exact, &sampled) {
+            (Some(e), Some(f)) => e.1.min(f.t),
+            (Some(e), None) => e.1,
+            (None, Some(f)) => f.t,
+            (None, None) => f64::INFINITY,
+        };
+        if tn < t_event {
+            return Search::Unresolved;
+        }
+    }
     let (index, t, x) = match (exact, sampled) {
         (Some((i, t, from)), s) if s.as_ref().is_none_or(|f| f.t >= t) => {
             // Onto the crossed side of the guard itself (the polynomial and the
@@ -395,6 +418,7 @@ fn sampled_crossing<S: OdeSystem>(
     ga: &Guards,
     skip: &[bool; NG_MAX],
     until: Option<f64>,
+    near: &mut Near,
 ) -> Option<Found> {
     let ng = sys.nguards();
     let mut t_start = ta;
@@ -459,21 +483,88 @@ fn sampled_crossing<S: OdeSystem>(
         sys.guards(t_stop, &dense.eval(t_stop), &mut g);
         g
     };
+    let g_end = if t_stop == tb {
+        g_stop
+    } else {
+        let mut g = [0.0; NG_MAX];
+        if near.err.is_some() {
+            sys.guards(tb, xb, &mut g);
+        }
+        g
+    };
     let mut active = [false; NG_MAX];
     for i in 0..ng {
         active[i] = !skip[i];
     }
     let mut budget = SPLIT_BUDGET;
-    let (index, t) = subdivide(
+    let found = subdivide(
         sys,
         dense,
         (t_start, t_stop),
         (&g_start, &g_stop),
         active,
         &mut budget,
-    )?;
+        &mut Step {
+            tb,
+            xb,
+            gb: g_end,
+            near,
+        },
+    );
+    let (index, t) = found?;
     let x = if t == tb { *xb } else { dense.eval(t) };
     Some(Found { index, t, x })
+}
+
+/// The derivative of a quartic (power basis).
+fn dp_of(p: &Poly) -> Poly {
+    [p[1], 2.0 * p[2], 3.0 * p[3], 4.0 * p[4], 0.0]
+}
+
+/// What the subdivision learns about grazes it cannot resolve: the step's local error
+/// vector (dopri5), the guards' errors it implies (computed once, when first needed), and
+/// the earliest extremum of a guard within its error of zero.
+pub(crate) struct Near {
+    err: Option<State>,
+    tol: Option<Guards>,
+    first: Option<f64>,
+}
+
+impl Near {
+    fn new(err: Option<&State>) -> Near {
+        Near {
+            err: err.copied(),
+            tol: None,
+            first: None,
+        }
+    }
+}
+
+/// The step's end, for the guards' errors.
+struct Step<'a> {
+    tb: f64,
+    xb: &'a State,
+    /// The guards at the end.
+    gb: Guards,
+    near: &'a mut Near,
+}
+
+impl Step<'_> {
+    /// The error of guard `i` implied by the step's local error vector: its change between
+    /// the end state and the end state less the error (the embedded solution).
+    fn guard_error<S: OdeSystem>(&mut self, sys: &S, i: usize) -> Option<f64> {
+        let err = self.near.err?;
+        if self.near.tol.is_none() {
+            let mut g0 = [0.0; NG_MAX];
+            sys.guards(self.tb, &(self.xb - err), &mut g0);
+            let mut tol = [0.0; NG_MAX];
+            for k in 0..sys.nguards() {
+                tol[k] = (self.gb[k] - g0[k]).abs();
+            }
+            self.near.tol = Some(tol);
+        }
+        self.near.tol.map(|t| t[i])
+    }
 }
 
 /// Narrowest interval [`sampled_crossing`] splits (s).
@@ -510,6 +601,7 @@ fn subdivide<S: OdeSystem>(
     (ga, gb): (&Guards, &Guards),
     mut active: [bool; NG_MAX],
     budget: &mut usize,
+    step: &mut Step,
 ) -> Option<(usize, f64)> {
     let ng = sys.nguards();
     let w = b - a;
@@ -536,11 +628,33 @@ fn subdivide<S: OdeSystem>(
         lo[0] -= e;
         hi[0] += e;
         if sign_on_unit(&lo) == Some(1.0) || sign_on_unit(&hi) == Some(-1.0) {
-            // No root on the interval.
+            // No root on the interval; with the step's error vector, an extremum of the
+            // quartic within the guard's error of zero is a graze the step cannot resolve.
             active[i] = false;
+            // Only a quartic that turns inside the interval can graze there (the ends are
+            // the guard's own values).
+            let turns = step.near.err.is_some() && sign_on_unit(&dp_of(&p)).is_none();
+            if let Some(tol) = turns.then(|| step.guard_error(sys, i)).flatten() {
+                let sg = if p[0] > 0.0 { 1.0 } else { -1.0 };
+                let mut shifted = p;
+                shifted[0] -= sg * (e + tol);
+                if sign_on_unit(&shifted) != Some(sg) {
+                    let mut crit = Vec::with_capacity(3);
+                    roots(&dp_of(&p), 0.0, 1.0, &mut crit);
+                    if let Some(sc) = crit
+                        .into_iter()
+                        .find(|sc| *sc > 0.0 && *sc < 1.0 && eval(&p, *sc).abs() <= e + tol)
+                    {
+                        let t = a + sc * w;
+                        if step.near.first.is_none_or(|f| t < f) {
+                            step.near.first = Some(t);
+                        }
+                    }
+                }
+            }
             continue;
         }
-        let dp = [p[1], 2.0 * p[2], 3.0 * p[3], 4.0 * p[4], 0.0];
+        let dp = dp_of(&p);
         let ends_cross = crossed(v[0], v[4], dir);
         // A guard that does not move on the interval beyond rounding or ZERO_START (one
         // resting on zero: the beam rate of a beam-angle plant under a held input) has no
@@ -570,14 +684,14 @@ fn subdivide<S: OdeSystem>(
     if split {
         // Only a crossing earlier than the best one found can matter.
         let m = a + 0.5 * w;
-        if let Some(e) = subdivide(sys, dense, (a, m), (&gn[0], &gn[2]), active, budget) {
+        if let Some(e) = subdivide(sys, dense, (a, m), (&gn[0], &gn[2]), active, budget, step) {
             if best.is_none_or(|(_, tb)| e.1 < tb) {
                 best = Some(e);
             }
             return best;
         }
         if best.is_none_or(|(_, tb)| tb > m) {
-            if let Some(e) = subdivide(sys, dense, (m, b), (&gn[2], &gn[4]), active, budget) {
+            if let Some(e) = subdivide(sys, dense, (m, b), (&gn[2], &gn[4]), active, budget, step) {
                 if best.is_none_or(|(_, tb)| e.1 < tb) {
                     best = Some(e);
                 }
