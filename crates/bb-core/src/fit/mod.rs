@@ -1981,6 +1981,9 @@ pub fn fit_validated(
         Some(other) => {
             progress.total = progress.done + steps.len();
             let mut out = Vec::with_capacity(steps.len());
+            // The declared model's window fits (the first step): every later step's windows
+            // are also fitted from them, as `bb predict` fits the fitted model's.
+            let mut declared: Option<Vec<WindowFit>> = None;
             for (label, members) in &steps {
                 if progress.inner.cancelled() {
                     return Err(Error::Interrupted);
@@ -1989,8 +1992,11 @@ pub fn fit_validated(
                 let names = effects.iter().map(|s| s.kind.name().to_string()).collect();
                 let model_ev =
                     Evaluator::for_model(other, search.plant(members)?, effects, horizon);
-                let e = model_ev.evaluate(&[], None)?;
+                let e = model_ev.evaluate_lean_ticked(&[], declared.as_deref(), &|| {})?;
                 let m = model_ev.metrics(&e.r);
+                if declared.is_none() {
+                    declared = Some(e.inner.clone());
+                }
                 progress.done += 1;
                 progress.say(&format!("validation log, {label}: fit {}", fmt_metrics(&m)));
                 out.push(ValidationStep {
