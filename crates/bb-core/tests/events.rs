@@ -266,19 +266,17 @@ fn test_guard_resting_on_zero_is_not_subdivided() {
 #[test]
 fn test_nonaffine_graze_deeper_than_the_tolerance_is_made() {
     use bb_core::integrate::{Guards, OdeSystem};
+    use bb_core::test_models::Harmonic;
     struct Osc {
         c: f64,
-        w: f64,
+        h: Harmonic,
     }
     impl OdeSystem for Osc {
         fn dim(&self) -> usize {
-            2
+            self.h.dim()
         }
-        fn rhs(&self, _t: f64, x: &State) -> State {
-            let mut d = State::zeros();
-            d[0] = x[1];
-            d[1] = -self.w * self.w * x[0];
-            d
+        fn rhs(&self, t: f64, x: &State) -> State {
+            self.h.rhs(t, x)
         }
         fn nguards(&self) -> usize {
             1
@@ -296,7 +294,10 @@ fn test_nonaffine_graze_deeper_than_the_tolerance_is_made() {
             let depth = [10.0, 3.0, 1.0][k % 3] * rtol;
             let w = 1.0 + 5.0 * (0.37 * (k as f64).sin()).abs();
             let phase = 0.3 + (k as f64 * 0.77).sin().abs();
-            let sys = Osc { c: 1.0 - depth, w };
+            let sys = Osc {
+                c: 1.0 - depth,
+                h: Harmonic { w },
+            };
             let mut x = State::zeros();
             x[0] = phase.cos();
             x[1] = w * phase.sin();

@@ -340,11 +340,12 @@ pub(crate) fn find_event_checked<S: OdeSystem>(
         (i, t, from)
     });
     // The other guards, sampled; only up to the exact crossing when there is one.
-    let mut near = Near::new(err);
-    let sampled = if affine[..ng].iter().all(|a| *a) {
-        None
+    // (With every guard affine, as in the sweeps, nothing more is built or searched.)
+    let (sampled, near_first) = if affine[..ng].iter().all(|a| *a) {
+        (None, None)
     } else {
-        sampled_crossing(
+        let mut near = Near::new(err);
+        let found = sampled_crossing(
             sys,
             dense,
             ta,
@@ -354,10 +355,11 @@ pub(crate) fn find_event_checked<S: OdeSystem>(
             &affine,
             exact.map(|e| e.1),
             &mut near,
-        )
+        );
+        (found, near.first)
     };
     // One of them has an extremum within the step's error of zero before any crossing.
-    if let Some(tn) = near.first {
+    if let Some(tn) = near_first {
         let t_event = match (&exact, &sampled) {
             (Some(e), Some(f)) => e.1.min(f.t),
             (Some(e), None) => e.1,
