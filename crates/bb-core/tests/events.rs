@@ -318,3 +318,87 @@ fn test_nonaffine_graze_deeper_than_the_tolerance_is_made() {
         assert_eq!(missed, [0, 0, 0], "rtol {rtol:e}: missed at 10, 3, 1 rtol");
     }
 }
+
+/// RK4 takes no step-size decisions, but its steps can still be too long to tell a graze
+/// from a miss: the cubic Hermite interpolant between two accurate nodes is off by about
+/// (w h)^4 / 384 at a peak. Each step's error is estimated from the embedded third-order
+/// solution (no extra evaluation), and a step whose guard extremum comes within it of zero
+/// is redone in shorter steps. On a harmonic oscillator (whose RK4 nodes lose (w h)^6 / 144
+/// of the amplitude a step), every graze deeper than twice that loss up to the peak, by 0.1
+/// to 1 times the interpolant's error, is made, for affine and cubic guards, at w h from 0.1
+/// to 0.6.
+#[test]
+fn test_rk4_graze_between_its_nodes_is_made() {
+    use bb_core::integrate::{Guards, OdeSystem};
+    use bb_core::test_models::Harmonic;
+    struct Osc {
+        c: f64,
+        cubic: bool,
+        h: Harmonic,
+    }
+    impl OdeSystem for Osc {
+        fn dim(&self) -> usize {
+            self.h.dim()
+        }
+        fn rhs(&self, t: f64, x: &State) -> State {
+            self.h.rhs(t, x)
+        }
+        fn nguards(&self) -> usize {
+            1
+        }
+        fn guards(&self, _t: f64, x: &State, out: &mut Guards) {
+            out[0] = if self.cubic {
+                x[0] * x[0] * x[0] - self.c
+            } else {
+                x[0] - self.c
+            };
+        }
+        fn direction(&self, _i: usize) -> i8 {
+            1
+        }
+        fn guard_affine(&self, _i: usize, parts: &mut [(State, f64); 4]) -> usize {
+            if self.cubic {
+                return 0;
+            }
+            let mut w = State::zeros();
+            w[0] = 1.0;
+            parts[0] = (w, -self.c);
+            1
+        }
+    }
+    let dt = 0.1;
+    for cubic in [false, true] {
+        let mut missed = [0usize; 3];
+        for k in 0..300 {
+            let f = [1.0, 0.3, 0.1][k % 3];
+            let w = 1.0 + 5.0 * (0.37 * (k as f64).sin()).abs();
+            let phase = 0.3 + (k as f64 * 0.77).sin().abs();
+            let wh = w * dt;
+            let interp = wh.powi(4) / 384.0;
+            let lost = phase / wh * wh.powi(6) / 144.0;
+            let depth = (2.0 * lost + f * interp) * if cubic { 3.0 } else { 1.0 };
+            let sys = Osc {
+                c: 1.0 - depth,
+                cubic,
+                h: Harmonic { w },
+            };
+            let mut x = State::zeros();
+            x[0] = phase.cos();
+            x[1] = w * phase.sin();
+            let integ = IntegratorModel::Rk4(Rk4 { dt });
+            let (mut ws, mut stats) = (Workspace::default(), StepStats::default());
+            let period = 2.0 * std::f64::consts::PI / w;
+            let seg = integ
+                .advance(&sys, 0.0, x, period, &mut ws, &mut stats, &mut noop)
+                .unwrap();
+            if !matches!(seg.reason, StopReason::Guard { index: 0 }) {
+                missed[k % 3] += 1;
+            }
+        }
+        assert_eq!(
+            missed,
+            [0, 0, 0],
+            "cubic {cubic}: missed at 1, 0.3, 0.1 times the interpolant's error"
+        );
+    }
+}

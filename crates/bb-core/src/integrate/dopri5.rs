@@ -1,6 +1,6 @@
 //! Adaptive Dormand-Prince 5(4) with FSAL, PI step control and Hairer's dense output.
 
-use super::events::{find_event_checked, Search};
+use super::events::{find_event_checked, Search, GRAZE_H_MIN};
 use super::{
     check_finite, Dense, Guards, Integrator, OdeSystem, Segment, State, StepStats, StopReason,
     Workspace, NG_MAX,
@@ -126,9 +126,6 @@ impl Dopri5 {
         (100.0 * h0).min(h1).min(self.h_max).min(span)
     }
 }
-
-/// Steps are not shortened for an unresolved graze below this length (s).
-const GRAZE_H_MIN: f64 = 1e-7;
 
 impl Integrator for Dopri5 {
     fn advance<S: OdeSystem, O: FnMut(f64, f64, &Dense)>(

@@ -250,24 +250,9 @@ pub(crate) enum Search {
 /// ([`affine_crossing`]), however short the visit. The others (the nonlinear break-away
 /// terms, a law's domain) are searched by validated subdivision ([`sampled_crossing`]), refined by
 /// [`illinois`].
-pub(crate) fn find_event<S: OdeSystem>(
-    sys: &S,
-    dense: &Dense,
-    ta: f64,
-    tb: f64,
-    xb: &State,
-    ga: &Guards,
-    gb: &mut Guards,
-) -> Option<Found> {
-    match find_event_checked(sys, dense, ta, tb, xb, ga, gb, None) {
-        Search::Event(f) => Some(f),
-        Search::Nothing | Search::Unresolved => None,
-    }
-}
-
-/// [`find_event`], which with the step's local error vector `err` also reports a graze
-/// whose sign the step cannot resolve ([`Search::Unresolved`]; the caller shortens the
-/// step around it).
+///
+/// With the step's local error vector `err` it also reports a graze whose sign the step
+/// cannot resolve ([`Search::Unresolved`]; the caller shortens the step around it).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn find_event_checked<S: OdeSystem>(
     sys: &S,
@@ -398,7 +383,7 @@ pub(crate) fn find_event_checked<S: OdeSystem>(
 }
 
 /// The earliest crossing of the guards not marked `skip` (those that are not affine in the
-/// state), by validated subdivision of the step (see [`find_event`]); the search stops at
+/// state), by validated subdivision of the step (see [`find_event_checked`]); the search stops at
 /// `until` when an earlier guard already crossed.
 ///
 /// On an interval of the step each guard is interpolated by a quartic at the
@@ -568,6 +553,9 @@ impl Step<'_> {
         self.near.tol.map(|t| t[i])
     }
 }
+
+/// Steps are not shortened for an unresolved graze below this length (s).
+pub(crate) const GRAZE_H_MIN: f64 = 1e-7;
 
 /// Narrowest interval [`sampled_crossing`] splits (s).
 pub(crate) const MIN_SPLIT: f64 = 1e-12;
