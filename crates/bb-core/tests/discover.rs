@@ -164,7 +164,14 @@ fn fit_log(effect: &str, seed: u64, t_end: f64, mode: DiscoverMode) -> bb_core::
         discover: mode,
         ..SearchOptions::default()
     };
-    fit_with_series(&data, opts, &mut ()).unwrap().report
+    // BB_VERBOSE=1 prints the fit's progress lines.
+    let verbose = std::env::var_os("BB_VERBOSE").is_some();
+    let mut say = |line: &str| {
+        if verbose {
+            eprintln!("{line}");
+        }
+    };
+    fit_with_series(&data, opts, &mut say).unwrap().report
 }
 
 #[test]
@@ -209,4 +216,39 @@ fn test_discovery_finds_nothing_on_a_null_log() {
     let d = r.discovery.as_ref().expect("discovery ran");
     assert!(!d.accepted, "{d:#?}");
     assert!(r.effects.is_empty(), "{:#?}", r.effects);
+}
+
+#[test]
+fn test_discovery_adds_a_second_group_of_terms_in_a_later_round() {
+    // A bowed track (slope 0.1 rad per metre of travel) and quadratic air drag at once: one
+    // group of terms per round, the second extending the first's effect.
+    let (bow, drag) = (0.1 * 0.27 * 9.81, -2.0);
+    let r = fit_log(
+        &format!("[[effect]]\nkind = \"force_terms\"\nx = {bow}\nxd_abs_xd = {drag}\n"),
+        503,
+        60.0,
+        DiscoverMode::On,
+    );
+    let d = r.discovery.as_ref().expect("discovery ran");
+    assert!(d.accepted, "{d:#?}\n{:#?}", r.effects);
+    let kinds: Vec<&str> = r.effects.iter().map(|e| e.kind.as_str()).collect();
+    assert_eq!(kinds, ["force_terms"], "{:#?}", r.effects);
+    let mut terms: Vec<(&str, f64)> = d.found.iter().map(|t| (t.term.as_str(), t.value)).collect();
+    terms.sort_by(|a, b| a.0.cmp(b.0));
+    assert_eq!(
+        terms.iter().map(|t| t.0).collect::<Vec<_>>(),
+        ["x", "xd_abs_xd"],
+        "{d:#?}"
+    );
+    for ((_, got), want) in terms.iter().zip([bow, drag]) {
+        assert!((got - want).abs() < 0.25 * want.abs(), "{terms:?}");
+    }
+    // The second group came in a round of its own, as an extension of the first.
+    assert!(
+        d.extensions
+            .iter()
+            .any(|e| e.contains("added to the terms")),
+        "{:#?}",
+        d.extensions
+    );
 }

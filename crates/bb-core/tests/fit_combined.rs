@@ -10,8 +10,10 @@
 //! are a study run outside CI,
 //! `cargo test --release -p bb-core --test fit_combined -- --ignored --nocapture --test-threads 1`,
 //! which prints one row of the table of the README per case (`BB_STUDY_OUT=DIR` also writes
-//! each case's report there).
+//! each case's report there; `BB_STUDY_DISCOVER=on` runs the stage beyond the catalogue in
+//! every round, as `bb fit --discover` does).
 
+use bb_core::fit::discover::DiscoverMode;
 use bb_core::fit::{fit_validated, SearchOptions};
 use bb_core::measured::MeasuredData;
 use serde_json::Value;
@@ -36,6 +38,20 @@ fn dir_for(label: &str, seed: u64) -> PathBuf {
     d
 }
 
+/// The search's options: the defaults, with the stage beyond the catalogue as
+/// `BB_STUDY_DISCOVER` says (`on`: every round, as `bb fit --discover`; `after`: after the
+/// catalogue, as `--discover-after`; unset: off, the default).
+fn study_options() -> SearchOptions {
+    let mut opts = SearchOptions::default();
+    opts.discover = match std::env::var("BB_STUDY_DISCOVER").as_deref() {
+        Ok("on") => DiscoverMode::On,
+        Ok("after") => DiscoverMode::Auto,
+        Ok("") | Err(_) => DiscoverMode::Off,
+        Ok(o) => panic!("BB_STUDY_DISCOVER must be on or after, got {o:?}"),
+    };
+    opts
+}
+
 fn combined(effects: &[Injected], seed: u64) {
     let label: Vec<&str> = effects.iter().map(|e| e.kind).collect();
     let label = label.join("+");
@@ -51,7 +67,7 @@ fn combined(effects: &[Injected], seed: u64) {
     let val = MeasuredData::load(&val).unwrap();
     let t0 = Instant::now();
     let cpu0 = common::cpu_seconds();
-    let outcome = fit_validated(&data, Some(&val), SearchOptions::default(), &mut ()).unwrap();
+    let outcome = fit_validated(&data, Some(&val), study_options(), &mut ()).unwrap();
     let wall = t0.elapsed().as_secs_f64();
     let cpu = common::cpu_seconds() - cpu0;
     let report = serde_json::to_value(&outcome.report).unwrap();

@@ -19,12 +19,16 @@
 //! 4. **Sparse selection.** Best-subset regression of the residual on the columns (an L0
 //!    path up to four terms, chosen by BIC), on the log and on 100 circular block-bootstrap
 //!    resamples of its windows; the terms chosen in at least 60 % of the resamples are
-//!    proposed (stability selection).
-//! 5. **Back into the model.** The proposed terms become a `force_terms` effect, the whole
-//!    model is refitted by windowed prediction (its earlier effects jointly), and it is kept
-//!    only if it passes the acceptance of the catalogue's effects: BIC lower by the margin,
-//!    blocked cross-validated cost lower, every coefficient's 95 % interval excluding 0. A
-//!    catalogue effect the terms make redundant is then taken out (the backward step).
+//!    stable (stability selection). Each stable group (a term, or the wave pair) is a
+//!    candidate of its own: it competes with the round's catalogue effects on equal terms,
+//!    one physical effect against another, and at most one group is added per round.
+//! 5. **Back into the model.** The proposed group becomes a `force_terms` effect (or, when
+//!    the model already has one, extends it: the earlier terms are refitted with the new
+//!    ones and only the new group's coefficients are counted again), the whole model is
+//!    refitted by windowed prediction (its earlier effects jointly), and it is kept only if
+//!    it passes the acceptance of the catalogue's effects: BIC lower by the margin, blocked
+//!    cross-validated cost lower, every coefficient's 95 % interval excluding 0. A catalogue
+//!    effect the terms make redundant is then taken out (the backward step).
 
 use super::{Candidate, CandidateKind, Evaluation, FittedSet, Members, Search};
 use crate::effects::terms::{Dof, TermState, TERMS, WAVE};
@@ -52,7 +56,8 @@ pub enum DiscoverMode {
 pub const BOOTSTRAPS: usize = 100;
 /// Share of the resamples a term must be chosen in to be proposed.
 pub const STABILITY: f64 = 0.6;
-/// Most terms of a proposal.
+/// Most coefficients of a proposal's best subset, and of the model's `force_terms` effect
+/// over all its rounds.
 pub const MAX_TERMS: usize = 4;
 /// Phase step (rad) at the ends of the ball's travel between scanned wavelengths.
 pub const WAVE_PHASE_STEP: f64 = 0.5;
@@ -161,6 +166,9 @@ pub struct Discovery {
     /// Residual tests of the catalogue's model (`before`) and with the terms (`after`, the
     /// same when nothing was kept).
     pub residual_tests: Option<super::ResidualTests>,
+    /// The rounds after the terms were first added, each proposing a group to extend them:
+    /// what was proposed and whether it was kept (an addition to FORMATS.md section 9).
+    pub extensions: Vec<String>,
 }
 
 /// Typical magnitudes of the rig along the log, from the measured signals.
@@ -276,6 +284,34 @@ fn spec(terms: &[(usize, f64)], wavelength: Option<f64>) -> EffectSpec {
     }
 }
 
+/// The model's effects with the terms `add` switched on: set in the model's own
+/// `force_terms` effect when it has one (an effect appears once), added otherwise.
+fn with_terms(mut specs: Vec<EffectSpec>, add: EffectSpec) -> Vec<EffectSpec> {
+    match specs.iter_mut().find(|s| s.kind == EffectKind::ForceTerms) {
+        Some(s) => {
+            for (k, v) in add.values.0 {
+                s.values.set(k, v);
+            }
+        }
+        None => specs.push(add),
+    }
+    specs
+}
+
+/// The terms (coefficient keys, and the wavelength) of the model's `force_terms` member.
+pub(super) fn model_terms(search: &Search, members: &Members) -> Vec<&'static str> {
+    members
+        .iter()
+        .filter(|(c, _)| search.cands[*c].kind == CandidateKind::Effect(EffectKind::ForceTerms))
+        .flat_map(|(c, _)| search.cands[*c].params.iter().map(|p| p.name))
+        .collect()
+}
+
+/// The number of coefficients (the wavelength left out) among `terms`.
+pub(super) fn n_coefficients(terms: &[&str]) -> usize {
+    terms.iter().filter(|n| **n != "wavelength").count()
+}
+
 /// The sensitivity column of a term set switched on at `probe` (per unit of its coefficient).
 fn column(
     search: &Search,
@@ -284,8 +320,7 @@ fn column(
     terms: &[(usize, f64)],
     wavelength: Option<f64>,
 ) -> Result<Vec<f64>> {
-    let mut specs = search.specs(members);
-    specs.push(spec(terms, wavelength));
+    let specs = with_terms(search.specs(members), spec(terms, wavelength));
     let e = search
         .ev
         .evaluate_with(&search.plant(members)?, &specs, Some(&base.inner))?;
@@ -320,8 +355,7 @@ fn column_fixed(
     terms: &[(usize, f64)],
     wavelength: Option<f64>,
 ) -> Result<Vec<f64>> {
-    let mut specs = search.specs(members);
-    specs.push(spec(terms, wavelength));
+    let specs = with_terms(search.specs(members), spec(terms, wavelength));
     let plant = search.plant(members)?;
     let rig = search.ev.rig_with(&plant, &specs)?;
     let track = search.ev.track(&plant, &rig)?;
@@ -492,14 +526,37 @@ fn words(t: usize, c: f64, s: &Scales, wavelength: f64) -> String {
 pub(super) struct Proposal {
     /// The report section (without the refit's results).
     pub discovery: Discovery,
-    /// The `force_terms` candidate with the proposed terms (linear estimates as the start),
-    /// and its start; `None` when nothing is proposed.
-    pub candidate: Option<(Candidate, Vec<f64>)>,
+    /// One `force_terms` candidate per proposed group (its linear estimate as the start;
+    /// with the model's terms first when it has some); empty when nothing is proposed.
+    pub candidates: Vec<Candidate>,
     /// Typical magnitudes, for the words.
     scales: Scales,
 }
 
 impl Proposal {
+    /// A later round's proposal, whose group was added to this one's terms: its terms,
+    /// linear estimates and stability join this one's.
+    pub fn absorb(&mut self, later: Proposal) {
+        let (d, l) = (&mut self.discovery, later.discovery);
+        // The new group's stability is its own round's; the others' stay the first's.
+        for (k, v) in l.stability {
+            if l.proposed.contains(&k) {
+                d.stability.insert(k, v);
+            } else {
+                d.stability.entry(k).or_insert(v);
+            }
+        }
+        for t in l.proposed {
+            if !d.proposed.contains(&t) {
+                d.proposed.push(t);
+            }
+        }
+        d.linear.extend(l.linear);
+        if d.wavelength.is_none() {
+            d.wavelength = l.wavelength;
+        }
+    }
+
     /// The found terms of a fitted `force_terms` member (values `p` in the candidate's
     /// parameter order, 95 % half-widths `hw`), with their words, and the summary.
     pub fn found(&self, cand: &Candidate, p: &[f64], hw: &[f64]) -> (Vec<FoundTerm>, String) {
@@ -544,6 +601,23 @@ impl Proposal {
     }
 }
 
+/// What a round that could have extended the model's terms did, when they were not
+/// extended: its proposal and `why` it was not kept (or why nothing was proposed).
+pub(super) fn extension_note(round: usize, later: &Proposal, why: &str) -> String {
+    let d = &later.discovery;
+    if d.proposed.is_empty() {
+        format!(
+            "round {round}: nothing more proposed ({})",
+            d.reason.as_deref().unwrap_or(&d.summary)
+        )
+    } else {
+        format!(
+            "round {round}: proposed {}, not kept: {why}",
+            d.proposed.join(", ")
+        )
+    }
+}
+
 /// Terms of the library the discovery does not propose: each is a catalogue effect already
 /// (`const` is `angle_offset`, `xd` `viscous_ball`, `tanh_xd` a smoothed `coulomb_ball`,
 /// `beam_ad` `viscous_beam`), which the search tries with its own physics.
@@ -569,6 +643,11 @@ pub(super) fn propose(
         ran_because: ran_because.into(),
         ..Default::default()
     };
+    // The terms the model already has (this round would extend them) are not proposed
+    // again, and the effect's coefficients stay within MAX_TERMS.
+    let existing = model_terms(search, &members);
+    let room = MAX_TERMS.saturating_sub(n_coefficients(&existing));
+    let scan_waves = room >= WAVE.len() && !existing.iter().any(|n| n.starts_with("wave_"));
 
     // 1. The wave pair's wavelength.
     // At least two periods over the ball's travel: a longer wave is a bow or a tilt, which
@@ -606,7 +685,7 @@ pub(super) fn propose(
         wm.map_windows(|w, k0| wm.residuals(k0, &base.inner[w].p))
     };
     let mut best_wave: Option<(f64, f64, [Vec<f64>; 2], [f64; 2])> = None;
-    for &l in &lambdas {
+    for &l in lambdas.iter().filter(|_| scan_waves) {
         if !(1e-3..=1e3).contains(&l) {
             continue;
         }
@@ -664,7 +743,10 @@ pub(super) fn propose(
     for t in 0..TERMS.len() {
         // The constant force is computed for the residual force, not proposed.
         let like_catalogue = LIKE_CATALOGUE.contains(&TERMS[t].key);
-        if WAVE.contains(&t) || (like_catalogue && TERMS[t].key != "const") {
+        if WAVE.contains(&t)
+            || (like_catalogue && TERMS[t].key != "const")
+            || existing.contains(&TERMS[t].key)
+        {
             continue;
         }
         let Some(p) = probe(t, &s, 0.0) else {
@@ -712,7 +794,7 @@ pub(super) fn propose(
         out.summary = "nothing discovered: no term of the library acts on this log".into();
         return Ok(Proposal {
             discovery: out,
-            candidate: None,
+            candidates: Vec::new(),
             scales: s,
         });
     }
@@ -909,8 +991,10 @@ pub(super) fn propose(
             }
         }
     }
+    // Every stable group that fits in the effect becomes a candidate of its own.
     let stable: Vec<usize> = (0..groups.len())
         .filter(|&i| counts[i] as f64 >= STABILITY * BOOTSTRAPS as f64)
+        .filter(|&i| groups[i].cols.len() <= room)
         .collect();
     out.proposed = stable
         .iter()
@@ -933,6 +1017,14 @@ pub(super) fn propose(
             out.proposed.join(", ")
         }
     ));
+    say(&format!(
+        "discovery: chosen in the resamples: {}",
+        out.stability
+            .iter()
+            .map(|(k, v)| format!("{k} {:.0} %", 100.0 * v))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ));
     if stable.is_empty() {
         out.reason = Some(format!(
             "no term was chosen in {:.0} % of the {BOOTSTRAPS} bootstrap resamples",
@@ -941,85 +1033,88 @@ pub(super) fn propose(
         out.summary = "nothing discovered beyond the catalogue".into();
         return Ok(Proposal {
             discovery: out,
-            candidate: None,
+            candidates: Vec::new(),
             scales: s,
         });
     }
 
-    // 5. Back into the model: the proposed terms' linear estimates start the refit.
-    let cols_st: Vec<usize> = stable
+    // 5. Back into the model: one candidate per stable group (with the model's terms, when
+    // it has some), its linear estimate alone starting the refit; the round's fits judge
+    // them beside the catalogue's effects, one physical effect against another.
+    let existing_params: Vec<FitParam> = members
         .iter()
-        .flat_map(|&i| groups[i].cols.iter().copied())
-        .collect();
-    let kk = cols_st.len();
-    let gs = DMatrix::from_fn(kk, kk, |i, j| g_all[(cols_st[i], cols_st[j])]);
-    let bs = DVector::from_fn(kk, |i, _| b_all[cols_st[i]]);
-    let Some(inv) = gs.clone().try_inverse() else {
-        out.reason = Some("the proposed terms' sensitivities are collinear".into());
-        out.summary = "nothing discovered beyond the catalogue".into();
-        return Ok(Proposal {
-            discovery: out,
-            candidate: None,
-            scales: s,
-        });
-    };
-    let c_lin = -(&inv * &bs);
-    let rss_lin = e_all + bs.dot(&c_lin);
-    let s2_lin = rss_lin / (n as f64 - kk as f64).max(1.0);
-    let mut terms: Vec<(usize, f64, f64)> = cols_st
-        .iter()
-        .enumerate()
-        .map(|(i, &c)| {
-            (
-                col_term[c],
-                c_lin[i] / norms[c],
-                (s2_lin * inv[(i, i)]).max(0.0).sqrt() / norms[c],
-            )
+        .filter(|(c, _)| search.cands[*c].kind == CandidateKind::Effect(EffectKind::ForceTerms))
+        .flat_map(|(c, p)| {
+            search.cands[*c]
+                .params
+                .iter()
+                .zip(p)
+                .map(|(ps, v)| FitParam {
+                    grid: vec![*v],
+                    ..ps.clone()
+                })
         })
         .collect();
-    terms.sort_by_key(|t| t.0);
-    let mut params: Vec<FitParam> = terms
-        .iter()
-        .map(|&(t, c, sd)| {
-            let width = (10.0 * c.abs()).max(20.0 * sd).max(1e-12);
-            FitParam::new(
+    let mut candidates = Vec::new();
+    for &gi in &stable {
+        let cols_g = &groups[gi].cols;
+        let kk = cols_g.len();
+        let gs = DMatrix::from_fn(kk, kk, |i, j| g_all[(cols_g[i], cols_g[j])]);
+        let bs = DVector::from_fn(kk, |i, _| b_all[cols_g[i]]);
+        let Some(inv) = gs.clone().try_inverse() else {
+            continue;
+        };
+        let c_lin = -(&inv * &bs);
+        let rss_lin = e_all + bs.dot(&c_lin);
+        let s2_lin = rss_lin / (n as f64 - kk as f64).max(1.0);
+        let mut params = existing_params.clone();
+        for (i, &c) in cols_g.iter().enumerate() {
+            let (t, v) = (col_term[c], c_lin[i] / norms[c]);
+            let sd = (s2_lin * inv[(i, i)]).max(0.0).sqrt() / norms[c];
+            let width = (10.0 * v.abs()).max(20.0 * sd).max(1e-12);
+            params.push(FitParam::new(
                 TERMS[t].key,
-                c - width,
-                c + width,
-                (3.0 * sd).max(0.05 * c.abs()).max(1e-12),
-                vec![c],
+                v - width,
+                v + width,
+                (3.0 * sd).max(0.05 * v.abs()).max(1e-12),
+                vec![v],
                 0.0,
-            )
-        })
-        .collect();
-    if let (true, Some(l)) = (terms.iter().any(|t| WAVE.contains(&t.0)), wavelength) {
-        // Within 2 rad of phase at the ends of the travel: the cost is close to periodic
-        // in that phase, with a minimum per period, and the scan's linearised optimum can
-        // be several steps from the refitted one when the ripple is strong.
-        let w =
-            (WAVE_REFIT_PHASE / (2.0 * std::f64::consts::PI * s.x_abs_max.max(1e-3) / l)).min(0.3);
-        params.push(FitParam::new(
-            "wavelength",
-            l * (1.0 - w),
-            l * (1.0 + w),
-            0.1 * w * l,
-            vec![l],
-            f64::INFINITY,
-        ));
+            ));
+        }
+        if let (true, Some(l)) = (
+            groups[gi].terms.iter().any(|t| WAVE.contains(t)),
+            wavelength,
+        ) {
+            // Within 2 rad of phase at the ends of the travel: the cost is close to periodic
+            // in that phase, with a minimum per period, and the scan's linearised optimum can
+            // be several steps from the refitted one when the ripple is strong.
+            let w = (WAVE_REFIT_PHASE / (2.0 * std::f64::consts::PI * s.x_abs_max.max(1e-3) / l))
+                .min(0.3);
+            params.push(FitParam::new(
+                "wavelength",
+                l * (1.0 - w),
+                l * (1.0 + w),
+                0.1 * w * l,
+                vec![l],
+                f64::INFINITY,
+            ));
+        }
+        candidates.push(Candidate {
+            kind: CandidateKind::Effect(EffectKind::ForceTerms),
+            params,
+            held: &[],
+            acts_through: "the terms found beyond the catalogue",
+        });
     }
-    let start: Vec<f64> = params.iter().map(|p| p.grid[0]).collect();
-    out.summary = format!("proposed {}", out.proposed.join(", "));
+    if candidates.is_empty() {
+        out.reason = Some("the proposed terms' sensitivities are degenerate".into());
+        out.summary = "nothing discovered beyond the catalogue".into();
+    } else {
+        out.summary = format!("proposed {}", out.proposed.join(", "));
+    }
     Ok(Proposal {
         discovery: out,
-        candidate: Some((
-            Candidate {
-                kind: CandidateKind::Effect(EffectKind::ForceTerms),
-                params,
-                held: &[],
-                acts_through: "the terms found beyond the catalogue",
-            },
-            start,
-        )),
+        candidates,
         scales: s,
     })
 }

@@ -1346,8 +1346,19 @@ pub fn fit_validated(
     // added nothing (the stage runs after the catalogue).
     let mut terms_only_round = false;
     let is_terms = |c: &Candidate| c.kind == CandidateKind::Effect(EffectKind::ForceTerms);
+    // A later round's proposal to extend the model's terms, until it is judged; what each
+    // such round proposed and whether it was kept.
+    let mut pending: Option<discover::Proposal> = None;
+    let mut extensions: Vec<String> = Vec::new();
+    // A round that extends the terms adds no member: the rounds are bounded on their own.
+    let mut rounds = 0usize;
+    // Rounds that extended the terms (the round number counts them; `chosen` does not).
+    let mut extended = 0usize;
     loop {
-        if chosen.len() >= opts.max_effects + n_plant {
+        rounds += 1;
+        if chosen.len() >= opts.max_effects + n_plant
+            || rounds > 2 * (opts.max_effects + discover::MAX_TERMS) + 2
+        {
             break;
         }
         let mut round: Vec<(usize, FittedSet)> = Vec::new();
@@ -1370,13 +1381,13 @@ pub fn fit_validated(
             in_round
         };
         // The discovery's candidate: the terms beyond the catalogue that explain the current
-        // model's residual, fitted and judged beside the catalogue's.
-        let has_terms = current
-            .members
-            .iter()
-            .any(|(c, _)| is_terms(&search.cands[*c]));
+        // model's residual, fitted and judged beside the catalogue's (one group of terms per
+        // round; a model that has terms gets its next group proposed as their extension).
+        let model_terms = discover::model_terms(&search, &current.members);
+        let has_terms = !model_terms.is_empty();
+        let terms_room = discover::n_coefficients(&model_terms) < discover::MAX_TERMS;
         let why = match opts.discover {
-            _ if has_terms => None,
+            _ if !terms_room => None,
             discover::DiscoverMode::Off => None,
             discover::DiscoverMode::On => Some("asked for".to_string()),
             discover::DiscoverMode::Auto if !terms_only_round => None,
@@ -1396,7 +1407,7 @@ pub fn fit_validated(
             }
             progress.say(&format!(
                 "  [round {}] beyond the catalogue ({why})",
-                chosen.len() + 1 - n_plant
+                chosen.len() + 1 - n_plant + extended
             ));
             let prop = {
                 let mut say = |line: &str| progress.say(&format!("  {line}"));
@@ -1404,13 +1415,16 @@ pub fn fit_validated(
             };
             match prop {
                 Ok(mut prop) => {
-                    if let Some((cand, _)) = prop.candidate.take() {
-                        search.cands.push(cand.clone());
+                    for cand in std::mem::take(&mut prop.candidates) {
+                        search.cands.push(cand);
                         signatures.push(f64::NAN);
                         in_round.push(search.cands.len() - 1);
-                        prop.candidate = Some((cand, vec![]));
                     }
-                    proposal = Some(prop);
+                    if has_terms {
+                        pending = Some(prop);
+                    } else {
+                        proposal = Some(prop);
+                    }
                 }
                 // A model the engine cannot evaluate with a term switched on (a scenario
                 // error) ends the stage, not the fit: the catalogue's answer stands.
@@ -1430,6 +1444,10 @@ pub fn fit_validated(
             }
             let kind = search.cands[ci].name();
             let mut members = current.members.clone();
+            // Terms extending the model's: the extended effect replaces the model's.
+            if is_terms(&search.cands[ci]) {
+                members.retain(|(c, _)| !is_terms(&search.cands[*c]));
+            }
             members.push((
                 ci,
                 search.cands[ci].params.iter().map(|p| p.neutral).collect(),
@@ -1465,7 +1483,7 @@ pub fn fit_validated(
                     let left = spent / n_done as f64 * (n_round - n_done) as f64;
                     progress.say(&format!(
                         "  [round {}, {n_done}/{n_round}, {spent:.0} s, about {left:.0} s left] tried {kind:<18} {}  delta BIC {:+.1}",
-                        chosen.len() + 1 - n_plant,
+                        chosen.len() + 1 - n_plant + extended,
                         fmt_params(&search.cands[ci], &fs.members.last().expect("member").1),
                         fs.bic - current.bic
                     ));
@@ -1620,13 +1638,16 @@ pub fn fit_validated(
                     signature_r: round2(signatures[*ci], 3),
                 });
             }
+            if let Some(later) = pending.take() {
+                extensions.push(discover::extension_note(
+                    chosen.len() + 1 - n_plant + extended,
+                    &later,
+                    terms_reason.as_deref().unwrap_or("no effect passes"),
+                ));
+            }
             // By default the stage beyond the catalogue runs once the catalogue has nothing
             // more to add: one more round, with the terms as its only candidate.
-            let has_terms = current
-                .members
-                .iter()
-                .any(|(c, _)| is_terms(&search.cands[*c]));
-            if opts.discover == discover::DiscoverMode::Auto && !terms_only_round && !has_terms {
+            if opts.discover == discover::DiscoverMode::Auto && !terms_only_round && terms_room {
                 terms_only_round = true;
                 continue;
             }
@@ -1683,10 +1704,36 @@ pub fn fit_validated(
         }
         let (best_c, best) = round[pick].clone();
         let pick_cv = cv_delta[pick];
+        if let Some(later) = pending.take() {
+            let r = chosen.len() + 1 - n_plant + extended;
+            if is_terms(&search.cands[best_c]) {
+                extensions.push(format!(
+                    "round {r}: proposed {}, added to the terms (delta BIC {:+.1})",
+                    later.discovery.proposed.join(", "),
+                    best.bic - current.bic
+                ));
+                if let Some(prop) = proposal.as_mut() {
+                    prop.absorb(later);
+                }
+            } else {
+                let instead = format!("{} was added instead", search.cands[best_c].name());
+                extensions.push(discover::extension_note(
+                    r,
+                    &later,
+                    terms_reason.as_deref().unwrap_or(&instead),
+                ));
+            }
+        }
         if is_terms(&search.cands[best_c]) {
-            terms_added_to = Some((ev.metrics(&current.eval.r), resid_tests(&current.eval.r)));
+            // The model the first group was added to is the "before" of the section; the
+            // cross-validated gain is over every group's round.
+            if has_terms {
+                terms_cv = terms_cv.map(|c| round2(c + pick_cv, 2));
+            } else {
+                terms_added_to = Some((ev.metrics(&current.eval.r), resid_tests(&current.eval.r)));
+                terms_cv = Some(round2(pick_cv, 2));
+            }
             terms_reason = None;
-            terms_cv = Some(round2(pick_cv, 2));
         }
         let confusable: Vec<&str> = round
             .iter()
@@ -1702,9 +1749,12 @@ pub fn fit_validated(
                 excludes_neutral: neutral_ok[i].1,
                 kind: search.cands[*ci].name().into(),
                 params: params_of(&search.cands[*ci], &fs.members.last().expect("member").1),
-                round: chosen.len() + 1,
+                round: chosen.len() + 1 + extended,
                 signature_r: round2(signatures[*ci], 3),
             });
+        }
+        if is_terms(&search.cands[best_c]) && has_terms {
+            extended += 1;
         }
         // Beam tracks are computed with the accepted effects; when the set has a band, it is
         // evaluated again on the track it now implies.
@@ -1737,15 +1787,26 @@ pub fn fit_validated(
             fmt_params(cand, &joint.members.last().expect("member").1),
             joint.bic - current.bic
         ));
+        // Extended terms replace the model's entry; their BIC change and cross-validated
+        // gain are over their rounds.
+        let mut delta_bic = round2(joint.bic - current.bic, 1);
+        let mut cv_gain = pick_cv;
+        if is_terms(cand) {
+            if let Some(pos) = found.iter().position(|f| f.kind == cand.name()) {
+                delta_bic = round2(found[pos].delta_bic + delta_bic, 1);
+                cv_gain = terms_cv.unwrap_or(pick_cv);
+                found.remove(pos);
+            }
+        }
         let mut evidence = format!(
             "acts through {}; the declared model's residual correlates with its signature (r = {:.2}); delta BIC = {:.1}",
             cand.acts_through,
             sig,
-            joint.bic - current.bic
+            delta_bic
         );
         evidence.push_str(&format!(
             "; blocked cross-validation over {CV_BLOCKS} blocks of windows lowers the held-out cost by {:.1}",
-            -pick_cv
+            -cv_gain
         ));
         if !confusable.is_empty() {
             evidence.push_str(&format!(
@@ -1767,7 +1828,7 @@ pub fn fit_validated(
             kind: cand.name().into(),
             evidence,
             confusable_with: confusable.iter().map(|k| k.to_string()).collect(),
-            delta_bic: round2(joint.bic - current.bic, 1),
+            delta_bic,
             params: Params::new(),
             ci95: Intervals::new(),
         });
@@ -1967,6 +2028,7 @@ pub fn fit_validated(
         }
         d.before = before_m;
         d.after = after.clone();
+        d.extensions = extensions.clone();
         if d.accepted {
             d.cv_delta = terms_cv;
         }
