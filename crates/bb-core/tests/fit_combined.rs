@@ -40,9 +40,15 @@ fn dir_for(label: &str, seed: u64) -> PathBuf {
 
 /// The search's options: the defaults, with the stage beyond the catalogue as
 /// `BB_STUDY_DISCOVER` says (`on`: every round, as `bb fit --discover`; `after`: after the
-/// catalogue, as `--discover-after`; unset: off, the default).
-fn study_options() -> SearchOptions {
+/// catalogue, as `--discover-after`; unset: off, the default); always on for the logs with
+/// terms outside the catalogue.
+fn study_options(effects: &[Injected]) -> SearchOptions {
     let mut opts = SearchOptions::default();
+    // A log with terms outside the catalogue needs the stage in every round.
+    if effects.iter().any(|e| e.kind == "force_terms") {
+        opts.discover = DiscoverMode::On;
+        return opts;
+    }
     opts.discover = match std::env::var("BB_STUDY_DISCOVER").as_deref() {
         Ok("on") => DiscoverMode::On,
         Ok("after") => DiscoverMode::Auto,
@@ -65,9 +71,16 @@ fn combined(effects: &[Injected], seed: u64) {
     let val = common::make_log(&vdir, &toml, seed + 1000, 120.0);
     let data = MeasuredData::load(&manifest).unwrap();
     let val = MeasuredData::load(&val).unwrap();
+    // BB_VERBOSE=1 prints the fit's progress lines.
+    let verbose = std::env::var_os("BB_VERBOSE").is_some();
+    let mut say = |line: &str| {
+        if verbose {
+            eprintln!("{line}");
+        }
+    };
     let t0 = Instant::now();
     let cpu0 = common::cpu_seconds();
-    let outcome = fit_validated(&data, Some(&val), study_options(), &mut ()).unwrap();
+    let outcome = fit_validated(&data, Some(&val), study_options(effects), &mut say).unwrap();
     let wall = t0.elapsed().as_secs_f64();
     let cpu = common::cpu_seconds() - cpu0;
     let report = serde_json::to_value(&outcome.report).unwrap();
@@ -294,5 +307,68 @@ fn combined_angle_offset_coulomb_ball_saturation() {
             },
         ],
         106,
+    );
+}
+
+// A catalogue effect and an effect outside it at once (issue "Beyond the catalogue"): the
+// catalogue effect is found with its own physics, the other as terms, in their own rounds.
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_coulomb_ball_bowed_track() {
+    combined(
+        &[
+            Injected {
+                kind: "coulomb_ball",
+                toml: "f = 0.02",
+                truth: &[("f", 0.02)],
+            },
+            Injected {
+                kind: "force_terms",
+                toml: "x = 0.2649",
+                truth: &[("x", 0.2649)],
+            },
+        ],
+        107,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_viscous_ball_cubic_sensor() {
+    combined(
+        &[
+            Injected {
+                kind: "viscous_ball",
+                toml: "c = 0.1",
+                truth: &[("c", 0.1)],
+            },
+            Injected {
+                kind: "force_terms",
+                toml: "sensor_x3 = 2.0",
+                truth: &[("sensor_x3", 2.0)],
+            },
+        ],
+        108,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_angle_offset_wavy_track() {
+    combined(
+        &[
+            Injected {
+                kind: "angle_offset",
+                toml: "alpha0 = -0.006",
+                truth: &[("alpha0", -0.006)],
+            },
+            Injected {
+                kind: "force_terms",
+                toml: "wave_sin = 0.0265\nwavelength = 0.05",
+                truth: &[("wave_sin", 0.0265), ("wavelength", 0.05)],
+            },
+        ],
+        109,
     );
 }

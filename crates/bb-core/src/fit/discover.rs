@@ -11,7 +11,8 @@
 //! 2. **Waviness.** The wave pair `sin, cos(2 pi x / wavelength)` is scanned over
 //!    wavelengths from 1/25 of the ball's travel to half of it, uniformly in wavenumber with
 //!    0.5 rad of phase at the ends of the travel between neighbours; the wavelength
-//!    whose pair explains most of the residual enters the library. Waves longer than half the
+//!    whose pair explains most of the residual beyond a constant and a linear force along the
+//!    track (a tilt or a bow the model lacks) enters the library. Waves longer than half the
 //!    travel are left to the position terms (a bow), which they would otherwise mimic.
 //! 3. **Residual force.** Per window, the constant force on the ball and torque on the beam
 //!    that best explain the window's residual (with the initial state), with their standard
@@ -160,8 +161,8 @@ pub struct Discovery {
     pub stability: BTreeMap<String, f64>,
     /// What was found, in words.
     pub summary: String,
-    /// The wavelength whose wave pair explains most, with the share of the residual's
-    /// sum of squares it explains alone.
+    /// The wavelength whose wave pair explains most beyond a constant and a linear force
+    /// along the track, with the share of the residual's sum of squares it explains so.
     pub wavelength: Option<[f64; 2]>,
     /// Residual tests of the catalogue's model (`before`) and with the terms (`after`, the
     /// same when nothing was kept).
@@ -684,6 +685,44 @@ pub(super) fn propose(
         );
         wm.map_windows(|w, k0| wm.residuals(k0, &base.inner[w].p))
     };
+    // The wavelength is chosen by what the pair explains beyond a constant and a linear
+    // force along the track: an undeclared tilt (angle offset) or bow would otherwise pull
+    // the scan to the wavelength whose values at the ball's resting places mimic them.
+    let mut nuisance: Vec<Vec<f64>> = Vec::new();
+    if scan_waves {
+        for key in ["const", "x"] {
+            let Some(t) = TERMS.iter().position(|d| d.key == key) else {
+                continue;
+            };
+            if let Some(p) = probe(t, &s, 0.0) {
+                nuisance.push(column_fixed(
+                    search,
+                    &members,
+                    base,
+                    &r_hist,
+                    &bases,
+                    &[(t, p)],
+                    None,
+                )?);
+            }
+        }
+    }
+    let explained_by = |cols: &[&Vec<f64>]| -> f64 {
+        let k = cols.len();
+        let g = DMatrix::from_fn(k, k, |i, j| {
+            cols[i]
+                .iter()
+                .zip(cols[j].iter())
+                .map(|(x, y)| x * y)
+                .sum::<f64>()
+        });
+        let b = DVector::from_fn(k, |i, _| {
+            cols[i].iter().zip(&base.r).map(|(x, y)| x * y).sum::<f64>()
+        });
+        g.cholesky().map_or(0.0, |ch| b.dot(&ch.solve(&b)))
+    };
+    let nuisance_refs: Vec<&Vec<f64>> = nuisance.iter().collect();
+    let by_nuisance = explained_by(&nuisance_refs);
     let mut best_wave: Option<(f64, f64, [Vec<f64>; 2], [f64; 2])> = None;
     for &l in lambdas.iter().filter(|_| scan_waves) {
         if !(1e-3..=1e3).contains(&l) {
@@ -711,18 +750,10 @@ pub(super) fn propose(
             &[(WAVE[1], pc)],
             Some(l),
         )?;
-        let g = DMatrix::from_fn(2, 2, |i, j| {
-            let (a, b) = ([&cs, &cc][i], [&cs, &cc][j]);
-            a.iter().zip(b.iter()).map(|(x, y)| x * y).sum::<f64>()
-        });
-        let b = DVector::from_fn(2, |i, _| {
-            [&cs, &cc][i]
-                .iter()
-                .zip(&base.r)
-                .map(|(x, y)| x * y)
-                .sum::<f64>()
-        });
-        let explained = g.cholesky().map_or(0.0, |ch| b.dot(&ch.solve(&b)));
+        let mut with: Vec<&Vec<f64>> = nuisance_refs.clone();
+        with.push(&cs);
+        with.push(&cc);
+        let explained = (explained_by(&with) - by_nuisance).max(0.0);
         if best_wave.as_ref().is_none_or(|w| explained > w.1) {
             best_wave = Some((l, explained, [cs, cc], [ps, pc]));
         }
@@ -730,7 +761,7 @@ pub(super) fn propose(
     if let Some((l, ex, _, _)) = &best_wave {
         out.wavelength = Some([*l, ex / e0.max(1e-300)]);
         say(&format!(
-            "discovery: wave pair best at wavelength {:.1} mm (explains {:.1} % of the residual alone)",
+            "discovery: wave pair best at wavelength {:.1} mm (explains {:.1} % of the residual beyond a constant and a linear force)",
             l * 1e3,
             100.0 * ex / e0.max(1e-300)
         ));
