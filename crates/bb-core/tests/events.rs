@@ -257,6 +257,45 @@ fn test_guard_resting_on_zero_is_not_subdivided() {
     assert!(per_step < 40.0, "{per_step} guard evaluations per step");
 }
 
+/// A harmonic oscillator whose one guard, rising, is `x - c` (affine, located exactly) or
+/// `x^3 - c` (not affine, searched by subdivision).
+struct Osc {
+    c: f64,
+    cubic: bool,
+    h: bb_core::test_models::Harmonic,
+}
+
+impl bb_core::integrate::OdeSystem for Osc {
+    fn dim(&self) -> usize {
+        self.h.dim()
+    }
+    fn rhs(&self, t: f64, x: &State) -> State {
+        self.h.rhs(t, x)
+    }
+    fn nguards(&self) -> usize {
+        1
+    }
+    fn guards(&self, _t: f64, x: &State, out: &mut bb_core::integrate::Guards) {
+        out[0] = if self.cubic {
+            x[0] * x[0] * x[0] - self.c
+        } else {
+            x[0] - self.c
+        };
+    }
+    fn direction(&self, _i: usize) -> i8 {
+        1
+    }
+    fn guard_affine(&self, _i: usize, parts: &mut [(State, f64); 4]) -> usize {
+        if self.cubic {
+            return 0;
+        }
+        let mut w = State::zeros();
+        w[0] = 1.0;
+        parts[0] = (w, -self.c);
+        1
+    }
+}
+
 /// A guard that is not affine, x^3 - c on a harmonic oscillator of unit amplitude (its
 /// maximum 1 at every turning point), with c = 1 - d: the graze is made whenever d is at
 /// least the tolerance, for rtol 1e-3 to 1e-8, random frequencies and phases (600 runs).
@@ -265,29 +304,6 @@ fn test_guard_resting_on_zero_is_not_subdivided() {
 /// and counts them here only for the record.
 #[test]
 fn test_nonaffine_graze_deeper_than_the_tolerance_is_made() {
-    use bb_core::integrate::{Guards, OdeSystem};
-    use bb_core::test_models::Harmonic;
-    struct Osc {
-        c: f64,
-        h: Harmonic,
-    }
-    impl OdeSystem for Osc {
-        fn dim(&self) -> usize {
-            self.h.dim()
-        }
-        fn rhs(&self, t: f64, x: &State) -> State {
-            self.h.rhs(t, x)
-        }
-        fn nguards(&self) -> usize {
-            1
-        }
-        fn guards(&self, _t: f64, x: &State, out: &mut Guards) {
-            out[0] = x[0] * x[0] * x[0] - self.c;
-        }
-        fn direction(&self, _i: usize) -> i8 {
-            1
-        }
-    }
     for rtol in [1e-3, 1e-5, 1e-8] {
         let mut missed = [0usize; 3];
         for k in 0..200 {
@@ -296,7 +312,8 @@ fn test_nonaffine_graze_deeper_than_the_tolerance_is_made() {
             let phase = 0.3 + (k as f64 * 0.77).sin().abs();
             let sys = Osc {
                 c: 1.0 - depth,
-                h: Harmonic { w },
+                cubic: true,
+                h: bb_core::test_models::Harmonic { w },
             };
             let mut x = State::zeros();
             x[0] = phase.cos();
@@ -329,43 +346,6 @@ fn test_nonaffine_graze_deeper_than_the_tolerance_is_made() {
 /// to 0.6.
 #[test]
 fn test_rk4_graze_between_its_nodes_is_made() {
-    use bb_core::integrate::{Guards, OdeSystem};
-    use bb_core::test_models::Harmonic;
-    struct Osc {
-        c: f64,
-        cubic: bool,
-        h: Harmonic,
-    }
-    impl OdeSystem for Osc {
-        fn dim(&self) -> usize {
-            self.h.dim()
-        }
-        fn rhs(&self, t: f64, x: &State) -> State {
-            self.h.rhs(t, x)
-        }
-        fn nguards(&self) -> usize {
-            1
-        }
-        fn guards(&self, _t: f64, x: &State, out: &mut Guards) {
-            out[0] = if self.cubic {
-                x[0] * x[0] * x[0] - self.c
-            } else {
-                x[0] - self.c
-            };
-        }
-        fn direction(&self, _i: usize) -> i8 {
-            1
-        }
-        fn guard_affine(&self, _i: usize, parts: &mut [(State, f64); 4]) -> usize {
-            if self.cubic {
-                return 0;
-            }
-            let mut w = State::zeros();
-            w[0] = 1.0;
-            parts[0] = (w, -self.c);
-            1
-        }
-    }
     let dt = 0.1;
     for cubic in [false, true] {
         let mut missed = [0usize; 3];
@@ -380,7 +360,7 @@ fn test_rk4_graze_between_its_nodes_is_made() {
             let sys = Osc {
                 c: 1.0 - depth,
                 cubic,
-                h: Harmonic { w },
+                h: bb_core::test_models::Harmonic { w },
             };
             let mut x = State::zeros();
             x[0] = phase.cos();
