@@ -265,6 +265,27 @@ struct Osc {
     h: bb_core::test_models::Harmonic,
 }
 
+impl Osc {
+    /// Whether `integ` makes the graze, within one period, of the oscillation
+    /// `x = cos(w t - phase)` (peak 1) against the threshold `c` of `x` or `x^3`.
+    fn grazed(integ: &IntegratorModel, w: f64, phase: f64, c: f64, cubic: bool) -> bool {
+        let sys = Osc {
+            c,
+            cubic,
+            h: bb_core::test_models::Harmonic { w },
+        };
+        let mut x = State::zeros();
+        x[0] = phase.cos();
+        x[1] = w * phase.sin();
+        let (mut ws, mut stats) = (Workspace::default(), StepStats::default());
+        let period = 2.0 * std::f64::consts::PI / w;
+        let seg = integ
+            .advance(&sys, 0.0, x, period, &mut ws, &mut stats, &mut noop)
+            .unwrap();
+        matches!(seg.reason, StopReason::Guard { index: 0 })
+    }
+}
+
 impl bb_core::integrate::OdeSystem for Osc {
     fn dim(&self) -> usize {
         self.h.dim()
@@ -310,25 +331,12 @@ fn test_nonaffine_graze_deeper_than_the_tolerance_is_made() {
             let depth = [10.0, 3.0, 1.0][k % 3] * rtol;
             let w = 1.0 + 5.0 * (0.37 * (k as f64).sin()).abs();
             let phase = 0.3 + (k as f64 * 0.77).sin().abs();
-            let sys = Osc {
-                c: 1.0 - depth,
-                cubic: true,
-                h: bb_core::test_models::Harmonic { w },
-            };
-            let mut x = State::zeros();
-            x[0] = phase.cos();
-            x[1] = w * phase.sin();
             let integ = IntegratorModel::Dopri5(Dopri5 {
                 rtol,
                 atol: 1e-2 * rtol,
                 ..Dopri5::default()
             });
-            let (mut ws, mut stats) = (Workspace::default(), StepStats::default());
-            let period = 2.0 * std::f64::consts::PI / w;
-            let seg = integ
-                .advance(&sys, 0.0, x, period, &mut ws, &mut stats, &mut noop)
-                .unwrap();
-            if !matches!(seg.reason, StopReason::Guard { index: 0 }) {
+            if !Osc::grazed(&integ, w, phase, 1.0 - depth, true) {
                 missed[k % 3] += 1;
             }
         }
@@ -357,21 +365,8 @@ fn test_rk4_graze_between_its_nodes_is_made() {
             let interp = wh.powi(4) / 384.0;
             let lost = phase / wh * wh.powi(6) / 144.0;
             let depth = (2.0 * lost + f * interp) * if cubic { 3.0 } else { 1.0 };
-            let sys = Osc {
-                c: 1.0 - depth,
-                cubic,
-                h: bb_core::test_models::Harmonic { w },
-            };
-            let mut x = State::zeros();
-            x[0] = phase.cos();
-            x[1] = w * phase.sin();
             let integ = IntegratorModel::Rk4(Rk4 { dt });
-            let (mut ws, mut stats) = (Workspace::default(), StepStats::default());
-            let period = 2.0 * std::f64::consts::PI / w;
-            let seg = integ
-                .advance(&sys, 0.0, x, period, &mut ws, &mut stats, &mut noop)
-                .unwrap();
-            if !matches!(seg.reason, StopReason::Guard { index: 0 }) {
+            if !Osc::grazed(&integ, w, phase, 1.0 - depth, cubic) {
                 missed[k % 3] += 1;
             }
         }

@@ -299,13 +299,21 @@ fn with_terms(mut specs: Vec<EffectSpec>, add: EffectSpec) -> Vec<EffectSpec> {
     specs
 }
 
-/// The terms (coefficient keys, and the wavelength) of the model's `force_terms` member.
-pub(super) fn model_terms(search: &Search, members: &Members) -> Vec<&'static str> {
+/// The model's `force_terms` member: its candidate's parameters and their values.
+fn terms_member<'a>(
+    search: &'a Search,
+    members: &'a Members,
+) -> Option<(&'a [FitParam], &'a [f64])> {
     members
         .iter()
-        .filter(|(c, _)| search.cands[*c].kind == CandidateKind::Effect(EffectKind::ForceTerms))
-        .flat_map(|(c, _)| search.cands[*c].params.iter().map(|p| p.name))
-        .collect()
+        .find(|(c, _)| search.cands[*c].kind == CandidateKind::Effect(EffectKind::ForceTerms))
+        .map(|(c, p)| (search.cands[*c].params.as_slice(), p.as_slice()))
+}
+
+/// The terms (coefficient keys, and the wavelength) of the model's `force_terms` member.
+pub(super) fn model_terms(search: &Search, members: &Members) -> Vec<&'static str> {
+    terms_member(search, members)
+        .map_or_else(Vec::new, |(ps, _)| ps.iter().map(|p| p.name).collect())
 }
 
 /// The number of coefficients (the wavelength left out) among `terms`.
@@ -691,7 +699,7 @@ pub(super) fn propose(
     let mut nuisance: Vec<Vec<f64>> = Vec::new();
     if scan_waves {
         for key in ["const", "x"] {
-            let Some(t) = TERMS.iter().position(|d| d.key == key) else {
+            let Some((t, _)) = crate::effects::terms::term(key) else {
                 continue;
             };
             if let Some(p) = probe(t, &s, 0.0) {
@@ -1072,20 +1080,16 @@ pub(super) fn propose(
     // 5. Back into the model: one candidate per stable group (with the model's terms, when
     // it has some), its linear estimate alone starting the refit; the round's fits judge
     // them beside the catalogue's effects, one physical effect against another.
-    let existing_params: Vec<FitParam> = members
-        .iter()
-        .filter(|(c, _)| search.cands[*c].kind == CandidateKind::Effect(EffectKind::ForceTerms))
-        .flat_map(|(c, p)| {
-            search.cands[*c]
-                .params
-                .iter()
+    let existing_params: Vec<FitParam> =
+        terms_member(search, &members).map_or_else(Vec::new, |(ps, p)| {
+            ps.iter()
                 .zip(p)
-                .map(|(ps, v)| FitParam {
+                .map(|(q, v)| FitParam {
                     grid: vec![*v],
-                    ..ps.clone()
+                    ..q.clone()
                 })
-        })
-        .collect();
+                .collect()
+        });
     let mut candidates = Vec::new();
     for &gi in &stable {
         let cols_g = &groups[gi].cols;

@@ -1386,6 +1386,8 @@ pub fn fit_validated(
         let model_terms = discover::model_terms(&search, &current.members);
         let has_terms = !model_terms.is_empty();
         let terms_room = discover::n_coefficients(&model_terms) < discover::MAX_TERMS;
+        // This round's number (effects added so far, the terms' extensions counted).
+        let round_no = chosen.len() + 1 - n_plant + extended;
         let why = match opts.discover {
             _ if !terms_room => None,
             discover::DiscoverMode::Off => None,
@@ -1407,7 +1409,7 @@ pub fn fit_validated(
             }
             progress.say(&format!(
                 "  [round {}] beyond the catalogue ({why})",
-                chosen.len() + 1 - n_plant + extended
+                round_no
             ));
             let prop = {
                 let mut say = |line: &str| progress.say(&format!("  {line}"));
@@ -1483,7 +1485,7 @@ pub fn fit_validated(
                     let left = spent / n_done as f64 * (n_round - n_done) as f64;
                     progress.say(&format!(
                         "  [round {}, {n_done}/{n_round}, {spent:.0} s, about {left:.0} s left] tried {kind:<18} {}  delta BIC {:+.1}",
-                        chosen.len() + 1 - n_plant + extended,
+                        round_no,
                         fmt_params(&search.cands[ci], &fs.members.last().expect("member").1),
                         fs.bic - current.bic
                     ));
@@ -1640,7 +1642,7 @@ pub fn fit_validated(
             }
             if let Some(later) = pending.take() {
                 extensions.push(discover::extension_note(
-                    chosen.len() + 1 - n_plant + extended,
+                    round_no,
                     &later,
                     terms_reason.as_deref().unwrap_or("no effect passes"),
                 ));
@@ -1704,11 +1706,11 @@ pub fn fit_validated(
         }
         let (best_c, best) = round[pick].clone();
         let pick_cv = cv_delta[pick];
+        let adds_terms = is_terms(&search.cands[best_c]);
         if let Some(later) = pending.take() {
-            let r = chosen.len() + 1 - n_plant + extended;
-            if is_terms(&search.cands[best_c]) {
+            if adds_terms {
                 extensions.push(format!(
-                    "round {r}: proposed {}, added to the terms (delta BIC {:+.1})",
+                    "round {round_no}: proposed {}, added to the terms (delta BIC {:+.1})",
                     later.discovery.proposed.join(", "),
                     best.bic - current.bic
                 ));
@@ -1718,13 +1720,13 @@ pub fn fit_validated(
             } else {
                 let instead = format!("{} was added instead", search.cands[best_c].name());
                 extensions.push(discover::extension_note(
-                    r,
+                    round_no,
                     &later,
                     terms_reason.as_deref().unwrap_or(&instead),
                 ));
             }
         }
-        if is_terms(&search.cands[best_c]) {
+        if adds_terms {
             // The model the first group was added to is the "before" of the section; the
             // cross-validated gain is over every group's round.
             if has_terms {
@@ -1749,11 +1751,11 @@ pub fn fit_validated(
                 excludes_neutral: neutral_ok[i].1,
                 kind: search.cands[*ci].name().into(),
                 params: params_of(&search.cands[*ci], &fs.members.last().expect("member").1),
-                round: chosen.len() + 1 + extended,
+                round: round_no + n_plant,
                 signature_r: round2(signatures[*ci], 3),
             });
         }
-        if is_terms(&search.cands[best_c]) && has_terms {
+        if adds_terms && has_terms {
             extended += 1;
         }
         // Beam tracks are computed with the accepted effects; when the set has a band, it is
@@ -1791,7 +1793,7 @@ pub fn fit_validated(
         // gain are over their rounds.
         let mut delta_bic = round2(joint.bic - current.bic, 1);
         let mut cv_gain = pick_cv;
-        if is_terms(cand) {
+        if adds_terms {
             if let Some(pos) = found.iter().position(|f| f.kind == cand.name()) {
                 delta_bic = round2(found[pos].delta_bic + delta_bic, 1);
                 cv_gain = terms_cv.unwrap_or(pick_cv);

@@ -1,6 +1,6 @@
 //! Adaptive Dormand-Prince 5(4) with FSAL, PI step control and Hairer's dense output.
 
-use super::events::{find_event_checked, Search, GRAZE_H_MIN};
+use super::events::{find_event, Search, GRAZE_H_MIN};
 use super::{
     check_finite, Dense, Guards, Integrator, OdeSystem, Segment, State, StepStats, StopReason,
     Workspace, NG_MAX,
@@ -232,7 +232,7 @@ impl Integrator for Dopri5 {
                 ln_err_old = ln_err.max(1e-4f64.ln());
                 rejected_last = false;
                 h_new = h_new.min(self.h_max);
-                match find_event_checked(sys, &dense, t, tn, &y1, &ga, &mut gb, Some(&e)) {
+                match find_event(sys, &dense, t, tn, &y1, &ga, &mut gb, Some(&e)) {
                     Search::Event(ev) => {
                         observe(t, ev.t, &dense);
                         ws.h = Some(if last { h.max(h_new) } else { h_new });

@@ -254,7 +254,7 @@ pub(crate) enum Search {
 /// With the step's local error vector `err` it also reports a graze whose sign the step
 /// cannot resolve ([`Search::Unresolved`]; the caller shortens the step around it).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn find_event_checked<S: OdeSystem>(
+pub(crate) fn find_event<S: OdeSystem>(
     sys: &S,
     dense: &Dense,
     ta: f64,
@@ -383,7 +383,7 @@ pub(crate) fn find_event_checked<S: OdeSystem>(
 }
 
 /// The earliest crossing of the guards not marked `skip` (those that are not affine in the
-/// state), by validated subdivision of the step (see [`find_event_checked`]); the search stops at
+/// state), by validated subdivision of the step (see [`find_event`]); the search stops at
 /// `until` when an earlier guard already crossed.
 ///
 /// On an interval of the step each guard is interpolated by a quartic at the
@@ -509,8 +509,8 @@ fn dp_of(p: &Poly) -> Poly {
 }
 
 /// What the subdivision learns about grazes it cannot resolve: the step's local error
-/// vector (dopri5), the guards' errors it implies (computed once, when first needed), and
-/// the earliest extremum of a guard within its error of zero.
+/// vector (dopri5's embedded estimate, or RK4's), the guards' errors it implies (computed
+/// once, when first needed), and the earliest extremum of a guard within its error of zero.
 pub(crate) struct Near {
     err: Option<State>,
     tol: Option<Guards>,

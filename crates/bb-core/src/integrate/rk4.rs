@@ -1,6 +1,6 @@
 //! Fixed-step classical Runge-Kutta with events located on a cubic Hermite interpolant.
 
-use super::events::{find_event_checked, on_crossed_side, Search, GRAZE_H_MIN};
+use super::events::{find_event, on_crossed_side, Search, GRAZE_H_MIN};
 use super::{
     check_finite, Dense, Guards, Integrator, OdeSystem, Segment, State, StepStats, StopReason,
     Workspace, NG_MAX,
@@ -87,7 +87,7 @@ impl Integrator for Rk4 {
                 f1,
             };
             let err = (k4 - f1) * (h / 6.0);
-            let ev = match find_event_checked(sys, &dense, t, tn, &y1, &ga, &mut gb, Some(&err)) {
+            let ev = match find_event(sys, &dense, t, tn, &y1, &ga, &mut gb, Some(&err)) {
                 Search::Event(ev) => Some(ev),
                 Search::Unresolved if h > GRAZE_H_MIN => {
                     let cap = h / 8.0;
