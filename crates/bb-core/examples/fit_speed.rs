@@ -5,7 +5,9 @@
 //! `cargo run --release -p bb-core --example fit_speed [FILTER...]` fits every log whose
 //! label contains one of the filters (all without one) and prints a Markdown row per log:
 //! the kinds found, wall and CPU seconds, and the load average before and after (the
-//! machine's `/proc/loadavg`), so that a time is never quoted without its load.
+//! machine's `/proc/loadavg`), so that a time is never quoted without its load. With
+//! `BB_VERBOSE=1` the fit's progress lines go to stderr, each with its elapsed seconds: the
+//! time per candidate and round.
 
 #[path = "../tests/common.rs"]
 mod common;
@@ -76,7 +78,14 @@ fn run(label: &str, manifest: &std::path::Path) {
     };
     let load0 = load_average();
     let (t0, cpu0) = (Instant::now(), common::cpu_seconds());
-    let outcome = fit_with_series(&data, SearchOptions::default(), &mut ());
+    // BB_VERBOSE=1: the fit's progress on stderr, each line with its elapsed seconds.
+    let verbose = std::env::var_os("BB_VERBOSE").is_some();
+    let mut say = |line: &str| {
+        if verbose {
+            eprintln!("{:7.1} {line}", t0.elapsed().as_secs_f64());
+        }
+    };
+    let outcome = fit_with_series(&data, SearchOptions::default(), &mut say);
     let (wall, cpu) = (t0.elapsed().as_secs_f64(), common::cpu_seconds() - cpu0);
     let found = match outcome {
         Ok(o) => {

@@ -252,3 +252,34 @@ fn test_discovery_adds_a_second_group_of_terms_in_a_later_round() {
         d.extensions
     );
 }
+
+#[test]
+fn test_a_stand_in_is_compared_one_step_ahead_with_plausible_effects() {
+    // Dry ball friction on a bowed track (slope 0.1 rad per metre of travel). Alone, the
+    // catalogue's best fit is a rolling-inertia ratio far beyond any ball's (a stand-in for
+    // both); dry friction fits at its true value with a smaller gain, since the bow is left
+    // in its residual. Completed by the terms that residual proposes, dry friction wins.
+    let (f, bow) = (0.02, 0.1 * 0.27 * 9.81);
+    let r = fit_log(
+        &format!(
+            "[[effect]]\nkind = \"coulomb_ball\"\nf = {f}\n[[effect]]\nkind = \"force_terms\"\nx = {bow}\n"
+        ),
+        504,
+        60.0,
+        DiscoverMode::On,
+    );
+    let kinds: Vec<&str> = r.effects.iter().map(|e| e.kind.as_str()).collect();
+    assert_eq!(kinds, ["coulomb_ball", "force_terms"], "{:#?}", r.effects);
+    let got_f = r.effects[0].params["f"];
+    assert!((got_f - f).abs() < 0.25 * f, "f = {got_f}");
+    assert!(
+        r.effects[0].evidence.contains("in place of"),
+        "{}",
+        r.effects[0].evidence
+    );
+    let d = r.discovery.as_ref().expect("discovery ran");
+    let terms: Vec<(&str, f64)> = d.found.iter().map(|t| (t.term.as_str(), t.value)).collect();
+    assert_eq!(terms.len(), 1, "{terms:?}");
+    assert_eq!(terms[0].0, "x", "{terms:?}");
+    assert!((terms[0].1 - bow).abs() < 0.25 * bow, "{terms:?}");
+}

@@ -372,3 +372,87 @@ fn combined_angle_offset_wavy_track() {
         109,
     );
 }
+
+// More catalogue effects beside effects outside it (session 13): other frictions, a band, a
+// lag, at other magnitudes and signs, so that the one-step-ahead comparison of a stand-in is
+// not judged on the one log that showed the need for it.
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_coulomb_beam_sagging_track() {
+    combined(
+        &[
+            Injected {
+                kind: "coulomb_beam",
+                toml: "tc = 0.015",
+                truth: &[("tc", 0.015)],
+            },
+            Injected {
+                kind: "force_terms",
+                toml: "x = -0.5",
+                truth: &[("x", -0.5)],
+            },
+        ],
+        110,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_backlash_quadratic_drag() {
+    combined(
+        &[
+            Injected {
+                kind: "backlash",
+                toml: "a1 = 0.004",
+                truth: &[("a1", 0.004)],
+            },
+            Injected {
+                kind: "force_terms",
+                toml: "xd_abs_xd = -1.5",
+                truth: &[("xd_abs_xd", -1.5)],
+            },
+        ],
+        111,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_coulomb_ball_wavy_track() {
+    combined(
+        &[
+            Injected {
+                kind: "coulomb_ball",
+                toml: "f = 0.015",
+                truth: &[("f", 0.015)],
+            },
+            Injected {
+                kind: "force_terms",
+                toml: "wave_sin = 0.03\nwavelength = 0.06",
+                truth: &[("wave_sin", 0.03), ("wavelength", 0.06)],
+            },
+        ],
+        112,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_actuator_lag_cubic_sensor() {
+    combined(
+        &[
+            Injected {
+                kind: "actuator_lag",
+                toml: "tau = 0.02",
+                truth: &[("tau", 0.02)],
+            },
+            Injected {
+                kind: "force_terms",
+                toml: "sensor_x3 = -1.5",
+                truth: &[("sensor_x3", -1.5)],
+            },
+        ],
+        113,
+    );
+}

@@ -1301,3 +1301,45 @@ fn prune_intervals(
     }
     Ok(fs)
 }
+
+/// Catalogue effects at plausible values tried against a stand-in by [`completed_by_terms`].
+pub(super) const LOOKAHEAD: usize = 3;
+
+/// `fs` (a round's fit of one candidate beside the model) completed by the best group of
+/// terms that its own residual proposes, fitted with it and pruned like a round's terms; `None`
+/// when nothing is proposed. A stand-in at an implausible value and a plausible effect are
+/// compared one step ahead this way: the catalogue lacks what the stand-in covers, and the
+/// plausible effect completed by the terms it leaves may explain more than the stand-in
+/// completed by its own.
+pub(super) fn completed_by_terms(
+    search: &mut Search,
+    fs: &FittedSet,
+    min_delta_bic: f64,
+) -> Result<Option<FittedSet>> {
+    let mut quiet = |_: &str| {};
+    let prop = propose(
+        search,
+        fs,
+        "a stand-in is compared one step ahead",
+        &mut quiet,
+    )?;
+    let is_terms = |c: &Candidate| c.kind == CandidateKind::Effect(EffectKind::ForceTerms);
+    let mut best: Option<FittedSet> = None;
+    for cand in prop.candidates {
+        let start: Vec<f64> = cand.params.iter().map(|p| p.neutral).collect();
+        search.cands.push(cand);
+        let ci = search.cands.len() - 1;
+        let mut members = fs.members.clone();
+        members.retain(|(c, _)| !is_terms(&search.cands[*c]));
+        members.push((ci, start));
+        let g = match search.fit(members, &fs.eval.inner, false) {
+            Ok(g) => prune(search, ci, g, &fs.eval.inner, min_delta_bic, &mut quiet)?,
+            Err(crate::error::Error::Scenario(_)) => continue,
+            Err(e) => return Err(e),
+        };
+        if best.as_ref().is_none_or(|b| g.bic < b.bic) {
+            best = Some(g);
+        }
+    }
+    Ok(best)
+}

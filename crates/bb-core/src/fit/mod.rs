@@ -1620,6 +1620,88 @@ pub fn fit_validated(
                 .min_by(|&a, &b| cv_delta[a].total_cmp(&cv_delta[b]))
                 .unwrap_or(first)
         });
+        // A pick at a value its physical effect cannot have (a rolling-inertia ratio of 8 for
+        // dry friction beside a bowed track) stands in for something the catalogue lacks.
+        // With the search beyond the catalogue on, it is compared one step ahead with the
+        // best catalogue effects at plausible values that pass too: each completed by the
+        // terms its own residual proposes. A plausible effect whose completion beats the
+        // stand-in's by the margin is added instead; its terms come in the next round.
+        let implausible: Vec<Option<String>> = round
+            .iter()
+            .map(|(ci, fs)| {
+                let p = &fs.members.last().expect("member").1;
+                search.cands[*ci]
+                    .params
+                    .iter()
+                    .zip(p)
+                    .find_map(|(ps, v)| ps.implausible(*v))
+            })
+            .collect();
+        let mut lookahead_note: Option<String> = None;
+        let pick = match pick {
+            Some(s)
+                if opts.discover != discover::DiscoverMode::Off
+                    && terms_room
+                    && !is_terms(&search.cands[round[s].0])
+                    && implausible[s].is_some() =>
+            {
+                let others: Vec<usize> = (0..round.len())
+                    .filter(|&i| {
+                        i != s
+                            && passes(i)
+                            && !is_terms(&search.cands[round[i].0])
+                            && implausible[i].is_none()
+                    })
+                    .take(discover::LOOKAHEAD)
+                    .collect();
+                if others.is_empty() {
+                    Some(s)
+                } else {
+                    if progress.inner.cancelled() {
+                        return Err(Error::Interrupted);
+                    }
+                    let ahead = |search: &mut Search, i: usize| -> Result<f64> {
+                        let fs = round[i].1.clone();
+                        Ok(
+                            discover::completed_by_terms(search, &fs, opts.min_delta_bic)?
+                                .map_or(fs.bic, |g| g.bic.min(fs.bic)),
+                        )
+                    };
+                    let s_ahead = ahead(&mut search, s)?;
+                    let mut best_other: Option<(usize, f64)> = None;
+                    for &i in &others {
+                        let v = ahead(&mut search, i)?;
+                        progress.say(&format!(
+                            "  one step ahead: {} with its terms delta BIC {:+.1}, against {:+.1} for {} with its own",
+                            search.cands[round[i].0].name(),
+                            v - current.bic,
+                            s_ahead - current.bic,
+                            search.cands[round[s].0].name()
+                        ));
+                        if best_other.is_none_or(|(_, b)| v < b) {
+                            best_other = Some((i, v));
+                        }
+                    }
+                    signatures.resize(search.cands.len(), f64::NAN);
+                    match best_other {
+                        Some((i, v)) if v < s_ahead - opts.min_delta_bic => {
+                            let note = format!(
+                                "added in place of {} ({}): completed by the terms its residual proposes, it reaches delta BIC {:+.1}, against {:+.1} for the stand-in completed by its own",
+                                search.cands[round[s].0].name(),
+                                implausible[s].clone().unwrap_or_default(),
+                                v - current.bic,
+                                s_ahead - current.bic
+                            );
+                            progress.say(&format!("  {note}"));
+                            lookahead_note = Some(note);
+                            Some(i)
+                        }
+                        _ => Some(s),
+                    }
+                }
+            }
+            other => other,
+        };
         let Some(pick) = pick else {
             for (i, (ci, fs)) in round.iter().enumerate() {
                 let d = fs.bic - current.bic;
@@ -1810,6 +1892,9 @@ pub fn fit_validated(
             "; blocked cross-validation over {CV_BLOCKS} blocks of windows lowers the held-out cost by {:.1}",
             -cv_gain
         ));
+        if let Some(note) = &lookahead_note {
+            evidence.push_str(&format!("; {note}"));
+        }
         if !confusable.is_empty() {
             evidence.push_str(&format!(
                 "; confusable with {} (within {} of BIC)",
