@@ -73,6 +73,15 @@ impl Candidate {
         self.kind == CandidateKind::Plant
     }
 
+    /// Why these parameter values are not plausible for the physical effect, if one is not
+    /// (the first such parameter's reason).
+    pub fn implausible(&self, p: &[f64]) -> Option<String> {
+        self.params
+            .iter()
+            .zip(p)
+            .find_map(|(ps, v)| ps.implausible(*v))
+    }
+
     /// The effect with these parameter values, in scenario syntax (the held keys in their
     /// schema place); `None` for the uncertain plant parameters, which are no effect.
     pub fn spec(&self, p: &[f64]) -> Option<EffectSpec> {
@@ -1569,12 +1578,7 @@ pub fn fit_validated(
         // no catalogue effect passes.
         let held_implausible = current.members.iter().any(|(c, p)| {
             let cand = &search.cands[*c];
-            !cand.is_plant()
-                && cand
-                    .params
-                    .iter()
-                    .zip(p)
-                    .any(|(ps, v)| ps.implausible(*v).is_some())
+            !cand.is_plant() && cand.implausible(p).is_some()
         });
         let terms_ok = |i: usize| {
             round[i].1.bic <= best_catalogue - opts.min_delta_bic
@@ -1628,14 +1632,7 @@ pub fn fit_validated(
         // stand-in's by the margin is added instead; its terms come in the next round.
         let implausible: Vec<Option<String>> = round
             .iter()
-            .map(|(ci, fs)| {
-                let p = &fs.members.last().expect("member").1;
-                search.cands[*ci]
-                    .params
-                    .iter()
-                    .zip(p)
-                    .find_map(|(ps, v)| ps.implausible(*v))
-            })
+            .map(|(ci, fs)| search.cands[*ci].implausible(&fs.members.last().expect("member").1))
             .collect();
         let mut lookahead_note: Option<String> = None;
         let pick = match pick {
