@@ -1658,9 +1658,9 @@ pub fn fit_validated(
                         return Err(Error::Interrupted);
                     }
                     let ahead = |search: &mut Search, i: usize| -> Result<f64> {
-                        let fs = round[i].1.clone();
+                        let fs = &round[i].1;
                         Ok(
-                            discover::completed_by_terms(search, &fs, opts.min_delta_bic)?
+                            discover::completed_by_terms(search, fs, opts.min_delta_bic)?
                                 .map_or(fs.bic, |g| g.bic.min(fs.bic)),
                         )
                     };
