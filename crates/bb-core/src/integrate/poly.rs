@@ -169,11 +169,75 @@ fn eval_slice(c: &[f64], s: f64) -> f64 {
 
 /// A root of `c` in `[a, b]` where `c(a)` and `c(b)` have strict opposite signs, to the
 /// floating-point limit (bisection: the bracket stays valid whatever the rounding).
-fn bisect(c: &[f64], mut a: f64, mut b: f64, mut fa: f64) -> f64 {
+///
+/// The bisection's result is fixed by the signs of `c` at its midpoints. Where those signs
+/// are certain they need not be computed. `c` is monotone on `[a, b]` (between critical
+/// points). On the side of `a`: if `c(a)` and `c(xl)` are both farther from zero than twice
+/// the bound on Horner's rounding, with one sign, `c` keeps that sign on `[a, xl]` farther
+/// from zero than the rounding, so every midpoint there has it and is taken without an
+/// evaluation; likewise on the side of `b` beyond `xr`. `xl` and `xr` are placed a few
+/// noise widths around an estimate of the root ([`root_estimate`]). The midpoints and the
+/// decisions are the bisection's own, so the root is the same to the last bit; only the
+/// midpoints near the root are evaluated.
+fn bisect(c: &[f64], mut a: f64, mut b: f64, mut fa: f64, fb: f64) -> f64 {
+    // Horner's rounding on [a, b]: |computed - exact| <= gamma_2d sum |c_k| |s|^k.
+    let m_abs = a.abs().max(b.abs()).max(1.0);
+    let scale: f64 = c
+        .iter()
+        .enumerate()
+        .map(|(k, v)| v.abs() * m_abs.powi(k as i32))
+        .sum();
+    let err = 2.0 * (2 * c.len()) as f64 * f64::EPSILON * scale;
+    let same = |f: f64, g: f64| (f < 0.0) == (g < 0.0);
+    let (mut xl, mut xr) = (f64::NEG_INFINITY, f64::INFINITY);
+    let (left, right) = (fa.abs() > err, fb.abs() > err);
+    if left || right {
+        let r = root_estimate(c, a, b, fa, fb);
+        let slope = eval_derivative(c, r).abs();
+        // A few widths of the noise band around the root, where |c| < err.
+        let mut d = if slope > 0.0 {
+            4.0 * err / slope
+        } else {
+            1e-13 * (b - a)
+        };
+        let (mut need_l, mut need_r) = (left, right);
+        for _ in 0..4 {
+            if !(d.is_finite() && d > 0.0) {
+                break;
+            }
+            if need_l && r - d > a {
+                let fl = eval_slice(c, r - d);
+                if fl.abs() > err && same(fl, fa) {
+                    xl = r - d;
+                    need_l = false;
+                }
+            }
+            if need_r && r + d < b {
+                let fr = eval_slice(c, r + d);
+                if fr.abs() > err && same(fr, fb) {
+                    xr = r + d;
+                    need_r = false;
+                }
+            }
+            if !need_l && !need_r {
+                break;
+            }
+            d *= 16.0;
+        }
+    }
     for _ in 0..200 {
         let m = 0.5 * (a + b);
         if m <= a || m >= b {
             break;
+        }
+        // Certain signs: that of `a` up to xl, that of `b` from xr.
+        if m <= xl {
+            a = m;
+            continue;
+        }
+        if m >= xr {
+            b = m;
+            continue;
         }
         let fm = eval_slice(c, m);
         if fm == 0.0 {
@@ -190,48 +254,120 @@ fn bisect(c: &[f64], mut a: f64, mut b: f64, mut fa: f64) -> f64 {
     b
 }
 
+/// `c'(s)` by Horner.
+fn eval_derivative(c: &[f64], s: f64) -> f64 {
+    c.iter()
+        .enumerate()
+        .skip(1)
+        .rev()
+        .fold(0.0, |acc, (k, v)| acc * s + k as f64 * v)
+}
+
+/// An estimate of the root of `c` in `[a, b]` (values `fa`, `fb` of strict opposite
+/// signs) by the Illinois variant of false position; only a guess for [`bisect`], which
+/// certifies what it uses of it.
+fn root_estimate(c: &[f64], mut a: f64, mut b: f64, mut fa: f64, mut fb: f64) -> f64 {
+    let mut side = 0i8;
+    let mut r = 0.5 * (a + b);
+    for _ in 0..40 {
+        r = (a * fb - b * fa) / (fb - fa);
+        if !(r > a && r < b) {
+            r = 0.5 * (a + b);
+        }
+        let fr = eval_slice(c, r);
+        if fr == 0.0 || (b - a) <= 1e-15 * a.abs().max(b.abs()).max(1.0) {
+            break;
+        }
+        if (fr < 0.0) == (fa < 0.0) {
+            a = r;
+            fa = fr;
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        } else {
+            b = r;
+            fb = fr;
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        }
+        if (fr.abs()) <= 1e-17 * (fa.abs() + fb.abs()) {
+            break;
+        }
+    }
+    r
+}
+
+/// At most this many roots are kept (a quartic has four; the rest is headroom for
+/// rounding, which cannot make more than one per monotone piece and the piece ends).
+const MAX_ROOTS: usize = 8;
+
 /// Every real root of `c` in `[lo, hi]`, sorted (a double root at an extremum that reaches
 /// zero exactly is one root). Recursion on the derivative: between consecutive critical
 /// points `c` is monotone, with at most one root, found by bisection.
 pub fn roots(c: &[f64], lo: f64, hi: f64, out: &mut Vec<f64>) {
+    let mut r = [0.0; MAX_ROOTS];
+    let n = roots_into(c, lo, hi, &mut r);
+    out.extend_from_slice(&r[..n]);
+}
+
+/// [`roots`] into a fixed array (no allocation on this hot path); returns the count.
+fn roots_into(c: &[f64], lo: f64, hi: f64, out: &mut [f64; MAX_ROOTS]) -> usize {
     let Some(d) = degree(c) else {
-        return;
+        return 0;
     };
     if d == 0 {
-        return;
+        return 0;
     }
+    let d = d.min(MAX_ROOTS - 1);
     let c = &c[..=d];
-    let mut pts: Vec<f64> = Vec::with_capacity(d + 1);
-    pts.push(lo);
+    let mut pts = [0.0; MAX_ROOTS + 2];
+    let mut np = 0;
+    pts[np] = lo;
+    np += 1;
     if d >= 2 {
-        let dc: Vec<f64> = (1..=d).map(|k| k as f64 * c[k]).collect();
-        let mut crit = Vec::with_capacity(d);
-        roots(&dc, lo, hi, &mut crit);
-        pts.extend(crit.into_iter().filter(|s| *s > lo && *s < hi));
+        let mut dc = [0.0; MAX_ROOTS];
+        for k in 1..=d {
+            dc[k - 1] = k as f64 * c[k];
+        }
+        let mut crit = [0.0; MAX_ROOTS];
+        let nc = roots_into(&dc[..d], lo, hi, &mut crit);
+        for &s in &crit[..nc] {
+            if s > lo && s < hi && np < MAX_ROOTS + 1 {
+                pts[np] = s;
+                np += 1;
+            }
+        }
     }
-    pts.push(hi);
+    pts[np] = hi;
+    np += 1;
+    let mut n = 0;
     let mut last: Option<f64> = None;
-    let mut push = |s: f64, out: &mut Vec<f64>| {
-        if last != Some(s) {
-            out.push(s);
+    let mut push = |s: f64, out: &mut [f64; MAX_ROOTS], n: &mut usize| {
+        if last != Some(s) && *n < MAX_ROOTS {
+            out[*n] = s;
+            *n += 1;
             last = Some(s);
         }
     };
     let mut fa = eval_slice(c, pts[0]);
-    for w in pts.windows(2) {
+    for w in pts[..np].windows(2) {
         let (a, b) = (w[0], w[1]);
         let fb = eval_slice(c, b);
         if fa == 0.0 {
-            push(a, out);
+            push(a, out, &mut n);
         }
         if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
-            push(bisect(c, a, b, fa), out);
+            push(bisect(c, a, b, fa, fb), out, &mut n);
         }
         fa = fb;
     }
     if fa == 0.0 {
-        push(hi, out);
+        push(hi, out, &mut n);
     }
+    n
 }
 
 /// Sign of `p` just after `s = 0` when `p(0)` is treated as zero: the sign of its first
@@ -332,6 +468,75 @@ pub fn intersection(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The plain bisection (every midpoint evaluated), the reference of [`bisect`].
+    fn plain_bisect(c: &[f64], mut a: f64, mut b: f64, mut fa: f64) -> f64 {
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if m <= a || m >= b {
+                break;
+            }
+            let fm = eval_slice(c, m);
+            if fm == 0.0 {
+                return m;
+            }
+            if (fm < 0.0) == (fa < 0.0) {
+                a = m;
+                fa = fm;
+            } else {
+                b = m;
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn bisection_skipping_certain_midpoints_gives_the_plain_bisections_bits() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut checked = 0;
+        for case in 0..20_000 {
+            // Quartics through a root in [0, 1]: well scaled, near-double, and on zero at
+            // the start (the guards just after an event), at scales from 1e-9 to 1e3.
+            let scale = 10f64.powf(rng.gen_range(-9.0..3.0));
+            let r0: f64 = match case % 3 {
+                0 => rng.gen_range(0.0..1.0),
+                1 => rng.gen_range(0.0..1e-12),
+                _ => 0.5 + rng.gen_range(-1e-9..1e-9),
+            };
+            let k: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-2.0..2.0));
+            // (s - r0) (k0 + k1 s + k2 s^2 + k3 s^3) * scale
+            let mut c = [0.0; 5];
+            for (i, ki) in k.iter().enumerate() {
+                c[i + 1] += ki * scale;
+                c[i] -= r0 * ki * scale;
+            }
+            let mut out = [0.0; MAX_ROOTS];
+            let n = roots_into(&c, 0.0, 1.0, &mut out);
+            // Every bracket the roots came from, bisected both ways.
+            let mut pts = vec![0.0];
+            let dc: Vec<f64> = (1..5).map(|j| j as f64 * c[j]).collect();
+            let mut crit = Vec::new();
+            roots(&dc, 0.0, 1.0, &mut crit);
+            pts.extend(crit.into_iter().filter(|s| *s > 0.0 && *s < 1.0));
+            pts.push(1.0);
+            for w in pts.windows(2) {
+                let (fa, fb) = (eval_slice(&c, w[0]), eval_slice(&c, w[1]));
+                if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
+                    let fast = bisect(&c, w[0], w[1], fa, fb);
+                    let plain = plain_bisect(&c, w[0], w[1], fa);
+                    assert_eq!(
+                        fast.to_bits(),
+                        plain.to_bits(),
+                        "case {case}: {c:?} on {w:?}"
+                    );
+                    assert!(out[..n].contains(&fast), "case {case}: {c:?}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 15_000, "{checked} brackets");
+    }
 
     #[test]
     fn roots_of_a_quartic_with_four_roots_in_the_unit_interval() {
