@@ -264,6 +264,58 @@ struct CachedTrack {
 /// Ratio between the play widths of neighbouring beam tracks.
 const TRACK_PLAY_STEP: f64 = 1.03;
 
+/// One remembered evaluation: everything it was computed from, and its result.
+struct MemoEntry {
+    plant: PlantSpec,
+    added: Vec<EffectSpec>,
+    /// The beam track it used (held, so that its address is not reused).
+    track: Option<Arc<BeamTrack>>,
+    /// The warm start's window fits (only their parameters and Jacobians are read).
+    warm: Option<Vec<WindowFit>>,
+    eval: Evaluation,
+}
+
+/// Evaluations remembered by [`Evaluator::evaluate_with`], at most...
+const MEMO_LEN: usize = 16;
+/// ... and at most this many numbers in all (64 MB: a long log keeps fewer).
+const MEMO_FLOATS: usize = 8 << 20;
+
+impl MemoEntry {
+    /// Numbers held.
+    fn size(&self) -> usize {
+        let fits = |v: &[WindowFit]| -> usize {
+            v.iter()
+                .map(|f| f.p.len() + f.r.len() + f.jac.as_ref().map_or(0, |j| j.len()))
+                .sum()
+        };
+        self.eval.r.len() + fits(&self.eval.inner) + self.warm.as_deref().map_or(0, fits)
+    }
+}
+
+/// Whether two warm starts are the same to the bit, in what a window fit reads of them.
+fn same_warm(a: Option<&[WindowFit]>, b: Option<&[WindowFit]>) -> bool {
+    let bits = |x: &[f64], y: &[f64]| {
+        x.len() == y.len() && x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits())
+    };
+    match (a, b) {
+        (None, None) => true,
+        (Some(a), Some(b)) => {
+            a.len() == b.len()
+                && a.iter().zip(b).all(|(f, g)| {
+                    bits(&f.p, &g.p)
+                        && match (&f.jac, &g.jac) {
+                            (None, None) => true,
+                            (Some(j), Some(k)) => {
+                                j.shape() == k.shape() && bits(j.as_slice(), k.as_slice())
+                            }
+                            _ => false,
+                        }
+                })
+        }
+        _ => false,
+    }
+}
+
 /// Evaluates models made of the declared rig plus added effects.
 pub struct Evaluator<'a> {
     /// The data.
@@ -279,6 +331,10 @@ pub struct Evaluator<'a> {
     /// Effects (besides the declared ones) the beam tracks are computed with: those the
     /// search has accepted, not the candidate being tried.
     track_effects: Mutex<Vec<EffectSpec>>,
+    /// The last evaluations (newest last): a search asks for the same one again (a golden
+    /// section's best point, a polish of a model just polished), and an evaluation is a
+    /// pure function of its model, beam track and warm start.
+    memo: Mutex<std::collections::VecDeque<MemoEntry>>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -297,6 +353,7 @@ impl<'a> Evaluator<'a> {
             declared: data.file.effect.clone(),
             tracks: Mutex::new(Vec::new()),
             track_effects: Mutex::new(Vec::new()),
+            memo: Mutex::new(std::collections::VecDeque::new()),
         }
     }
 
@@ -314,6 +371,7 @@ impl<'a> Evaluator<'a> {
             declared: effects,
             tracks: Mutex::new(Vec::new()),
             track_effects: Mutex::new(Vec::new()),
+            memo: Mutex::new(std::collections::VecDeque::new()),
         }
     }
 
@@ -397,6 +455,19 @@ impl<'a> Evaluator<'a> {
     ) -> Result<Evaluation> {
         let rig = self.rig_with(plant_spec, added)?;
         let track = self.track(plant_spec, &rig)?;
+        let same_track = |t: &Option<Arc<BeamTrack>>| match (t, &track) {
+            (None, None) => true,
+            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        };
+        if let Some(m) = self.memo.lock().expect("memo").iter().rev().find(|m| {
+            m.plant == *plant_spec
+                && m.added == added
+                && same_track(&m.track)
+                && same_warm(m.warm.as_deref(), warm)
+        }) {
+            return Ok(m.eval.clone());
+        }
         let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
         let per = wm.map_windows(|w, k0| wm.fit_window(k0, warm.and_then(|c| c.get(w))));
         let mut r = Vec::with_capacity(per.len() * wm.n_resid());
@@ -404,7 +475,23 @@ impl<'a> Evaluator<'a> {
             r.extend_from_slice(&f.r);
         }
         let rss = r.iter().map(|v| v * v).sum();
-        Ok(Evaluation { r, inner: per, rss })
+        let eval = Evaluation { r, inner: per, rss };
+        let entry = MemoEntry {
+            plant: plant_spec.clone(),
+            added: added.to_vec(),
+            track,
+            warm: warm.map(<[WindowFit]>::to_vec),
+            eval: eval.clone(),
+        };
+        let keep = (MEMO_FLOATS / entry.size().max(1)).min(MEMO_LEN);
+        let mut memo = self.memo.lock().expect("memo");
+        while memo.len() >= keep.max(1) {
+            memo.pop_front();
+        }
+        if keep > 0 {
+            memo.push_back(entry);
+        }
+        Ok(eval)
     }
 
     /// The beam track behind a band's memory (see [`BeamTrack`]). It is
