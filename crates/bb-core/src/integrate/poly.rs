@@ -179,7 +179,7 @@ fn eval_slice(c: &[f64], s: f64) -> f64 {
 /// noise widths around an estimate of the root ([`root_estimate`]). The midpoints and the
 /// decisions are the bisection's own, so the root is the same to the last bit; only the
 /// midpoints near the root are evaluated.
-fn bisect(c: &[f64], mut a: f64, mut b: f64, mut fa: f64, fb: f64) -> f64 {
+fn bisect(c: &[f64], a: f64, b: f64, fa: f64, fb: f64) -> f64 {
     // Horner's rounding on [a, b]: |computed - exact| <= gamma_2d sum |c_k| |s|^k.
     let m_abs = a.abs().max(b.abs()).max(1.0);
     let scale: f64 = c
@@ -225,6 +225,13 @@ fn bisect(c: &[f64], mut a: f64, mut b: f64, mut fa: f64, fb: f64) -> f64 {
             d *= 16.0;
         }
     }
+    bisect_outside(c, a, b, fa, xl, xr)
+}
+
+/// The bisection of [`bisect`], taking the midpoints up to `xl` to the side of `a` and
+/// those from `xr` to the side of `b` without evaluating them (infinite bounds: the plain
+/// bisection).
+fn bisect_outside(c: &[f64], mut a: f64, mut b: f64, mut fa: f64, xl: f64, xr: f64) -> f64 {
     for _ in 0..200 {
         let m = 0.5 * (a + b);
         if m <= a || m >= b {
@@ -469,27 +476,6 @@ pub fn intersection(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
 mod tests {
     use super::*;
 
-    /// The plain bisection (every midpoint evaluated), the reference of [`bisect`].
-    fn plain_bisect(c: &[f64], mut a: f64, mut b: f64, mut fa: f64) -> f64 {
-        for _ in 0..200 {
-            let m = 0.5 * (a + b);
-            if m <= a || m >= b {
-                break;
-            }
-            let fm = eval_slice(c, m);
-            if fm == 0.0 {
-                return m;
-            }
-            if (fm < 0.0) == (fa < 0.0) {
-                a = m;
-                fa = fm;
-            } else {
-                b = m;
-            }
-        }
-        b
-    }
-
     #[test]
     fn bisection_skipping_certain_midpoints_gives_the_plain_bisections_bits() {
         use rand::{Rng, SeedableRng};
@@ -524,7 +510,8 @@ mod tests {
                 let (fa, fb) = (eval_slice(&c, w[0]), eval_slice(&c, w[1]));
                 if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
                     let fast = bisect(&c, w[0], w[1], fa, fb);
-                    let plain = plain_bisect(&c, w[0], w[1], fa);
+                    let plain =
+                        bisect_outside(&c, w[0], w[1], fa, f64::NEG_INFINITY, f64::INFINITY);
                     assert_eq!(
                         fast.to_bits(),
                         plain.to_bits(),
