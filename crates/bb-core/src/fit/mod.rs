@@ -1949,9 +1949,10 @@ pub fn fit_validated(
         // No credit without an effect: the pick's joint refit re-optimised the earlier
         // effects' parameters too, so the earlier model is refitted jointly the same way
         // (from the joint fit's windows). A pick that no longer lowers BIC by the margin
-        // against it was credited with the earlier model's better optimum (a sensor scale
-        // of 1.001 beside a dry friction whose width was 1 % short): it is not added, the
-        // refitted earlier model goes on, and the kind is not tried again.
+        // against it was credited with the earlier model's better optimum (a candidate is
+        // fitted beside the earlier effects held, so its gain includes what refitting them
+        // gives): it is not added, the refitted earlier model goes on, and the kind is not
+        // tried again.
         let mut same_effort_note: Option<String> = None;
         if !adds_terms
             && current
