@@ -1946,74 +1946,6 @@ pub fn fit_validated(
         } else {
             best.clone()
         };
-        // No credit without an effect: the pick's joint refit re-optimised the earlier
-        // effects' parameters too, so the earlier model is refitted jointly the same way
-        // (from the joint fit's windows). A pick that no longer lowers BIC by the margin
-        // against it was credited with the earlier model's better optimum (a candidate is
-        // fitted beside the earlier effects held, so its gain includes what refitting them
-        // gives): it is not added, the refitted earlier model goes on, and the kind is not
-        // tried again.
-        let mut same_effort_note: Option<String> = None;
-        if !adds_terms
-            && current
-                .members
-                .iter()
-                .any(|(c, _)| !search.cands[*c].is_plant())
-        {
-            // A band in the earlier set is judged on the track the earlier set implies.
-            let banded = search
-                .specs(&joint.members)
-                .iter()
-                .any(|e| e.kind.is_band());
-            if banded {
-                ev.set_track_effects(&search.specs(&current.members));
-            }
-            let earlier = search.fit(current.members.clone(), &joint.eval.inner, true)?;
-            if banded {
-                ev.set_track_effects(&search.specs(&best.members));
-            }
-            let d = joint.bic - earlier.bic;
-            let credit = earlier.bic - current.bic;
-            progress.say(&format!(
-                "  against the earlier effects refitted the same way ({credit:+.1} by that refit alone): delta BIC {d:+.1}"
-            ));
-            if d > -opts.min_delta_bic {
-                let name = search.cands[best_c].name();
-                progress.say(&format!(
-                    "not added: {name} changes BIC by only {d:+.1} against the earlier effects refitted the same way (delta BIC {:+.1} of that refit)",
-                    earlier.bic - current.bic
-                ));
-                rejected.push(Rejected {
-                    ci95: neutral_ok[pick].0.clone(),
-                    cv_delta: round2(pick_cv, 2),
-                    delta_bic: round2(d, 1),
-                    excludes_neutral: neutral_ok[pick].1,
-                    kind: name.into(),
-                    params: params_of(
-                        &search.cands[best_c],
-                        &joint.members.last().expect("member").1,
-                    ),
-                    reason: format!(
-                        "round {round_no}: against the earlier effects refitted jointly with the same effort it changes BIC by only {d:+.1} (an effect must lower it by {}): its gain was their better optimum",
-                        opts.min_delta_bic
-                    ),
-                    signature_r: round2(signatures[best_c], 3),
-                });
-                gone.push(best_c);
-                if earlier.bic < current.bic {
-                    current = earlier;
-                    chosen = current.members.clone();
-                }
-                if banded {
-                    ev.set_track_effects(&search.specs(&current.members));
-                }
-                continue;
-            }
-            same_effort_note = Some(format!(
-                "against the earlier effects refitted jointly with the same effort it lowers BIC by {:.1} (their refit alone: {:+.1})",
-                -d, credit
-            ));
-        }
         let cand = &search.cands[best_c];
         let sig = signatures[best_c];
         chosen = joint.members.clone();
@@ -2045,9 +1977,6 @@ pub fn fit_validated(
             -cv_gain
         ));
         if let Some(note) = &lookahead_note {
-            evidence.push_str(&format!("; {note}"));
-        }
-        if let Some(note) = &same_effort_note {
             evidence.push_str(&format!("; {note}"));
         }
         if !confusable.is_empty() {
@@ -2082,6 +2011,9 @@ pub fn fit_validated(
         // Each earlier effect is taken out in turn and the rest refitted jointly; the one
         // whose removal costs least is taken out if it no longer brings the margin an effect
         // needs to be added. Repeated until none is; removed kinds are not tried again.
+        // The newest effect is tried too (no credit without an effect): it was fitted beside
+        // the earlier effects held, so its gain includes what refitting them would give;
+        // against them refitted jointly with the same effort it must still bring the margin.
         loop {
             let effect_members: Vec<usize> = (0..current.members.len())
                 .filter(|&i| !search.cands[current.members[i].0].is_plant())
@@ -2092,9 +2024,6 @@ pub fn fit_validated(
             let newest = *effect_members.last().expect("two effects");
             let mut best_drop: Option<(usize, FittedSet)> = None;
             for &i in &effect_members {
-                if i == newest {
-                    continue;
-                }
                 if progress.inner.cancelled() {
                     return Err(Error::Interrupted);
                 }
@@ -2141,12 +2070,19 @@ pub fn fit_validated(
                 delta_bic: round2(d, 1),
                 kind: cand.name().into(),
                 params: params_of(cand, &p),
-                reason: format!(
-                    "once {} was added, taking it out changes BIC by only {:+.1} (an effect must lower BIC by {} to be added): what it explained, the later effects explain",
-                    later.join(", "),
-                    d,
-                    opts.min_delta_bic
-                ),
+                reason: if i == newest {
+                    format!(
+                        "against the earlier effects refitted jointly with the same effort, taking it out changes BIC by only {d:+.1} (an effect must lower BIC by {} to be added): its gain was their better optimum",
+                        opts.min_delta_bic
+                    )
+                } else {
+                    format!(
+                        "once {} was added, taking it out changes BIC by only {:+.1} (an effect must lower BIC by {} to be added): what it explained, the later effects explain",
+                        later.join(", "),
+                        d,
+                        opts.min_delta_bic
+                    )
+                },
                 round: effect_members.len(),
             });
             let pos = effect_members

@@ -41,8 +41,8 @@ pub struct FitReport {
     pub plant_parameters: Option<PlantParameters>,
     /// Candidates of the last round, which did not lower BIC enough.
     pub rejected: Vec<Rejected>,
-    /// Effects added in an earlier round and taken out again once later ones made them
-    /// redundant (the backward step).
+    /// Effects taken out again by the backward step: an earlier one once later ones made it
+    /// redundant, or the newest once the earlier effects refitted jointly explained its gain.
     pub removed: Vec<Removed>,
     /// Residual tests of the declared and the fitted model, per output.
     pub residual_tests: ResidualTests,

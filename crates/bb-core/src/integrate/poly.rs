@@ -300,20 +300,22 @@ fn root_estimate(c: &[f64], mut a: f64, mut b: f64, mut fa: f64, mut fb: f64) ->
             }
             side = 1;
         }
-        if (fr.abs()) <= 1e-17 * (fa.abs() + fb.abs()) {
+        if fr.abs() <= 1e-17 * (fa.abs() + fb.abs()) {
             break;
         }
     }
     r
 }
 
-/// At most this many roots are kept (a quartic has four; the rest is headroom for
-/// rounding, which cannot make more than one per monotone piece and the piece ends).
-const MAX_ROOTS: usize = 8;
+/// Highest degree [`roots`] takes: the dense outputs' quartics (and their derivatives).
+const MAX_DEGREE: usize = 4;
+/// Roots one call can report: one per monotone piece or piece end, at most degree + 1.
+const MAX_ROOTS: usize = MAX_DEGREE + 1;
 
 /// Every real root of `c` in `[lo, hi]`, sorted (a double root at an extremum that reaches
 /// zero exactly is one root). Recursion on the derivative: between consecutive critical
-/// points `c` is monotone, with at most one root, found by bisection.
+/// points `c` is monotone, with at most one root, found by bisection. `c` has degree at
+/// most [`MAX_DEGREE`].
 pub fn roots(c: &[f64], lo: f64, hi: f64, out: &mut Vec<f64>) {
     let mut r = [0.0; MAX_ROOTS];
     let n = roots_into(c, lo, hi, &mut r);
@@ -328,21 +330,21 @@ fn roots_into(c: &[f64], lo: f64, hi: f64, out: &mut [f64; MAX_ROOTS]) -> usize 
     if d == 0 {
         return 0;
     }
-    let d = d.min(MAX_ROOTS - 1);
+    assert!(d <= MAX_DEGREE, "roots of a polynomial of degree {d}");
     let c = &c[..=d];
-    let mut pts = [0.0; MAX_ROOTS + 2];
+    let mut pts = [0.0; MAX_ROOTS];
     let mut np = 0;
     pts[np] = lo;
     np += 1;
     if d >= 2 {
-        let mut dc = [0.0; MAX_ROOTS];
+        let mut dc = [0.0; MAX_DEGREE];
         for k in 1..=d {
             dc[k - 1] = k as f64 * c[k];
         }
         let mut crit = [0.0; MAX_ROOTS];
         let nc = roots_into(&dc[..d], lo, hi, &mut crit);
         for &s in &crit[..nc] {
-            if s > lo && s < hi && np < MAX_ROOTS + 1 {
+            if s > lo && s < hi {
                 pts[np] = s;
                 np += 1;
             }
@@ -353,7 +355,7 @@ fn roots_into(c: &[f64], lo: f64, hi: f64, out: &mut [f64; MAX_ROOTS]) -> usize 
     let mut n = 0;
     let mut last: Option<f64> = None;
     let mut push = |s: f64, out: &mut [f64; MAX_ROOTS], n: &mut usize| {
-        if last != Some(s) && *n < MAX_ROOTS {
+        if last != Some(s) {
             out[*n] = s;
             *n += 1;
             last = Some(s);
