@@ -541,7 +541,10 @@ impl<'a> WindowModel<'a> {
     /// the right size (from an earlier fit of a nearby model), Gauss-Newton steps with that
     /// frozen Jacobian are tried first: the prediction is close to linear in the initial
     /// state over a window, so two or three of them converge at the cost of one simulation
-    /// each. A full Levenberg-Marquardt solve (with a fresh Jacobian) is the fallback.
+    /// each. Where they stop short (no descent, or ten steps without converging), frozen
+    /// steps with one fresh Jacobian, and then a full Levenberg-Marquardt solve, take over
+    /// from the point reached: the fit is the same minimum whatever it was warm-started
+    /// from (the `fit_windows` test).
     pub fn fit_window(&self, k0: usize, warm: Option<&WindowFit>) -> WindowFit {
         let starts = self.other_band_starts(k0);
         let mut best = self.fit_window_from(k0, warm, BandStart::History);
@@ -735,7 +738,13 @@ impl<'a> WindowModel<'a> {
                 };
             }
         }
-        done(p, r)
+        // Ten steps and still descending: the frozen Jacobian converges linearly (it is
+        // another model's, or the window's cost is far from quadratic), so this is not a
+        // minimum. Taking it for one made the cost depend on the warm start: evaluated again
+        // from its own windows a model's cost kept falling (40,718 -> 16,392 -> 11,066 on a
+        // stick-slip log whose converged cost is 4,184), and a parameter fitted on that
+        // cost came out wrong. The caller refreshes the Jacobian or runs the full solver.
+        Err((p, r))
     }
 }
 

@@ -1,0 +1,56 @@
+//! The windows' initial-state fits are converged whatever they are warm-started from: the
+//! search evaluates a model warm-started from another model's window fits (a grid
+//! neighbour, the earlier model), and a fit that stops short makes the cost depend on the
+//! path. Then a parameter is fitted on a cost that is not the model's (on a stick-slip log
+//! dry friction came out 1.3 % low and a sensor scale of 1.0003 was credited with the rest).
+
+mod common;
+use bb_core::fit::{candidates, Evaluator};
+use bb_core::measured::MeasuredData;
+
+/// On a stick-slip log: the true model evaluated from a far model's windows (the declared
+/// model's, and friction 40 % too high) reaches its cold-start cost, and evaluating it again
+/// from its own windows gains nothing (a converged fit is a fixed point).
+#[test]
+fn test_window_fits_from_a_far_model_converge_to_a_fixed_point() {
+    let dir = std::env::temp_dir().join(format!("bbsim-windows-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let manifest = common::make_log(
+        &dir,
+        "[[effect]]\nkind = \"coulomb_beam\"\ntc = 0.02\n",
+        23,
+        40.0,
+    );
+    let data = MeasuredData::load(&manifest).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let ev = Evaluator::new(&data, data.horizon_s);
+    let cands = candidates(&data, &data.rig.plant);
+    let cb = cands.iter().find(|c| c.name() == "coulomb_beam").unwrap();
+    let truth = vec![cb.spec(&[0.02]).unwrap()];
+    let far = vec![cb.spec(&[0.028]).unwrap()];
+    let declared = ev.evaluate(&[], None).unwrap();
+    let far_eval = ev.evaluate(&far, Some(&declared.inner)).unwrap();
+    let cold = ev.evaluate(&truth, None).unwrap();
+    let n = data.t.len() as f64;
+    for (from, warm) in [("declared", &declared), ("tc 0.028", &far_eval)] {
+        let e1 = ev.evaluate(&truth, Some(&warm.inner)).unwrap();
+        let e2 = ev.evaluate(&truth, Some(&e1.inner)).unwrap();
+        eprintln!(
+            "from the {from} model's windows: rss {:.2}, again from its own {:.2}, cold {:.2}",
+            e1.rss, e2.rss, cold.rss
+        );
+        // A tenth of a residual's noise variance per sample: the fit is at its minimum.
+        assert!(
+            e1.rss - e2.rss <= 0.01 * n,
+            "from the {from} model's windows the fit stopped short: rss {} -> {} evaluated again",
+            e1.rss,
+            e2.rss
+        );
+        assert!(
+            e1.rss <= cold.rss + 0.05 * n,
+            "from the {from} model's windows: rss {} against {} from the cold start",
+            e1.rss,
+            cold.rss
+        );
+    }
+}
