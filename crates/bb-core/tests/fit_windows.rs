@@ -39,7 +39,9 @@ fn test_window_fits_from_a_far_model_converge_to_a_fixed_point() {
             "from the {from} model's windows: rss {:.2}, again from its own {:.2}, cold {:.2}",
             e1.rss, e2.rss, cold.rss
         );
-        // A tenth of a residual's noise variance per sample: the fit is at its minimum.
+        // At most 0.01 per sample (the residuals are weighted by the noise, about 2 per
+        // sample at the minimum) gained by fitting again: the fit was at its minimum. Before
+        // the fix the declared model's windows gave 27,192 -> 13,021 here, against 1,185.
         assert!(
             e1.rss - e2.rss <= 0.01 * n,
             "from the {from} model's windows the fit stopped short: rss {} -> {} evaluated again",
