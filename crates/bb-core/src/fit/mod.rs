@@ -24,6 +24,7 @@ use crate::plant::PlantModel;
 use crate::rig::Rig;
 use crate::scenario::file::PlantSpec;
 use lm::{golden_section, levenberg_marquardt, LmOptions};
+use nalgebra::DMatrix;
 use predict::{BeamTrack, WindowFit, WindowModel};
 pub use report::{
     Bic, FitReport, FoundEffect, Intervals, Model, Params, PlantParameters, Rejected, Removed,
@@ -494,6 +495,22 @@ impl<'a> Evaluator<'a> {
         Ok(eval)
     }
 
+    /// The window model of a plant with `added` effects (on the beam track it implies).
+    pub fn window_model(
+        &self,
+        plant_spec: &PlantSpec,
+        added: &[EffectSpec],
+    ) -> Result<WindowModel<'a>> {
+        let rig = self.rig_with(plant_spec, added)?;
+        let track = self.track(plant_spec, &rig)?;
+        Ok(WindowModel::with_track(
+            self.data,
+            rig,
+            self.horizon_s,
+            track.as_deref(),
+        ))
+    }
+
     /// The beam track behind a band's memory (see [`BeamTrack`]). It is
     /// computed with the declared effects only and the band's play, so that every model
     /// with the same plant and play sees the same band history: an effect added beside the
@@ -940,8 +957,14 @@ impl Search<'_, '_> {
         // an effect of its own); the wavelength has no neutral value.
         let terms = cand.kind == CandidateKind::Effect(EffectKind::ForceTerms);
         let mut all_exclude = true;
+        // A parameter the data carry no information on at the fit (NaN: its derivative,
+        // the windows' initial states projected out, is zero) leaves the effect
+        // undetermined: a band whose deadzone edge no capture reaches is no band fitted
+        // to the data but a stand-in, and it is not added.
+        let mut undetermined = false;
         for (j, ps) in cand.params.iter().enumerate() {
             let hw = fs.half_width.get(offset + j).copied().unwrap_or(f64::NAN);
+            undetermined |= hw.is_nan();
             if hw.is_finite() {
                 out.insert(ps.name.into(), Some([p[j] - hw, p[j] + hw]));
                 let ex = (p[j] - ps.neutral).abs() > hw;
@@ -959,7 +982,52 @@ impl Search<'_, '_> {
         if terms {
             excludes = all_exclude;
         }
-        (out, excludes)
+        (out, excludes && !undetermined)
+    }
+
+    /// 95 % half-widths of the parameters `free` of `members`, fitted to `eval`: the
+    /// covariance `s^2 (Jp^T Jp)^-1` of the parameters with every window's initial state
+    /// projected out (variable projection, [`predict::projected_information`]), at the
+    /// final windows. It does not depend on how the optimiser got there: the Jacobian of
+    /// the optimiser's last step, taken with the windows re-fitted from its own path, gave
+    /// DaISy's position-sensor offset (a shift of every window's start with `beam_angle`,
+    /// so not identified) an interval 4.6 mm wide. Infinite where the data hold no
+    /// information on a combination a parameter is part of; NaN where they hold none on the
+    /// parameter itself.
+    fn intervals(
+        &self,
+        members: &[(usize, Vec<f64>)],
+        free: &[(usize, usize)],
+        eval: &Evaluation,
+    ) -> Result<Vec<f64>> {
+        let wm = self
+            .ev
+            .window_model(&self.plant(members)?, &self.specs(members))?;
+        if eval.inner.len() != wm.starts.len() || free.is_empty() {
+            return Ok(vec![f64::NAN; free.len()]);
+        }
+        let mut perturbed = Vec::with_capacity(free.len());
+        for &(i, j) in free {
+            let ps = &self.cands[members[i].0].params[j];
+            let v = members[i].1[j];
+            // The outer solver's relative step, inward at the upper bound.
+            let mut h = 1e-4 * v.abs().max(ps.scale);
+            if v + h > ps.hi {
+                h = -h;
+            }
+            let mut m = members.to_vec();
+            m[i].1[j] = v + h;
+            perturbed.push((h, self.ev.window_model(&self.plant(&m)?, &self.specs(&m))?));
+        }
+        let n = free.len();
+        let info = wm
+            .map_windows(|w, k0| {
+                predict::projected_information(&wm, k0, &eval.inner[w], &perturbed)
+            })
+            .into_iter()
+            .fold(DMatrix::<f64>::zeros(n, n), |a, b| a + b);
+        let dof = (self.n_resid as f64 - (n + self.n_inner(members)?) as f64).max(1.0);
+        Ok(half_widths(&info, eval.rss / dof))
     }
 
     fn n_inner(&self, members: &[(usize, Vec<f64>)]) -> Result<usize> {
@@ -1129,25 +1197,24 @@ impl Search<'_, '_> {
         // fitted again from their cold start and the better fit of each is kept: models are
         // compared at their best windows, not at their paths'.
         let eval = self.polish(&members, eval)?;
-        // 95 % intervals: covariance s^2 (J^T J)^-1 of the free parameters.
+        // 95 % intervals of the free parameters, by variable projection at the final
+        // windows (see `intervals`).
         let mut half_width = vec![f64::NAN; members.iter().map(|(_, p)| p.len()).sum()];
-        if let Some(j) = &res.jacobian {
-            let dof =
-                (self.n_resid as f64 - (free.len() + self.n_inner(&members)?) as f64).max(1.0);
-            let s2 = eval.rss / dof;
-            if let Some(inv) = (j.transpose() * j).try_inverse() {
-                let offsets: Vec<usize> = members
-                    .iter()
-                    .scan(0, |acc, (_, p)| {
-                        let o = *acc;
-                        *acc += p.len();
-                        Some(o)
-                    })
-                    .collect();
-                for (k, &(i, jj)) in free.iter().enumerate() {
-                    half_width[offsets[i] + jj] = 1.96 * (s2 * inv[(k, k)]).max(0.0).sqrt();
-                }
-            }
+        let offsets: Vec<usize> = members
+            .iter()
+            .scan(0, |acc, (_, p)| {
+                let o = *acc;
+                *acc += p.len();
+                Some(o)
+            })
+            .collect();
+        for (k, hw) in self
+            .intervals(&members, &free, &eval)?
+            .into_iter()
+            .enumerate()
+        {
+            let (i, jj) = free[k];
+            half_width[offsets[i] + jj] = hw;
         }
         let bic = self.score(&members, &eval)?;
         Ok(FittedSet {
@@ -1157,6 +1224,42 @@ impl Search<'_, '_> {
             half_width,
         })
     }
+}
+
+/// 95 % half-widths `1.96 sqrt(s2 (A^-1)_kk)` from the information `A`: through the
+/// eigen-decomposition of `A` scaled to unit diagonal, so that a parameter in a direction
+/// the data do not see (an eigenvalue below 1e-12 of the largest) gets an infinite
+/// half-width instead of a number from rounding. NaN for a parameter with no information
+/// at all (a zero diagonal: moving it changes no residual).
+pub(crate) fn half_widths(info: &DMatrix<f64>, s2: f64) -> Vec<f64> {
+    let n = info.nrows();
+    let d: Vec<f64> = (0..n).map(|k| info[(k, k)].max(0.0).sqrt()).collect();
+    let mut out: Vec<f64> = d
+        .iter()
+        .map(|&v| if v > 0.0 { f64::INFINITY } else { f64::NAN })
+        .collect();
+    let idx: Vec<usize> = (0..n).filter(|&k| d[k] > 0.0 && d[k].is_finite()).collect();
+    if idx.is_empty() || !s2.is_finite() {
+        return out;
+    }
+    let scaled = DMatrix::from_fn(idx.len(), idx.len(), |a, b| {
+        info[(idx[a], idx[b])] / (d[idx[a]] * d[idx[b]])
+    });
+    let eig = scaled.symmetric_eigen();
+    let lmax = eig.eigenvalues.max();
+    for (a, &k) in idx.iter().enumerate() {
+        let mut var = 0.0;
+        for e in 0..idx.len() {
+            let (lam, v) = (eig.eigenvalues[e], eig.eigenvectors[(a, e)]);
+            if lam > 1e-12 * lmax {
+                var += v * v / lam;
+            } else if v.abs() > 1e-6 {
+                var = f64::INFINITY;
+            }
+        }
+        out[k] = 1.96 * (s2 * var).sqrt() / d[k];
+    }
+    out
 }
 
 /// Correlation of two equally long vectors (0 when either is constant).
@@ -2451,4 +2554,38 @@ fn predict_inner(
         }),
         series,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn test_half_widths_from_the_information() {
+        // Independent parameters: 1.96 sqrt(s2 / a_kk).
+        let a = DMatrix::from_row_slice(2, 2, &[4.0, 0.0, 0.0, 100.0]);
+        let hw = half_widths(&a, 2.0);
+        assert!(
+            (hw[0] - 1.96 * (2.0f64 / 4.0).sqrt()).abs() < 1e-12,
+            "{hw:?}"
+        );
+        assert!(
+            (hw[1] - 1.96 * (2.0f64 / 100.0).sqrt()).abs() < 1e-12,
+            "{hw:?}"
+        );
+        // Correlated: the diagonal of the inverse, not the inverse of the diagonal.
+        let a = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);
+        let hw = half_widths(&a, 1.0);
+        assert!(
+            (hw[0] - 1.96 * (2.0f64 / 3.0).sqrt()).abs() < 1e-12,
+            "{hw:?}"
+        );
+        // Two parameters that only act together: neither is determined.
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0]);
+        assert!(half_widths(&a, 1.0).iter().all(|v| v.is_infinite()));
+        // A parameter that changes no residual: NaN (no information), the other as alone.
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, 4.0]);
+        let hw = half_widths(&a, 1.0);
+        assert!(hw[0].is_nan() && (hw[1] - 0.98).abs() < 1e-12, "{hw:?}");
+    }
 }

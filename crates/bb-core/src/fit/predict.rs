@@ -322,6 +322,17 @@ impl<'a> WindowModel<'a> {
         }
     }
 
+    /// Whether windows can start from `start` in this model.
+    pub fn has_start(&self, start: BandStart) -> bool {
+        match start {
+            BandStart::History => true,
+            BandStart::Deadzone => {
+                matches!(self.rig.effects.band, Some(Band::BacklashDeadzone { .. }))
+            }
+            BandStart::Alternative(i) => i < self.memory_alt.len(),
+        }
+    }
+
     /// Number of free initial-state parameters per window: the plant states, plus the band
     /// memory when the band's input is not observed.
     pub fn n_inner(&self) -> usize {
@@ -672,6 +683,7 @@ impl<'a> WindowModel<'a> {
             r: res.r,
             jac: res.jacobian,
             history_cost: f64::NAN,
+            start: start_mode,
         }
     }
 
@@ -697,6 +709,7 @@ impl<'a> WindowModel<'a> {
                 r,
                 jac: Some(j.clone()),
                 history_cost: f64::NAN,
+                start,
             })
         };
         for _ in 0..10 {
@@ -748,6 +761,76 @@ impl<'a> WindowModel<'a> {
     }
 }
 
+/// The information `Jp^T Jp` that window `k0`, fitted at `fit`, holds on a model's
+/// parameters, by variable projection. `J` is the window's residuals differentiated by each
+/// parameter with the initial state held at its fit (`perturbed[c]`: the step of parameter
+/// `c` and the model with it taken); `Jp` is what is left of `J` once its projection on the
+/// span of the residuals' derivatives by the initial state is removed: what a change of the
+/// parameters does that no change of the window's initial state can do. A parameter whose
+/// effect is a change of the initial state (a position sensor's offset when the ball's
+/// equation has no position in it) gets no information from the window, however well its
+/// fit converged. A window whose band start one of the perturbed models lacks gives none.
+pub fn projected_information(
+    model: &WindowModel,
+    k0: usize,
+    fit: &WindowFit,
+    perturbed: &[(f64, WindowModel)],
+) -> DMatrix<f64> {
+    let nf = perturbed.len();
+    if perturbed.iter().any(|(_, m)| !m.has_start(fit.start)) || !model.has_start(fit.start) {
+        return DMatrix::zeros(nf, nf);
+    }
+    let r0 = model.residuals_from(k0, &fit.p, fit.start);
+    let (_, _, hi, scale) = model.inner_start(k0);
+    let jx = jacobian(
+        &mut |x: &[f64]| model.residuals_from(k0, x, fit.start),
+        &fit.p,
+        &r0,
+        &hi,
+        &scale,
+        WINDOW_FD_REL,
+    );
+    let mut jt = DMatrix::zeros(r0.len(), nf);
+    for (c, (h, m)) in perturbed.iter().enumerate() {
+        let r1 = m.residuals_from(k0, &fit.p, fit.start);
+        for i in 0..r0.len().min(r1.len()) {
+            jt[(i, c)] = (r1[i] - r0[i]) / h;
+        }
+    }
+    let jp = project_out(&jt, &jx);
+    jp.transpose() * jp
+}
+
+/// `jt` less its projection on the column span of `jx` (the span from the SVD of `jx` with
+/// its columns normalised; directions with a singular value below 1e-9 of the largest are
+/// not in it).
+pub fn project_out(jt: &DMatrix<f64>, jx: &DMatrix<f64>) -> DMatrix<f64> {
+    if jx.ncols() == 0 || jx.nrows() == 0 {
+        return jt.clone();
+    }
+    let mut a = jx.clone();
+    for mut col in a.column_iter_mut() {
+        let n = col.norm();
+        if n > 0.0 {
+            col /= n;
+        }
+    }
+    let svd = a.svd(true, false);
+    let Some(u) = svd.u else {
+        return jt.clone();
+    };
+    let smax = svd.singular_values.max();
+    let mut out = jt.clone();
+    for (i, &sv) in svd.singular_values.iter().enumerate() {
+        if sv > 1e-9 * smax {
+            let ui = u.column(i);
+            let coef = ui.transpose() * jt;
+            out -= ui * coef;
+        }
+    }
+    out
+}
+
 /// The band state at a window start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BandStart {
@@ -773,6 +856,8 @@ pub struct WindowFit {
     pub r: Vec<f64>,
     /// Jacobian of the residuals with respect to `p`.
     pub jac: Option<DMatrix<f64>>,
+    /// The band start the fit was made from (the best of those tried).
+    pub start: BandStart,
 }
 
 /// Value and slope at the first sample of the least-squares quadratic through `ys`.
@@ -798,6 +883,21 @@ fn quad_fit_start(ys: &[f64], ts: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn test_projection_removes_what_the_initial_state_can_do() {
+        // Two initial-state columns; a parameter column that is their combination plus a
+        // part orthogonal to both: only that part is left.
+        let jx = DMatrix::from_row_slice(4, 2, &[1.0, 0.0, 1.0, 1.0, 1.0, 2.0, 1.0, 3.0]);
+        let own = DVector::from_row_slice(&[1.0, -1.0, -1.0, 1.0]);
+        assert!((jx.transpose() * &own).norm() < 1e-12);
+        let jt = DMatrix::from_columns(&[&jx.column(0) * 3.0 - &jx.column(1) * 0.5 + &own]);
+        let p = project_out(&jt, &jx);
+        assert!((p.column(0) - &own).norm() < 1e-12, "{p}");
+        // A pure shift of the initial state carries nothing.
+        let shift = DMatrix::from_columns(&[jx.column(1) * 1e3]);
+        assert!(project_out(&shift, &jx).norm() < 1e-9);
+    }
     fn track(f: impl Fn(f64) -> (f64, f64), ts: f64, n: usize) -> BeamTrack {
         let (alpha, ad) = (0..n).map(|k| f(k as f64 * ts)).unzip();
         BeamTrack {
