@@ -89,6 +89,28 @@ fn band_memory_from_log(data: &MeasuredData, rig: &Rig, lag: Option<&[f64]>) -> 
     Some(out)
 }
 
+/// Relative tolerance of the window simulations: a thousandth of the smallest ratio of an
+/// output's noise to its range, `1e-3 min(sigma / max(|y|, 10 sigma))`, within 1e-10 and
+/// 1e-6. The solver's error over a window is then about 1e-3 of the noise at the largest
+/// value the output takes; a tighter tolerance only costs steps (an actuator lag's
+/// transient at every sample made them five times as many as without it at 1e-8). Noise-free
+/// data (sigma at its floor, 1e-9) get 1e-10.
+pub fn window_rtol(data: &MeasuredData) -> f64 {
+    let ratio = data
+        .outputs
+        .iter()
+        .map(|o| {
+            let range = o.values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            o.sigma / range.max(10.0 * o.sigma)
+        })
+        .fold(f64::INFINITY, f64::min);
+    if ratio.is_finite() {
+        (1e-3 * ratio).clamp(1e-10, 1e-6)
+    } else {
+        1e-8
+    }
+}
+
 /// Sub-samples per sample interval at which the band's rules are applied along a track.
 const TRACK_SUBSAMPLES: usize = 16;
 
@@ -265,10 +287,12 @@ impl<'a> WindowModel<'a> {
         let n = data.t.len();
         let starts = data.window_starts(horizon_s);
         // Adaptive steps: an actuator lag or a delay can make the window stiff for a fixed
-        // step; rtol 1e-8 keeps the solver's noise far below any sensor's.
+        // step. The tolerance follows from the data (see `window_rtol`): the solver's error
+        // stays a thousandth of the quietest output's noise.
+        let rtol = window_rtol(data);
         let integ = IntegratorModel::Dopri5(Dopri5 {
-            rtol: 1e-8,
-            atol: 1e-11,
+            rtol,
+            atol: 1e-3 * rtol,
             h_max: data.ts,
             ..Dopri5::default()
         });
