@@ -922,6 +922,7 @@ mod tests {
         let shift = DMatrix::from_columns(&[jx.column(1) * 1e3]);
         assert!(project_out(&shift, &jx).norm() < 1e-9);
     }
+
     fn track(f: impl Fn(f64) -> (f64, f64), ts: f64, n: usize) -> BeamTrack {
         let (alpha, ad) = (0..n).map(|k| f(k as f64 * ts)).unzip();
         BeamTrack {
