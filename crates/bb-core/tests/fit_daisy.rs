@@ -96,18 +96,29 @@ fn test_daisy_choice_is_not_beaten_by_a_single_effect_in_cross_validation() {
         // data say nothing about it (the weighted cost is the same for every offset from
         // -0.02 to 0 m). Its interval must show that, whatever the window fits converged
         // to; the scale beside it stays determined. The intervals of the outer solver's
-        // Jacobian gave [-0.0089, -0.0043] m at 1 s. Checked on round 1's fit, which every
-        // search makes (its intervals are not clipped to the bounds).
-        let e = tried
+        // Jacobian gave [-0.0089, -0.0043] m at 1 s for the chosen effect (round 1's fit,
+        // [-3.1, 3.1] m, was wide by chance). Checked on every ball_sensor fit of the
+        // report: each round's, and the chosen effect's when it is chosen.
+        let fits: Vec<&serde_json::Value> = tried
             .iter()
-            .find(|t| t["round"].as_u64() == Some(1) && t["kind"] == "ball_sensor")
-            .expect("ball_sensor tried in round 1");
-        let width = |k: &str| {
-            let c = &e["ci95"][k];
-            c[1].as_f64().unwrap() - c[0].as_f64().unwrap()
-        };
-        assert!(width("offset") > 0.1, "{horizon} s: {}", e["ci95"]);
-        assert!(width("scale") < 0.2, "{horizon} s: {}", e["ci95"]);
+            .filter(|t| t["kind"] == "ball_sensor")
+            .chain(
+                r["effects"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter(|e| e["kind"] == "ball_sensor"),
+            )
+            .collect();
+        assert!(!fits.is_empty(), "{horizon} s: ball_sensor never fitted");
+        for e in fits {
+            let width = |k: &str| {
+                let c = &e["ci95"][k];
+                c[1].as_f64().unwrap() - c[0].as_f64().unwrap()
+            };
+            assert!(width("offset") > 0.1, "{horizon} s: {}", e["ci95"]);
+            assert!(width("scale") < 0.2, "{horizon} s: {}", e["ci95"]);
+        }
         assert!(
             chosen <= best_single.1,
             "{horizon} s: {effects:?} ({chosen}) is beaten by {best_single:?}"
