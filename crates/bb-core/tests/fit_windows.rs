@@ -56,3 +56,70 @@ fn test_window_fits_from_a_far_model_converge_to_a_fixed_point() {
         );
     }
 }
+
+/// With a backlash-deadzone band a window is also fitted from the other band starts; a warm
+/// start keeps each start's own earlier fit (`WindowFit::others`), so evaluating a model
+/// again from its own windows reproduces every start's fit to the bit, the history's (which
+/// the cross-validation scores) included. Before, the best start's initial state and
+/// Jacobian stood in for the others': on this log the history costs of three of the four
+/// windows with a second start moved (42.71809 -> 42.72081).
+#[test]
+fn test_every_band_start_is_warm_started_from_its_own_fit() {
+    let dir = std::env::temp_dir().join(format!("bbsim-windows-band-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let manifest = common::make_log(
+        &dir,
+        "[[effect]]\nkind = \"backlash_deadzone\"\na1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
+        29,
+        40.0,
+    );
+    let data = MeasuredData::load(&manifest).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let ev = Evaluator::new(&data, data.horizon_s);
+    let cands = candidates(&data, &data.rig.plant);
+    let band = cands
+        .iter()
+        .find(|c| c.name() == "backlash_deadzone")
+        .unwrap();
+    let truth = vec![band.spec(&[0.006, 0.004]).unwrap()];
+    let cold = ev.evaluate(&truth, None).unwrap();
+    let again = ev.evaluate(&truth, Some(&cold.inner)).unwrap();
+    let cost = |f: &bb_core::fit::predict::WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
+    let mut with_others = 0;
+    for (a, b) in cold.inner.iter().zip(&again.inner) {
+        // The other starts' fits are kept, each a start other than the chosen one.
+        assert!(a.others.iter().all(|o| o.start != a.start));
+        if a.others.is_empty() {
+            continue;
+        }
+        with_others += 1;
+        assert_eq!(a.start, b.start);
+        assert_eq!(
+            (cost(a).to_bits(), a.history_cost.to_bits()),
+            (cost(b).to_bits(), b.history_cost.to_bits()),
+            "a window's fits moved when evaluated again from their own: cost {} -> {}, from the history {} -> {}",
+            cost(a),
+            cost(b),
+            a.history_cost,
+            b.history_cost
+        );
+    }
+    eprintln!(
+        "{with_others} of {} windows fitted from a second band start; rss cold {:.3}, again {:.3}",
+        cold.inner.len(),
+        cold.rss,
+        again.rss
+    );
+    assert!(
+        with_others > 0,
+        "no window was fitted from a second band start"
+    );
+    // As above: at most 0.01 per sample gained by fitting again.
+    let n = data.t.len() as f64;
+    assert!(
+        cold.rss - again.rss <= 0.01 * n,
+        "evaluated again from its own windows: rss {} -> {}",
+        cold.rss,
+        again.rss
+    );
+}

@@ -13,6 +13,9 @@ pub struct LmOptions {
     pub xtol: f64,
     /// Relative finite-difference step (default 1e-6).
     pub fd_rel: f64,
+    /// Whether the result carries the Jacobian at the optimum (default true). Without it the
+    /// `n` evaluations of the last finite-difference Jacobian are saved.
+    pub final_jacobian: bool,
 }
 
 impl Default for LmOptions {
@@ -22,6 +25,7 @@ impl Default for LmOptions {
             ftol: 1e-10,
             xtol: 1e-10,
             fd_rel: 1e-6,
+            final_jacobian: true,
         }
     }
 }
@@ -35,7 +39,8 @@ pub struct LmResult {
     pub r: Vec<f64>,
     /// Sum of squared residuals.
     pub cost: f64,
-    /// Jacobian of the residuals at the optimum (rows: residuals).
+    /// Jacobian of the residuals at the optimum (rows: residuals); `None` without
+    /// parameters, or when [`LmOptions::final_jacobian`] is off.
     pub jacobian: Option<DMatrix<f64>>,
     /// Iterations used.
     pub iterations: usize,
@@ -85,6 +90,38 @@ pub fn levenberg_marquardt<F: FnMut(&[f64]) -> Vec<f64>>(
     scale: &[f64],
     opts: LmOptions,
 ) -> LmResult {
+    levenberg_marquardt_points(|q, _| f(q), p0, lo, hi, scale, opts)
+}
+
+/// What a point [`levenberg_marquardt_points`] evaluates is for.
+#[derive(Debug, Clone, Copy)]
+pub enum Point<'a> {
+    /// The start.
+    Start,
+    /// A trial step from the current point `from`.
+    Trial {
+        /// The current point.
+        from: &'a [f64],
+    },
+    /// A finite-difference point of the Jacobian at `base` (a point evaluated before as the
+    /// start or a trial).
+    Difference {
+        /// Where the Jacobian is taken.
+        base: &'a [f64],
+    },
+}
+
+/// [`levenberg_marquardt`] with each evaluation told what its point is for: a residual
+/// function with state (warm starts of inner solves) can then evaluate a Jacobian's points
+/// as it evaluated their base, so that the differences are consistent.
+pub fn levenberg_marquardt_points<F: FnMut(&[f64], Point) -> Vec<f64>>(
+    mut f: F,
+    p0: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    scale: &[f64],
+    opts: LmOptions,
+) -> LmResult {
     let n = p0.len();
     let clamp = |p: &mut [f64]| {
         for i in 0..n {
@@ -93,7 +130,7 @@ pub fn levenberg_marquardt<F: FnMut(&[f64]) -> Vec<f64>>(
     };
     let mut p = p0.to_vec();
     clamp(&mut p);
-    let mut r = f(&p);
+    let mut r = f(&p, Point::Start);
     let mut cost = sumsq(&r);
     if n == 0 {
         return LmResult {
@@ -108,11 +145,16 @@ pub fn levenberg_marquardt<F: FnMut(&[f64]) -> Vec<f64>>(
     let mut lambda = 1e-3;
     let mut converged = false;
     let mut iterations = 0;
-    let mut jac = jacobian(&mut f, &p, &r, hi, scale, opts.fd_rel);
+    // The Jacobian at `p`, computed when an iteration needs it (or at the end, if asked).
+    let mut jac: Option<DMatrix<f64>> = None;
     'outer: for it in 0..opts.max_iter {
         iterations = it + 1;
-        let jtj = jac.transpose() * &jac;
-        let g = jac.transpose() * DVector::from_column_slice(&r);
+        let j = jac.get_or_insert_with(|| {
+            let mut fd = |x: &[f64]| f(x, Point::Difference { base: &p });
+            jacobian(&mut fd, &p, &r, hi, scale, opts.fd_rel)
+        });
+        let jtj = j.transpose() * &*j;
+        let g = j.transpose() * DVector::from_column_slice(&r);
         // Marquardt scaling by the diagonal, floored so a flat direction stays damped.
         let dmax = (0..n).map(|i| jtj[(i, i)]).fold(0.0, f64::max);
         let mut accepted = false;
@@ -127,7 +169,7 @@ pub fn levenberg_marquardt<F: FnMut(&[f64]) -> Vec<f64>>(
             };
             let mut q: Vec<f64> = (0..n).map(|i| p[i] + step[i]).collect();
             clamp(&mut q);
-            let rq = f(&q);
+            let rq = f(&q, Point::Trial { from: &p });
             let cq = sumsq(&rq);
             if cq.is_finite() && cq < cost {
                 let rel_drop = (cost - cq) / cost.max(1e-300);
@@ -138,9 +180,9 @@ pub fn levenberg_marquardt<F: FnMut(&[f64]) -> Vec<f64>>(
                 cost = cq;
                 lambda = (lambda * 0.3).max(1e-12);
                 accepted = true;
+                jac = None;
                 if rel_drop < opts.ftol || small_step {
                     converged = true;
-                    jac = jacobian(&mut f, &p, &r, hi, scale, opts.fd_rel);
                     break 'outer;
                 }
                 break;
@@ -152,13 +194,16 @@ pub fn levenberg_marquardt<F: FnMut(&[f64]) -> Vec<f64>>(
             converged = true;
             break;
         }
-        jac = jacobian(&mut f, &p, &r, hi, scale, opts.fd_rel);
+    }
+    if opts.final_jacobian && jac.is_none() {
+        let mut fd = |x: &[f64]| f(x, Point::Difference { base: &p });
+        jac = Some(jacobian(&mut fd, &p, &r, hi, scale, opts.fd_rel));
     }
     LmResult {
         p,
         r,
         cost,
-        jacobian: Some(jac),
+        jacobian: jac,
         iterations,
         converged,
     }
@@ -227,6 +272,62 @@ mod tests {
         let f = |p: &[f64]| vec![p[0] - 3.0];
         let r = levenberg_marquardt(f, &[0.0], &[-1.0], &[2.0], &[1.0], LmOptions::default());
         assert!((r.p[0] - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn test_difference_points_are_taken_at_an_evaluated_base_and_the_final_jacobian_is_optional() {
+        // Rosenbrock, recording every evaluation with its role.
+        let run = |final_jacobian: bool| {
+            let mut log: Vec<(Vec<f64>, &'static str, Option<Vec<f64>>)> = Vec::new();
+            let r = levenberg_marquardt_points(
+                |p, role| {
+                    let (what, at) = match role {
+                        Point::Start => ("start", None),
+                        Point::Trial { from } => ("trial", Some(from.to_vec())),
+                        Point::Difference { base } => ("difference", Some(base.to_vec())),
+                    };
+                    log.push((p.to_vec(), what, at));
+                    vec![10.0 * (p[1] - p[0] * p[0]), 1.0 - p[0]]
+                },
+                &[-1.2, 1.0],
+                &[-5.0, -5.0],
+                &[5.0, 5.0],
+                &[1.0, 1.0],
+                LmOptions {
+                    final_jacobian,
+                    ..LmOptions::default()
+                },
+            );
+            (r, log)
+        };
+        let (with, log) = run(true);
+        assert_eq!(log[0].1, "start");
+        for (k, (p, what, at)) in log.iter().enumerate() {
+            let at = at.as_ref();
+            match *what {
+                // A trial steps from the start or an earlier trial; a difference point is a
+                // step of one coordinate from such a point.
+                "trial" | "difference" => {
+                    let base = at.expect("a base");
+                    assert!(
+                        log[..k]
+                            .iter()
+                            .any(|(q, w, _)| q == base && (*w == "start" || *w == "trial")),
+                        "{what} {p:?} from {base:?}, not evaluated before"
+                    );
+                    if *what == "difference" {
+                        let moved = p.iter().zip(base).filter(|(a, b)| a != b).count();
+                        assert_eq!(moved, 1, "{p:?} against {base:?}");
+                    }
+                }
+                _ => assert_eq!(k, 0),
+            }
+        }
+        let (without, log_without) = run(false);
+        assert_eq!(with.p, without.p);
+        assert!(with.jacobian.is_some() && without.jacobian.is_none());
+        // The last Jacobian's two difference points are not evaluated.
+        assert_eq!(log_without.len() + 2, log.len());
     }
 
     #[test]

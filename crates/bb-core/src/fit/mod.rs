@@ -23,7 +23,7 @@ use crate::measured::MeasuredData;
 use crate::plant::PlantModel;
 use crate::rig::Rig;
 use crate::scenario::file::PlantSpec;
-use lm::{golden_section, levenberg_marquardt, LmOptions};
+use lm::{golden_section, levenberg_marquardt_points, LmOptions, Point};
 use nalgebra::DMatrix;
 use predict::{BeamTrack, WindowFit, WindowModel};
 pub use report::{
@@ -286,7 +286,15 @@ impl MemoEntry {
     fn size(&self) -> usize {
         let fits = |v: &[WindowFit]| -> usize {
             v.iter()
-                .map(|f| f.p.len() + f.r.len() + f.jac.as_ref().map_or(0, |j| j.len()))
+                .map(|f| {
+                    f.p.len()
+                        + f.r.len()
+                        + f.jac.as_ref().map_or(0, |j| j.len())
+                        + f.others
+                            .iter()
+                            .map(|o| o.p.len() + o.jac.as_ref().map_or(0, |j| j.len()))
+                            .sum::<usize>()
+                })
                 .sum()
         };
         self.eval.r.len() + fits(&self.eval.inner) + self.warm.as_deref().map_or(0, fits)
@@ -298,19 +306,23 @@ fn same_warm(a: Option<&[WindowFit]>, b: Option<&[WindowFit]>) -> bool {
     let bits = |x: &[f64], y: &[f64]| {
         x.len() == y.len() && x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits())
     };
+    let same_jac = |a: &Option<DMatrix<f64>>, b: &Option<DMatrix<f64>>| match (a, b) {
+        (None, None) => true,
+        (Some(j), Some(k)) => j.shape() == k.shape() && bits(j.as_slice(), k.as_slice()),
+        _ => false,
+    };
     match (a, b) {
         (None, None) => true,
         (Some(a), Some(b)) => {
             a.len() == b.len()
                 && a.iter().zip(b).all(|(f, g)| {
-                    bits(&f.p, &g.p)
-                        && match (&f.jac, &g.jac) {
-                            (None, None) => true,
-                            (Some(j), Some(k)) => {
-                                j.shape() == k.shape() && bits(j.as_slice(), k.as_slice())
-                            }
-                            _ => false,
-                        }
+                    f.start == g.start
+                        && bits(&f.p, &g.p)
+                        && same_jac(&f.jac, &g.jac)
+                        && f.others.len() == g.others.len()
+                        && f.others.iter().zip(&g.others).all(|(o, q)| {
+                            o.start == q.start && bits(&o.p, &q.p) && same_jac(&o.jac, &q.jac)
+                        })
                 })
         }
         _ => false,
@@ -430,6 +442,7 @@ impl<'a> Evaluator<'a> {
                 }
             }
             f.jac = None;
+            f.others = Vec::new();
             tick();
             f
         });
@@ -800,6 +813,102 @@ fn blocked_cv(path: &FitPath, earlier: &[f64], earlier_history: &[f64]) -> f64 {
     total
 }
 
+/// Evaluations a [`Neighbours`] or [`LmPoints`] keeps besides its first (each holds every
+/// window's fit).
+const NEIGHBOURS_KEPT: usize = 40;
+
+/// The points a one-parameter search (scan, golden section) has evaluated, with their
+/// evaluations: each new point's windows are warm-started from the nearest of them. The
+/// windows' optimum moves with the parameter, and a cost with several minima (a band's
+/// captures, dry friction's sticking) keeps to the basin of its neighbour, so the frozen
+/// Gauss-Newton steps of the window fits converge where a warm start from the search's
+/// first point, far off once the bracket has shrunk, needed the full solver.
+struct Neighbours {
+    pts: Vec<(f64, Evaluation)>,
+}
+
+impl Neighbours {
+    /// Starting from the point `x` evaluated as `e`.
+    fn new(x: f64, e: &Evaluation) -> Self {
+        Neighbours {
+            pts: vec![(x, e.clone())],
+        }
+    }
+
+    /// The window fits of the evaluated point nearest `x` (the earliest on ties).
+    fn nearest(&self, x: f64) -> &[WindowFit] {
+        let mut best = &self.pts[0];
+        for p in &self.pts[1..] {
+            if (p.0 - x).abs() < (best.0 - x).abs() {
+                best = p;
+            }
+        }
+        &best.1.inner
+    }
+
+    /// Add a point; beyond [`NEIGHBOURS_KEPT`], the oldest after the first is dropped.
+    fn push(&mut self, x: f64, e: Evaluation) {
+        if self.pts.len() > NEIGHBOURS_KEPT {
+            self.pts.remove(1);
+        }
+        self.pts.push((x, e));
+    }
+
+    /// The evaluation at `x`, if it was evaluated and is kept (the earliest there).
+    fn take(&mut self, x: f64) -> Option<Evaluation> {
+        let k = self.pts.iter().position(|p| p.0 == x)?;
+        Some(self.pts.swap_remove(k).1)
+    }
+}
+
+/// The start and trial points of an LM solve of [`Search::fit`]: for each, the window fits
+/// it was warm-started from and its evaluation (the last [`NEIGHBOURS_KEPT`] trials).
+struct LmPoints {
+    pts: Vec<(Vec<f64>, Arc<Vec<WindowFit>>, Evaluation)>,
+}
+
+impl LmPoints {
+    /// Starting at `p0`, evaluated as `e0` (its own windows are its warm start).
+    fn new(p0: &[f64], e0: &Evaluation) -> Self {
+        LmPoints {
+            pts: vec![(p0.to_vec(), Arc::new(e0.inner.clone()), e0.clone())],
+        }
+    }
+
+    fn find(&self, x: &[f64]) -> Option<&(Vec<f64>, Arc<Vec<WindowFit>>, Evaluation)> {
+        self.pts.iter().rev().find(|p| p.0 == x)
+    }
+
+    /// The window fits to warm-start a point of `role` from: a trial's, those fitted at the
+    /// point it steps from; a difference point's, those its base was warm-started from;
+    /// the start's, its own.
+    fn warm(&self, role: Point) -> Arc<Vec<WindowFit>> {
+        let start = &self.pts[0];
+        match role {
+            Point::Start => start.1.clone(),
+            Point::Trial { from } => self
+                .find(from)
+                .map_or_else(|| start.1.clone(), |p| Arc::new(p.2.inner.clone())),
+            Point::Difference { base } => self
+                .find(base)
+                .map_or_else(|| start.1.clone(), |p| p.1.clone()),
+        }
+    }
+
+    fn push(&mut self, x: &[f64], warm: Arc<Vec<WindowFit>>, e: Evaluation) {
+        if self.pts.len() > NEIGHBOURS_KEPT {
+            self.pts.remove(1);
+        }
+        self.pts.push((x.to_vec(), warm, e));
+    }
+
+    /// The evaluation at `x` (the latest there), if it is kept.
+    fn take(self, x: &[f64]) -> Option<Evaluation> {
+        let k = self.pts.iter().rposition(|p| p.0 == x)?;
+        self.pts.into_iter().nth(k).map(|p| p.2)
+    }
+}
+
 impl Search<'_, '_> {
     /// A step of the search named by its added effects: `+ viscous_ball + input_delay`.
     fn step_label(&self, members: &[(usize, Vec<f64>)]) -> String {
@@ -844,7 +953,8 @@ impl Search<'_, '_> {
     }
 
     /// Parameter `j` of member `i` over the points `pts`, the others held; the best point is
-    /// kept if it improves on `e0`.
+    /// kept if it improves on `e0`. Each point's windows are warm-started from the nearest
+    /// point evaluated before it ([`Neighbours`]).
     fn scan(
         &self,
         members: &mut [(usize, Vec<f64>)],
@@ -853,15 +963,16 @@ impl Search<'_, '_> {
         j: usize,
         pts: &[f64],
     ) -> Result<()> {
-        let warm = e0.inner.clone();
+        let mut near = Neighbours::new(members[i].1[j], e0);
         let mut best_x = members[i].1[j];
         for &x in pts {
             members[i].1[j] = x;
-            let e = self.evaluate(members, Some(&warm))?;
+            let e = self.evaluate(members, Some(near.nearest(x)))?;
             if e.rss < e0.rss {
-                *e0 = e;
+                *e0 = e.clone();
                 best_x = x;
             }
+            near.push(x, e);
         }
         members[i].1[j] = best_x;
         Ok(())
@@ -884,13 +995,17 @@ impl Search<'_, '_> {
             return Ok(());
         }
         let v = members[i].1[j];
-        let warm = e0.inner.clone();
+        let mut near = Neighbours::new(v, e0);
         let mut failed = None;
         let (xb, _) = golden_section(
             |x| {
                 members[i].1[j] = x;
-                match self.evaluate(members, Some(&warm)) {
-                    Ok(e) => e.rss,
+                match self.evaluate(members, Some(near.nearest(x))) {
+                    Ok(e) => {
+                        let rss = e.rss;
+                        near.push(x, e);
+                        rss
+                    }
                     Err(err) => {
                         failed = Some(err);
                         f64::INFINITY
@@ -904,12 +1019,12 @@ impl Search<'_, '_> {
         if let Some(err) = failed {
             return Err(err);
         }
-        members[i].1[j] = xb;
-        let e = self.evaluate(members, Some(&warm))?;
-        if e.rss < e0.rss {
-            *e0 = e;
-        } else {
-            members[i].1[j] = v;
+        match near.take(xb) {
+            Some(e) if e.rss < e0.rss => {
+                members[i].1[j] = xb;
+                *e0 = e;
+            }
+            _ => members[i].1[j] = v,
         }
         Ok(())
     }
@@ -1146,23 +1261,37 @@ impl Search<'_, '_> {
         let hi: Vec<f64> = free.iter().map(|&(i, j)| spec_of(i, j).hi).collect();
         let scale: Vec<f64> = free.iter().map(|&(i, j)| spec_of(i, j).scale).collect();
         let p0: Vec<f64> = free.iter().map(|&(i, j)| members[i].1[j]).collect();
-        let warm_lm = std::cell::RefCell::new(e0.inner.clone());
+        // A trial step's windows are warm-started from the converged windows of the point
+        // it steps from; a Jacobian's difference points from the windows its base was
+        // warm-started from, so that each difference is taken between two window solves
+        // from one start and their convergence errors cancel. (From its base's converged
+        // windows, a point a finite-difference step away can stop before the initial
+        // states follow the parameter: the difference is then the derivative with the
+        // initial states held, and LM stops short.)
+        let points = std::cell::RefCell::new(LmPoints::new(&p0, &e0));
         let err_cell = std::cell::RefCell::new(None);
         let base_members = members.clone();
-        let eval_at = |q: &[f64]| -> Vec<f64> {
+        let eval_at = |q: &[f64], role: Point| -> Vec<f64> {
             let mut m = base_members.clone();
             for (k, &(i, j)) in free.iter().enumerate() {
                 m[i].1[j] = q[k];
             }
-            match self.evaluate(&m, Some(&warm_lm.borrow())) {
-                Ok(e) => e.r,
+            let warm = points.borrow().warm(role);
+            match self.evaluate(&m, Some(warm.as_slice())) {
+                Ok(e) => {
+                    let r = e.r.clone();
+                    if !matches!(role, Point::Difference { .. }) {
+                        points.borrow_mut().push(q, warm, e);
+                    }
+                    r
+                }
                 Err(err) => {
                     *err_cell.borrow_mut() = Some(err);
                     vec![1e3; self.n_resid]
                 }
             }
         };
-        let res = levenberg_marquardt(
+        let res = levenberg_marquardt_points(
             eval_at,
             &p0,
             &lo,
@@ -1173,6 +1302,8 @@ impl Search<'_, '_> {
                 ftol: 1e-7,
                 xtol: 1e-6,
                 fd_rel: 1e-4,
+                // The intervals come from the final windows (`intervals`), not from it.
+                final_jacobian: false,
             },
         );
         if let Some(err) = err_cell.into_inner() {
@@ -1181,7 +1312,11 @@ impl Search<'_, '_> {
         for (k, &(i, j)) in free.iter().enumerate() {
             members[i].1[j] = res.p[k];
         }
-        let eval = self.evaluate(&members, Some(&e0.inner))?;
+        // LM's optimum is its start or one of its trials.
+        let eval = match points.into_inner().take(&res.p) {
+            Some(e) => e,
+            None => self.evaluate(&members, Some(&e0.inner))?,
+        };
         let (eval, members) = if eval.rss <= e0.rss {
             (eval, members)
         } else {

@@ -580,18 +580,47 @@ impl<'a> WindowModel<'a> {
     /// steps with one fresh Jacobian, and then a full Levenberg-Marquardt solve, take over
     /// from the point reached: the fit is the same minimum whatever it was warm-started
     /// from (the `fit_windows` test).
+    ///
+    /// With several band starts, each is warm-started from the earlier fit made from the
+    /// same start where the warm start holds one (see [`WindowFit::others`]): a captured
+    /// and a free start differ in their initial states and Jacobians, and the better one's
+    /// stood in for both before (on a saturation, friction and offset log, 42 % of the full
+    /// solves of round 1's `backlash_deadzone` fit were such mismatched warm starts).
     pub fn fit_window(&self, k0: usize, warm: Option<&WindowFit>) -> WindowFit {
         let starts = self.other_band_starts(k0);
-        let mut best = self.fit_window_from(k0, warm, BandStart::History);
+        let warm_for = |st: BandStart| -> Option<(&[f64], Option<&DMatrix<f64>>)> {
+            let w = warm?;
+            if w.start == st {
+                return Some((&w.p, w.jac.as_ref()));
+            }
+            Some(
+                w.others
+                    .iter()
+                    .find(|o| o.start == st)
+                    .map_or((&w.p, w.jac.as_ref()), |o| (&o.p, o.jac.as_ref())),
+            )
+        };
+        let mut best = self.fit_window_from(k0, warm_for(BandStart::History), BandStart::History);
         let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
         let from_history = cost(&best);
+        let mut others = Vec::with_capacity(starts.len());
         for st in starts {
-            let f = self.fit_window_from(k0, warm, st);
+            let mut f = self.fit_window_from(k0, warm_for(st), st);
             if cost(&f) < cost(&best) {
-                best = f;
+                std::mem::swap(&mut f, &mut best);
             }
-            best.history_cost = from_history;
+            others.push(StartFit {
+                start: f.start,
+                p: f.p,
+                jac: f.jac,
+            });
         }
+        best.history_cost = if others.is_empty() {
+            f64::NAN
+        } else {
+            from_history
+        };
+        best.others = others;
         best
     }
 
@@ -637,17 +666,14 @@ impl<'a> WindowModel<'a> {
     fn fit_window_from(
         &self,
         k0: usize,
-        warm: Option<&WindowFit>,
+        warm: Option<(&[f64], Option<&DMatrix<f64>>)>,
         start_mode: BandStart,
     ) -> WindowFit {
         let (p0, lo, hi, scale) = self.inner_start(k0);
         let n = p0.len();
         // Where the frozen steps stopped short: the fallback starts there.
         let mut stopped: Option<Vec<f64>> = None;
-        if let Some(WindowFit {
-            p, jac: Some(j), ..
-        }) = warm
-        {
+        if let Some((p, Some(j))) = warm {
             if p.len() == n && j.ncols() == n && j.nrows() == self.n_resid() {
                 match self.frozen_gauss_newton(k0, p, None, j, &lo, &hi, start_mode) {
                     Ok(f) => return f,
@@ -680,9 +706,9 @@ impl<'a> WindowModel<'a> {
         }
         let start = match (stopped, warm) {
             (Some(q), _) => q,
-            (None, Some(w)) if w.p.len() == n => w.p.clone(),
-            (None, Some(w)) if w.p.len() + 1 == n => {
-                let mut q = w.p.clone();
+            (None, Some((w, _))) if w.len() == n => w.to_vec(),
+            (None, Some((w, _))) if w.len() + 1 == n => {
+                let mut q = w.to_vec();
                 q.push(0.0);
                 q
             }
@@ -693,6 +719,7 @@ impl<'a> WindowModel<'a> {
             ftol: 1e-9,
             xtol: 1e-9,
             fd_rel: WINDOW_FD_REL,
+            final_jacobian: true,
         };
         let res = levenberg_marquardt(
             |p| self.residuals_from(k0, p, start_mode),
@@ -708,6 +735,7 @@ impl<'a> WindowModel<'a> {
             jac: res.jacobian,
             history_cost: f64::NAN,
             start: start_mode,
+            others: Vec::new(),
         }
     }
 
@@ -734,6 +762,7 @@ impl<'a> WindowModel<'a> {
                 jac: Some(j.clone()),
                 history_cost: f64::NAN,
                 start,
+                others: Vec::new(),
             })
         };
         for _ in 0..10 {
@@ -882,6 +911,20 @@ pub struct WindowFit {
     pub jac: Option<DMatrix<f64>>,
     /// The band start the fit was made from (the best of those tried).
     pub start: BandStart,
+    /// The fits from the other band starts tried, which a later fit of the same window
+    /// warm-starts each start from.
+    pub others: Vec<StartFit>,
+}
+
+/// A window's fit from one band start, as a warm start: its initial state and Jacobian.
+#[derive(Debug, Clone)]
+pub struct StartFit {
+    /// The band start.
+    pub start: BandStart,
+    /// Fitted initial state (as [`WindowFit::p`]).
+    pub p: Vec<f64>,
+    /// Jacobian of the residuals with respect to `p`.
+    pub jac: Option<DMatrix<f64>>,
 }
 
 /// Value and slope at the first sample of the least-squares quadratic through `ys`.

@@ -2,8 +2,8 @@
 //! sub-sampled detection and Illinois refinement for the others.
 
 use super::poly::{
-    affine_poly, eval, intersection, lobatto_quartic, roots, sign_after_start, sign_on_unit,
-    sign_sets, union, Poly, LOBATTO,
+    affine_poly, eval, intersection, lobatto_quartic, roots, roots_into, sign_after_start,
+    sign_on_unit, sign_sets, union, Poly, LOBATTO, MAX_ROOTS,
 };
 use super::{Dense, Guards, OdeSystem, State, EVENT_TOL, NG_MAX};
 
@@ -112,6 +112,15 @@ pub(crate) fn on_crossed_side<S: OdeSystem>(
 /// moves into the crossed side; a guard already past zero (inconsistent with its mode) is
 /// left until it comes back and crosses.
 fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(f64, f64)> {
+    // Every part off zero at the start with its sign proven on the whole step: the max
+    // keeps one sign and starts off zero, so nothing below can cross (the common case,
+    // decided without building the sets).
+    if parts.iter().all(|(w, c)| {
+        let p = affine_poly(pc, w, *c);
+        p[0].abs() > ZERO_START && sign_on_unit(&p).is_some()
+    }) {
+        return None;
+    }
     let mut sets_up: Vec<(f64, f64)> = Vec::new();
     let mut sets_down: Vec<(f64, f64)> = vec![(0.0, 1.0)];
     // The side each part takes just after the start: its sign, or for a part on zero
@@ -192,10 +201,11 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
 /// `|p| <= |w| . |err|` (the part's error bound from the step's local error vector). A part
 /// that hardly moves over the step (a stuck beam resting on an edge) is not a graze.
 fn near_graze(pc: &[State; 5], parts: &[(State, f64)], err: &State) -> Option<f64> {
-    let polys: Vec<(Poly, f64)> = parts
-        .iter()
-        .map(|(w, c)| (affine_poly(pc, w, *c), w.abs().dot(&err.abs())))
-        .collect();
+    let mut polys = [([0.0; 5], 0.0); 4];
+    for (q, (w, c)) in polys.iter_mut().zip(parts) {
+        *q = (affine_poly(pc, w, *c), w.abs().dot(&err.abs()));
+    }
+    let polys = &polys[..parts.len()];
     let mut first: Option<f64> = None;
     for (j, (p, tol)) in polys.iter().enumerate() {
         let moves: f64 = p[1..].iter().map(|v| v.abs()).sum();
@@ -210,9 +220,9 @@ fn near_graze(pc: &[State; 5], parts: &[(State, f64)], err: &State) -> Option<f6
             continue;
         }
         let dc = [p[1], 2.0 * p[2], 3.0 * p[3], 4.0 * p[4]];
-        let mut crit = Vec::with_capacity(3);
-        roots(&dc, 0.0, 1.0, &mut crit);
-        for sc in crit {
+        let mut crit = [0.0; MAX_ROOTS];
+        let nc = roots_into(&dc, 0.0, 1.0, &mut crit);
+        for &sc in &crit[..nc] {
             if sc <= 0.0 || sc >= 1.0 || first.is_some_and(|f| sc >= f) {
                 continue;
             }

@@ -310,7 +310,7 @@ fn root_estimate(c: &[f64], mut a: f64, mut b: f64, mut fa: f64, mut fb: f64) ->
 /// Highest degree [`roots`] takes: the dense outputs' quartics (and their derivatives).
 const MAX_DEGREE: usize = 4;
 /// Roots one call can report: one per monotone piece or piece end, at most degree + 1.
-const MAX_ROOTS: usize = MAX_DEGREE + 1;
+pub(crate) const MAX_ROOTS: usize = MAX_DEGREE + 1;
 
 /// Every real root of `c` in `[lo, hi]`, sorted (a double root at an extremum that reaches
 /// zero exactly is one root). Recursion on the derivative: between consecutive critical
@@ -323,7 +323,7 @@ pub fn roots(c: &[f64], lo: f64, hi: f64, out: &mut Vec<f64>) {
 }
 
 /// [`roots`] into a fixed array (no allocation on this hot path); returns the count.
-fn roots_into(c: &[f64], lo: f64, hi: f64, out: &mut [f64; MAX_ROOTS]) -> usize {
+pub(crate) fn roots_into(c: &[f64], lo: f64, hi: f64, out: &mut [f64; MAX_ROOTS]) -> usize {
     let Some(d) = degree(c) else {
         return 0;
     };
