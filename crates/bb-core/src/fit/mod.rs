@@ -284,20 +284,29 @@ const MEMO_FLOATS: usize = 8 << 20;
 impl MemoEntry {
     /// Numbers held.
     fn size(&self) -> usize {
-        let fits = |v: &[WindowFit]| -> usize {
-            v.iter()
-                .map(|f| {
-                    f.p.len()
-                        + f.r.len()
-                        + f.jac.as_ref().map_or(0, |j| j.len())
-                        + f.others
-                            .iter()
-                            .map(|o| o.p.len() + o.jac.as_ref().map_or(0, |j| j.len()))
-                            .sum::<usize>()
-                })
-                .sum()
-        };
-        self.eval.r.len() + fits(&self.eval.inner) + self.warm.as_deref().map_or(0, fits)
+        self.eval.size() + self.warm.as_deref().map_or(0, fits_size)
+    }
+}
+
+/// Numbers held by window fits.
+fn fits_size(v: &[WindowFit]) -> usize {
+    v.iter()
+        .map(|f| {
+            f.p.len()
+                + f.r.len()
+                + f.jac.as_ref().map_or(0, |j| j.len())
+                + f.others
+                    .iter()
+                    .map(|o| o.p.len() + o.jac.as_ref().map_or(0, |j| j.len()))
+                    .sum::<usize>()
+        })
+        .sum()
+}
+
+impl Evaluation {
+    /// Numbers held.
+    fn size(&self) -> usize {
+        self.r.len() + fits_size(&self.inner)
     }
 }
 
@@ -814,8 +823,14 @@ fn blocked_cv(path: &FitPath, earlier: &[f64], earlier_history: &[f64]) -> f64 {
 }
 
 /// Evaluations a [`Neighbours`] or [`LmPoints`] keeps besides its first (each holds every
-/// window's fit).
+/// window's fit), and at most [`MEMO_FLOATS`] numbers' worth of them (a long log keeps
+/// fewer, at least one).
 const NEIGHBOURS_KEPT: usize = 40;
+
+/// How many evaluations like `e` a [`Neighbours`] or [`LmPoints`] keeps besides its first.
+fn neighbours_kept(e: &Evaluation) -> usize {
+    (MEMO_FLOATS / e.size().max(1)).clamp(1, NEIGHBOURS_KEPT)
+}
 
 /// The points a one-parameter search (scan, golden section) has evaluated, with their
 /// evaluations: each new point's windows are warm-started from the nearest of them. The
@@ -825,6 +840,7 @@ const NEIGHBOURS_KEPT: usize = 40;
 /// first point, far off once the bracket has shrunk, needed the full solver.
 struct Neighbours {
     pts: Vec<(f64, Evaluation)>,
+    kept: usize,
 }
 
 impl Neighbours {
@@ -832,6 +848,7 @@ impl Neighbours {
     fn new(x: f64, e: &Evaluation) -> Self {
         Neighbours {
             pts: vec![(x, e.clone())],
+            kept: neighbours_kept(e),
         }
     }
 
@@ -846,9 +863,9 @@ impl Neighbours {
         &best.1.inner
     }
 
-    /// Add a point; beyond [`NEIGHBOURS_KEPT`], the oldest after the first is dropped.
+    /// Add a point; beyond the number kept, the oldest after the first is dropped.
     fn push(&mut self, x: f64, e: Evaluation) {
-        if self.pts.len() > NEIGHBOURS_KEPT {
+        if self.pts.len() > self.kept {
             self.pts.remove(1);
         }
         self.pts.push((x, e));
@@ -861,51 +878,51 @@ impl Neighbours {
     }
 }
 
-/// The start and trial points of an LM solve of [`Search::fit`]: for each, the window fits
-/// it was warm-started from and its evaluation (the last [`NEIGHBOURS_KEPT`] trials).
+/// The start and trial points of an LM solve of [`Search::fit`]: for each, the evaluation
+/// whose window fits it was warm-started from, and its own evaluation.
 struct LmPoints {
-    pts: Vec<(Vec<f64>, Arc<Vec<WindowFit>>, Evaluation)>,
+    pts: Vec<(Vec<f64>, Arc<Evaluation>, Arc<Evaluation>)>,
+    kept: usize,
 }
 
 impl LmPoints {
     /// Starting at `p0`, evaluated as `e0` (its own windows are its warm start).
     fn new(p0: &[f64], e0: &Evaluation) -> Self {
+        let e = Arc::new(e0.clone());
         LmPoints {
-            pts: vec![(p0.to_vec(), Arc::new(e0.inner.clone()), e0.clone())],
+            pts: vec![(p0.to_vec(), e.clone(), e)],
+            kept: neighbours_kept(e0),
         }
     }
 
-    fn find(&self, x: &[f64]) -> Option<&(Vec<f64>, Arc<Vec<WindowFit>>, Evaluation)> {
-        self.pts.iter().rev().find(|p| p.0 == x)
-    }
-
-    /// The window fits to warm-start a point of `role` from: a trial's, those fitted at the
-    /// point it steps from; a difference point's, those its base was warm-started from;
-    /// the start's, its own.
-    fn warm(&self, role: Point) -> Arc<Vec<WindowFit>> {
+    /// The evaluation whose window fits a point of `role` is warm-started from: for a
+    /// trial, the point it steps from; for a difference point, the one its base was
+    /// warm-started from; for the start (or a point no longer kept), the start.
+    fn warm(&self, role: Point) -> Arc<Evaluation> {
+        let find = |x: &[f64]| self.pts.iter().rev().find(|p| p.0 == x);
         let start = &self.pts[0];
         match role {
-            Point::Start => start.1.clone(),
-            Point::Trial { from } => self
-                .find(from)
-                .map_or_else(|| start.1.clone(), |p| Arc::new(p.2.inner.clone())),
-            Point::Difference { base } => self
-                .find(base)
-                .map_or_else(|| start.1.clone(), |p| p.1.clone()),
+            Point::Start => start.2.clone(),
+            Point::Trial { from } => find(from).map_or_else(|| start.2.clone(), |p| p.2.clone()),
+            Point::Difference { base } => {
+                find(base).map_or_else(|| start.2.clone(), |p| p.1.clone())
+            }
         }
     }
 
-    fn push(&mut self, x: &[f64], warm: Arc<Vec<WindowFit>>, e: Evaluation) {
-        if self.pts.len() > NEIGHBOURS_KEPT {
+    /// Add a point; beyond the number kept, the oldest after the start is dropped.
+    fn push(&mut self, x: &[f64], warm: Arc<Evaluation>, e: Evaluation) {
+        if self.pts.len() > self.kept {
             self.pts.remove(1);
         }
-        self.pts.push((x.to_vec(), warm, e));
+        self.pts.push((x.to_vec(), warm, Arc::new(e)));
     }
 
     /// The evaluation at `x` (the latest there), if it is kept.
     fn take(self, x: &[f64]) -> Option<Evaluation> {
         let k = self.pts.iter().rposition(|p| p.0 == x)?;
-        self.pts.into_iter().nth(k).map(|p| p.2)
+        let e = self.pts.into_iter().nth(k)?.2;
+        Some(Arc::try_unwrap(e).unwrap_or_else(|e| (*e).clone()))
     }
 }
 
@@ -1277,7 +1294,7 @@ impl Search<'_, '_> {
                 m[i].1[j] = q[k];
             }
             let warm = points.borrow().warm(role);
-            match self.evaluate(&m, Some(warm.as_slice())) {
+            match self.evaluate(&m, Some(&warm.inner)) {
                 Ok(e) => {
                     let r = e.r.clone();
                     if !matches!(role, Point::Difference { .. }) {
