@@ -8,21 +8,23 @@ mod common;
 use bb_core::fit::{candidates, Evaluator};
 use bb_core::measured::MeasuredData;
 
+/// A self-made 40 s log with one effect `kind` (its values in TOML lines), noise seed `seed`.
+fn log(kind: &str, values: &str, seed: u64) -> MeasuredData {
+    let dir = std::env::temp_dir().join(format!("bbsim-windows-{kind}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let effect = format!("[[effect]]\nkind = \"{kind}\"\n{values}");
+    let manifest = common::make_log(&dir, &effect, seed, 40.0);
+    let data = MeasuredData::load(&manifest).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    data
+}
+
 /// On a stick-slip log: the true model evaluated from a far model's windows (the declared
 /// model's, and friction 40 % too high) reaches its cold-start cost, and evaluating it again
 /// from its own windows gains nothing (a converged fit is a fixed point).
 #[test]
 fn test_window_fits_from_a_far_model_converge_to_a_fixed_point() {
-    let dir = std::env::temp_dir().join(format!("bbsim-windows-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let manifest = common::make_log(
-        &dir,
-        "[[effect]]\nkind = \"coulomb_beam\"\ntc = 0.02\n",
-        23,
-        40.0,
-    );
-    let data = MeasuredData::load(&manifest).unwrap();
-    std::fs::remove_dir_all(&dir).ok();
+    let data = log("coulomb_beam", "tc = 0.02\n", 23);
     let ev = Evaluator::new(&data, data.horizon_s);
     let cands = candidates(&data, &data.rig.plant);
     let cb = cands.iter().find(|c| c.name() == "coulomb_beam").unwrap();
@@ -65,16 +67,11 @@ fn test_window_fits_from_a_far_model_converge_to_a_fixed_point() {
 /// windows with a second start moved (42.71809 -> 42.72081).
 #[test]
 fn test_every_band_start_is_warm_started_from_its_own_fit() {
-    let dir = std::env::temp_dir().join(format!("bbsim-windows-band-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let manifest = common::make_log(
-        &dir,
-        "[[effect]]\nkind = \"backlash_deadzone\"\na1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
+    let data = log(
+        "backlash_deadzone",
+        "a1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
         29,
-        40.0,
     );
-    let data = MeasuredData::load(&manifest).unwrap();
-    std::fs::remove_dir_all(&dir).ok();
     let ev = Evaluator::new(&data, data.horizon_s);
     let cands = candidates(&data, &data.rig.plant);
     let band = cands

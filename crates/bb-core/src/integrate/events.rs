@@ -112,13 +112,23 @@ pub(crate) fn on_crossed_side<S: OdeSystem>(
 /// moves into the crossed side; a guard already past zero (inconsistent with its mode) is
 /// left until it comes back and crosses.
 fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(f64, f64)> {
-    // Every part off zero at the start with its sign proven on the whole step: the max
-    // keeps one sign and starts off zero, so nothing below can cross (the common case,
-    // decided without building the sets).
-    if parts.iter().all(|(w, c)| {
+    // Each part's polynomial, and its sign where it starts off zero and keeps that sign
+    // on the whole step (proven by the Bernstein hull).
+    let mut polys: [(Poly, Option<f64>); 4] = [([0.0; 5], None); 4];
+    let mut all_proven = true;
+    for (q, (w, c)) in polys.iter_mut().zip(parts) {
         let p = affine_poly(pc, w, *c);
-        p[0].abs() > ZERO_START && sign_on_unit(&p).is_some()
-    }) {
+        let proven = if p[0].abs() > ZERO_START {
+            sign_on_unit(&p)
+        } else {
+            None
+        };
+        all_proven &= proven.is_some();
+        *q = (p, proven);
+    }
+    // Every part proven: the max keeps one sign and starts off zero, so nothing below can
+    // cross (the common case, decided without building the sets).
+    if all_proven {
         return None;
     }
     let mut sets_up: Vec<(f64, f64)> = Vec::new();
@@ -126,8 +136,7 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
     // The side each part takes just after the start: its sign, or for a part on zero
     // (within ZERO_START) that of its first non-zero derivative (0: it does not move).
     let mut starts: [(f64, f64); 4] = [(0.0, 0.0); 4];
-    for (j, (w, c)) in parts.iter().enumerate() {
-        let p = affine_poly(pc, w, *c);
+    for (j, &(p, proven)) in polys[..parts.len()].iter().enumerate() {
         let on_zero = p[0].abs() <= ZERO_START;
         starts[j] = (
             p[0],
@@ -137,8 +146,8 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
                 p[0].signum()
             },
         );
-        let (up, down) = match sign_on_unit(&p) {
-            Some(sg) if !on_zero => {
+        let (up, down) = match proven {
+            Some(sg) => {
                 if sg > 0.0 {
                     (vec![(0.0, 1.0)], vec![])
                 } else {
