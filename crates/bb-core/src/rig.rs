@@ -13,7 +13,7 @@
 //! `k Ts + delay`) -> `saturation` -> `actuator_lag` (one extra state) -> plant.
 
 use crate::error::IntegrationError;
-use crate::integrate::{Guards, OdeSystem, State, NG_MAX};
+use crate::integrate::{Enclosure, Guards, OdeSystem, Real, State, StateOf, NG_MAX};
 use crate::plant::{PlantModel, Role};
 use nalgebra::DMatrix;
 
@@ -89,14 +89,15 @@ pub struct Rig {
     pub effects: Effects,
 }
 
-/// Quantities shared by the right-hand side and the guards at one state.
-struct Kinematics {
+/// Quantities shared by the right-hand side and the guards at one state (numbers, or
+/// enclosures along a step).
+struct Kinematics<T = f64> {
     /// Applied input at the plant (after saturation and lag).
-    u_app: f64,
+    u_app: T,
     /// Rate of the lag state (0 without lag).
-    lag_rate: f64,
-    alpha: f64,
-    ad: f64,
+    lag_rate: T,
+    alpha: T,
+    ad: T,
 }
 
 impl Rig {
@@ -159,11 +160,11 @@ impl Rig {
     }
 
     #[inline]
-    fn kinematics(&self, x: &State, u_in: f64) -> Kinematics {
+    fn kinematics<T: Real>(&self, x: &StateOf<T>, u_in: f64) -> Kinematics<T> {
         let u_sat = crate::effects::input::saturate(&self.effects, u_in);
         let (u_app, lag_rate) = match (self.effects.actuator_lag, self.lag_index()) {
-            (Some(tau), Some(i)) => (x[i], (u_sat - x[i]) / tau),
-            _ => (u_sat, 0.0),
+            (Some(tau), Some(i)) => (x[i], (T::cst(u_sat) - x[i]) / tau),
+            _ => (T::cst(u_sat), T::cst(0.0)),
         };
         let (alpha, ad) = match self.plant {
             PlantModel::He2007(_) | PlantModel::Hauser(_) | PlantModel::Yu2009(_) => (x[2], x[3]),
@@ -186,7 +187,7 @@ impl Rig {
 
     /// Band output for a beam angle (without the angle offset).
     #[inline]
-    fn band_output(&self, m: &Modes, alpha: f64) -> f64 {
+    fn band_output<T: Real>(&self, m: &Modes, alpha: T) -> T {
         match &self.effects.band {
             None => alpha,
             Some(band) => band.theta(m.band, m.memory, alpha),
@@ -202,14 +203,14 @@ impl Rig {
     /// Ball: (effective mass, driving force without dry friction), effects outside the
     /// catalogue included.
     #[inline(always)]
-    fn ball_drive(&self, x: &State, theta: f64, ad: f64) -> (f64, f64) {
+    fn ball_drive<T: Real>(&self, x: &StateOf<T>, theta: T, ad: T) -> (f64, T) {
         let (mb, mut f) = self.plant.ball_drive(&self.effects, x, theta, ad);
         if self.effects.n_custom > 0 {
-            f += self.custom_ball_force(x);
+            f = f + T::opaque(x, |x| self.custom_ball_force(x));
         }
         if let Some(t) = &self.effects.terms {
             let alpha = if self.plant.nx() >= 4 { x[2] } else { theta };
-            f += t.ball_force(x, theta, alpha, ad);
+            f = f + t.ball_force(x, theta, alpha, ad);
         }
         (mb, f)
     }
@@ -217,13 +218,13 @@ impl Rig {
     /// Beam: (inertia, driving torque without dry friction), effects outside the catalogue
     /// included.
     #[inline(always)]
-    fn beam_drive(&self, x: &State, u_app: f64) -> (f64, f64) {
+    fn beam_drive<T: Real>(&self, x: &StateOf<T>, u_app: T) -> (T, T) {
         let (j, mut t) = self.plant.beam_drive(&self.effects, x, u_app);
         if self.effects.n_custom > 0 {
-            t += self.custom_beam_torque(x);
+            t = t + T::opaque(x, |x| self.custom_beam_torque(x));
         }
         if let Some(terms) = &self.effects.terms {
-            t += terms.beam_torque(x);
+            t = t + terms.beam_torque(x);
         }
         (j, t)
     }
@@ -249,7 +250,7 @@ impl Rig {
 
     /// The ball's driving force at `(x, u_in)` in modes `m`.
     #[inline]
-    fn ball_force_k(&self, m: &Modes, x: &State, k: &Kinematics) -> f64 {
+    fn ball_force_k<T: Real>(&self, m: &Modes, x: &StateOf<T>, k: &Kinematics<T>) -> T {
         let theta = self.band_output(m, k.alpha) + self.effects.angle_offset;
         self.ball_drive(x, theta, k.ad).1
     }
@@ -319,11 +320,17 @@ impl Rig {
     /// Value of one guard, from the kinematics of the state (computed once per state and
     /// shared by all the guards of a mode).
     #[inline(always)]
-    fn guard_value_k(&self, kind: GuardKind, m: &Modes, x: &State, k: &Kinematics) -> f64 {
+    fn guard_value_k<T: Real>(
+        &self,
+        kind: GuardKind,
+        m: &Modes,
+        x: &StateOf<T>,
+        k: &Kinematics<T>,
+    ) -> T {
         match kind {
             GuardKind::Band(b) => match &self.effects.band {
                 Some(band) => band.guard_value(b, m.memory, k.alpha, k.ad),
-                None => 1.0,
+                None => T::cst(1.0),
             },
             GuardKind::Beam(s) => s.value(
                 x[3],
@@ -337,8 +344,28 @@ impl Rig {
             ),
             GuardKind::BeamEnd => x[0].abs() - self.plant.x_limit(),
             // Evaluated by the drive (ModeSystem::guards).
-            GuardKind::ControllerDomain => -1.0,
+            GuardKind::ControllerDomain => T::cst(-1.0),
         }
+    }
+
+    /// A rigorous enclosure of guard `kind` in modes `m` with the held input `u_in` over an
+    /// interval of a step on which the state lies in `x` (see
+    /// [`OdeSystem::guard_enclosure`]): the guard's own code in enclosure arithmetic. `None`
+    /// for a law's domain and where the enclosure is unbounded (an effect outside the
+    /// library, a division by a range containing zero).
+    pub fn guard_enclosure(
+        &self,
+        kind: GuardKind,
+        m: &Modes,
+        x: &StateOf<Enclosure>,
+        u_in: f64,
+    ) -> Option<Enclosure> {
+        if kind == GuardKind::ControllerDomain {
+            return None;
+        }
+        let k = self.kinematics(x, u_in);
+        let g = self.guard_value_k(kind, m, x, &k);
+        (!g.is_unbounded()).then_some(g)
     }
 
     /// Modes at the start of a run: theta centred in the play, frictions sliding with the
@@ -611,6 +638,11 @@ pub trait Drive {
     fn domain(&self, _x: &State) -> f64 {
         -1.0
     }
+    /// A rigorous enclosure of [`Drive::domain`] over a state enclosure (`None`: not
+    /// bounded).
+    fn domain_enclosure(&self, _x: &StateOf<Enclosure>) -> Option<Enclosure> {
+        None
+    }
 }
 
 impl Drive for f64 {
@@ -634,6 +666,10 @@ impl Drive for crate::controller::LawDrive<'_> {
     #[inline]
     fn domain(&self, x: &State) -> f64 {
         self.law.domain(x)
+    }
+    fn domain_enclosure(&self, x: &StateOf<Enclosure>) -> Option<Enclosure> {
+        let g = self.law.domain(x);
+        (!g.is_unbounded()).then_some(g)
     }
 }
 
@@ -721,6 +757,21 @@ impl<D: Drive> OdeSystem for ModeSystem<'_, D> {
         }
         self.rig
             .guard_affine(self.kinds[i], &self.modes, self.drive.held(), parts)
+    }
+    fn guard_enclosure(&self, i: usize, x: &StateOf<Enclosure>) -> Option<Enclosure> {
+        if i >= self.ng_rig {
+            return self.drive.domain_enclosure(x);
+        }
+        self.rig
+            .guard_enclosure(self.kinds[i], &self.modes, x, self.drive.held()?)
+    }
+    fn encloses(&self, i: usize) -> bool {
+        if i >= self.ng_rig {
+            // A law's domain guard (a function of the state alone).
+            return self.drive.has_domain();
+        }
+        // The rig's guards under a held input (a continuous law's input is not enclosed).
+        self.drive.held().is_some() && self.rig.effects.n_custom == 0
     }
     fn guards_exclude_box(&self, lo: &State, hi: &State) -> bool {
         self.ng == self.ng_rig

@@ -6,6 +6,7 @@ use super::law::partial_linearisation;
 use super::*;
 use crate::analysis::signal;
 use crate::error::check_positive;
+use crate::integrate::{Real, StateOf};
 use crate::plant::opt_pos;
 use serde::Serialize;
 
@@ -49,11 +50,11 @@ struct Pi3 {
 
 impl IiOscillator {
     /// The arcsin argument w(x1, x2) of the manifold.
-    pub fn asin_argument(&self, x: &State) -> f64 {
+    pub fn asin_argument<T: Real>(&self, x: &StateOf<T>) -> T {
         let (x1, x2) = (x[0], x[1]);
         let wc2 = self.omega_c * self.omega_c;
-        let pp = wc2 * x1 * x1 + x2 * x2 - self.mu;
-        (wc2 * x1 + self.ka * x2 * pp) / self.g
+        let pp = x1 * wc2 * x1 + x2 * x2 - self.mu;
+        (x1 * wc2 + x2 * self.ka * pp) / self.g
     }
 
     fn pi3(&self, x1: f64, x2: f64) -> Pi3 {

@@ -8,7 +8,7 @@ use super::{
 };
 use super::{HAUSER_MIN_COS, II_ASIN_LIMIT};
 use crate::error::IntegrationError;
-use crate::integrate::State;
+use crate::integrate::{Real, State, StateOf};
 use crate::signal::Signal;
 use serde::Serialize;
 
@@ -79,11 +79,11 @@ impl Law {
     /// Domain guard: negative inside the domain where the law is defined, rising through
     /// zero where the state leaves it.
     #[inline]
-    pub fn domain(&self, x: &State) -> f64 {
+    pub fn domain<T: Real>(&self, x: &StateOf<T>) -> T {
         match self {
             Law::IiOscillator(c) => c.asin_argument(x).abs() - II_ASIN_LIMIT,
-            Law::HauserApprox(_) => HAUSER_MIN_COS - x[2].cos(),
-            _ => -1.0,
+            Law::HauserApprox(_) => T::cst(HAUSER_MIN_COS) - x[2].cos(),
+            _ => T::cst(-1.0),
         }
     }
 

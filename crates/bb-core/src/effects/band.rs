@@ -15,6 +15,7 @@
 
 use super::{EffectDef, FitContext, FitParam, Param, ParamRange, Values};
 use crate::error::ScenarioError;
+use crate::integrate::Real;
 
 /// The band of a rig.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -148,7 +149,7 @@ impl Band {
     /// Signed distance to Omega's boundary, `max(|ad| - dalphadot, |alpha| - a2 - dalpha)`:
     /// negative strictly inside; `None` for plain backlash (no Omega).
     #[inline]
-    pub fn omega_distance(&self, alpha: f64, ad: f64) -> Option<f64> {
+    pub fn omega_distance<T: Real>(&self, alpha: T, ad: T) -> Option<T> {
         match *self {
             Band::BacklashDeadzone {
                 a2,
@@ -168,13 +169,13 @@ impl Band {
 
     /// theta in `mode` with `memory` (without `angle_offset`).
     #[inline]
-    pub fn theta(&self, mode: BandMode, memory: f64, alpha: f64) -> f64 {
+    pub fn theta<T: Real>(&self, mode: BandMode, memory: f64, alpha: T) -> T {
         match mode {
-            BandMode::Hold => memory,
+            BandMode::Hold => T::cst(memory),
             BandMode::ContactPlus => alpha - self.a1(),
             BandMode::ContactMinus => alpha + self.a1(),
             BandMode::Omega => match *self {
-                Band::BacklashDeadzone { a2, .. } => deadzone(alpha, a2),
+                Band::BacklashDeadzone { a2, .. } => alpha.deadzone(a2),
                 Band::Backlash { .. } => alpha,
             },
         }
@@ -203,14 +204,14 @@ impl Band {
 
     /// Value of guard `g` at beam angle `alpha` and rate `ad`.
     #[inline]
-    pub fn guard_value(&self, g: BandGuard, memory: f64, alpha: f64, ad: f64) -> f64 {
+    pub fn guard_value<T: Real>(&self, g: BandGuard, memory: f64, alpha: T, ad: T) -> T {
         let a1 = self.a1();
         match g {
             BandGuard::ContactPlus => alpha - memory - a1,
             BandGuard::ContactMinus => alpha - memory + a1,
             BandGuard::ReleasePlus | BandGuard::ReleaseMinus => ad,
             BandGuard::OmegaEntry | BandGuard::OmegaExit => {
-                self.omega_distance(alpha, ad).unwrap_or(1.0)
+                self.omega_distance(alpha, ad).unwrap_or(T::cst(1.0))
             }
             BandGuard::KinkUpper => alpha - self.a2(),
             BandGuard::KinkLower => alpha + self.a2(),

@@ -6,6 +6,7 @@
 
 use super::{not_for, EffectDef, Effects, FitContext, FitParam, Param, ParamRange, Values};
 use crate::error::ScenarioError;
+use crate::integrate::Real;
 use crate::plant::PlantModel;
 
 /// Mode of a dry friction.
@@ -197,7 +198,7 @@ impl Friction {
 impl StickGuard {
     /// Value of the guard from the velocity, or the driving force and the limit.
     #[inline]
-    pub fn value(self, v: f64, drive: impl FnOnce() -> f64, limit: f64) -> f64 {
+    pub fn value<T: Real>(self, v: T, drive: impl FnOnce() -> T, limit: f64) -> T {
         match self {
             StickGuard::Stop => v,
             StickGuard::BreakPlus => drive() - limit,

@@ -12,7 +12,7 @@
 
 use super::{EffectDef, Effects, FitContext, FitParam, Param, ParamRange, Values};
 use crate::error::ScenarioError;
-use crate::integrate::State;
+use crate::integrate::{Real, StateOf};
 use crate::plant::PlantModel;
 
 /// Velocity scale of the smoothed dry friction `tanh(xd / v)` (m/s).
@@ -32,19 +32,19 @@ pub enum Dof {
     Sensor,
 }
 
-/// What a term's basis function reads.
+/// What a term's basis function reads (numbers, or enclosures along a step).
 #[derive(Debug, Clone, Copy)]
-pub struct TermState {
+pub struct TermState<T = f64> {
     /// Ball position (m).
-    pub x: f64,
+    pub x: T,
     /// Ball velocity (m/s).
-    pub xd: f64,
+    pub xd: T,
     /// The angle the ball sees (rad).
-    pub theta: f64,
+    pub theta: T,
     /// Beam angle (rad).
-    pub alpha: f64,
+    pub alpha: T,
     /// Beam rate (rad/s).
-    pub ad: f64,
+    pub ad: T,
     /// `2 pi / wavelength` (rad/m; 0 without waviness).
     pub wavenumber: f64,
 }
@@ -65,31 +65,111 @@ pub struct TermDef {
     /// What it is, physically.
     pub meaning: &'static str,
     /// The basis function (the coefficient multiplies it).
-    pub basis: fn(&TermState) -> f64,
+    pub basis: Basis,
+}
+
+/// The basis function of a term (the coefficient multiplies it), one per library term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Basis {
+    /// `const`.
+    Const,
+    /// `x`.
+    X,
+    /// `x2`.
+    X2,
+    /// `x3`.
+    X3,
+    /// `xd`.
+    Xd,
+    /// `xd_abs_xd`.
+    XdAbsXd,
+    /// `tanh_xd`.
+    TanhXd,
+    /// `wave_sin`.
+    WaveSin,
+    /// `wave_cos`.
+    WaveCos,
+    /// `theta3`.
+    Theta3,
+    /// `ad`.
+    Ad,
+    /// `x_ad2`.
+    XAd2,
+    /// `x_xd`.
+    XXd,
+    /// `beam_const`.
+    BeamConst,
+    /// `beam_alpha`.
+    BeamAlpha,
+    /// `beam_ad`.
+    BeamAd,
+    /// `beam_ad_abs_ad`.
+    BeamAdAbsAd,
+    /// `beam_x`.
+    BeamX,
+    /// `sensor_x2`.
+    SensorX2,
+    /// `sensor_x3`.
+    SensorX3,
+}
+
+impl Basis {
+    /// The basis function's value (a number, or an enclosure along a step).
+    #[inline(always)]
+    pub fn eval<T: Real>(self, s: &TermState<T>) -> T {
+        match self {
+            Basis::Const => T::cst(1.0),
+            Basis::X => s.x,
+            Basis::X2 => s.x * s.x,
+            Basis::X3 => s.x * s.x * s.x,
+            Basis::Xd => s.xd,
+            Basis::XdAbsXd => s.xd * s.xd.abs(),
+            Basis::TanhXd => (s.xd / TANH_VELOCITY).tanh(),
+            Basis::WaveSin => (s.x * s.wavenumber).sin(),
+            Basis::WaveCos => {
+                if s.wavenumber > 0.0 {
+                    (s.x * s.wavenumber).cos()
+                } else {
+                    T::cst(0.0)
+                }
+            }
+            Basis::Theta3 => s.theta * s.theta * s.theta,
+            Basis::Ad => s.ad,
+            Basis::XAd2 => s.x * s.ad * s.ad,
+            Basis::XXd => s.x * s.xd,
+            Basis::BeamConst => T::cst(1.0),
+            Basis::BeamAlpha => s.alpha,
+            Basis::BeamAd => s.ad,
+            Basis::BeamAdAbsAd => s.ad * s.ad.abs(),
+            Basis::BeamX => s.x,
+            Basis::SensorX2 => s.x * s.x,
+            Basis::SensorX3 => s.x * s.x * s.x,
+        }
+    }
 }
 
 /// The library, in key order.
 pub const TERMS: [TermDef; 20] = [
-    TermDef { key: "const", dof: Dof::Ball, unit: "N", formula: "c", short: "constant force along the track", meaning: "a constant force along the track: a track tilted against the beam", basis: |_| 1.0 },
-    TermDef { key: "x", dof: Dof::Ball, unit: "N/m", formula: "c x", short: "force per metre of ball position (bowed track)", meaning: "a force growing with the ball's position: a bowed track (its slope grows along it) or a spring-like pull", basis: |s| s.x },
-    TermDef { key: "x2", dof: Dof::Ball, unit: "N/m^2", formula: "c x^2", short: "force with the square of the position", meaning: "a force with the square of the position: a track whose slope grows towards both ends the same way (an S-shaped track)", basis: |s| s.x * s.x },
-    TermDef { key: "x3", dof: Dof::Ball, unit: "N/m^3", formula: "c x^3", short: "force with the cube of the position", meaning: "a force with the cube of the position: a track bent up or down at both ends", basis: |s| s.x * s.x * s.x },
-    TermDef { key: "xd", dof: Dof::Ball, unit: "N s/m", formula: "c xd", short: "linear drag on the ball", meaning: "a force proportional to the ball's velocity: linear drag (rolling resistance)", basis: |s| s.xd },
-    TermDef { key: "xd_abs_xd", dof: Dof::Ball, unit: "N s^2/m^2", formula: "c xd |xd|", short: "quadratic drag on the ball", meaning: "a drag with the square of the ball's speed (air or rolling drag growing with speed)", basis: |s| s.xd * s.xd.abs() },
-    TermDef { key: "tanh_xd", dof: Dof::Ball, unit: "N", formula: "c tanh(xd / 5 mm/s)", short: "smoothed dry friction on the ball", meaning: "dry friction on the ball, smoothed", basis: |s| (s.xd / TANH_VELOCITY).tanh() },
-    TermDef { key: "wave_sin", dof: Dof::Ball, unit: "N", formula: "c sin(2 pi x / wavelength)", short: "wavy track, sine part", meaning: "a wavy track: a slope rippling with the position", basis: |s| (s.wavenumber * s.x).sin() },
-    TermDef { key: "wave_cos", dof: Dof::Ball, unit: "N", formula: "c cos(2 pi x / wavelength)", short: "wavy track, cosine part", meaning: "a wavy track: a slope rippling with the position", basis: |s| if s.wavenumber > 0.0 { (s.wavenumber * s.x).cos() } else { 0.0 } },
-    TermDef { key: "theta3", dof: Dof::Ball, unit: "N/rad^3", formula: "c theta^3", short: "slope force with the cube of the angle", meaning: "a slope force not proportional to the beam angle (a large-angle or cam-driven track)", basis: |s| s.theta * s.theta * s.theta },
-    TermDef { key: "ad", dof: Dof::Ball, unit: "N s/rad", formula: "c ad", short: "ball force with the beam rate", meaning: "a force proportional to the beam's rate (the ball dragged along by the turning beam)", basis: |s| s.ad },
-    TermDef { key: "x_ad2", dof: Dof::Ball, unit: "N s^2/(m rad^2)", formula: "c x ad^2", short: "centripetal force", meaning: "the centripetal pull on the ball as the beam turns", basis: |s| s.x * s.ad * s.ad },
-    TermDef { key: "x_xd", dof: Dof::Ball, unit: "N s/m^2", formula: "c x xd", short: "drag changing along the track", meaning: "a drag that changes along the track (a rough patch, a track narrowing to one side)", basis: |s| s.x * s.xd },
-    TermDef { key: "beam_const", dof: Dof::Beam, unit: "N m", formula: "c", short: "constant torque on the beam", meaning: "a constant torque on the beam: an unbalanced beam or an offset in the drive", basis: |_| 1.0 },
-    TermDef { key: "beam_alpha", dof: Dof::Beam, unit: "N m/rad", formula: "c alpha", short: "torque per radian of beam angle", meaning: "a torque proportional to the beam angle: a spring on the beam (a cable, the drive's compliance)", basis: |s| s.alpha },
-    TermDef { key: "beam_ad", dof: Dof::Beam, unit: "N m s/rad", formula: "c ad", short: "linear damping of the beam", meaning: "a torque proportional to the beam's rate: damping of the drive", basis: |s| s.ad },
-    TermDef { key: "beam_ad_abs_ad", dof: Dof::Beam, unit: "N m s^2/rad^2", formula: "c ad |ad|", short: "quadratic damping of the beam", meaning: "a damping with the square of the beam's rate", basis: |s| s.ad * s.ad.abs() },
-    TermDef { key: "beam_x", dof: Dof::Beam, unit: "N m/m", formula: "c x", short: "beam torque per metre of ball position", meaning: "a torque proportional to the ball's position beyond its weight: a ball mass or pivot not as declared", basis: |s| s.x },
-    TermDef { key: "sensor_x2", dof: Dof::Sensor, unit: "1/m", formula: "measured x += c x^2", short: "position-sensor error with x^2", meaning: "a position sensor that reads differently on the two sides", basis: |s| s.x * s.x },
-    TermDef { key: "sensor_x3", dof: Dof::Sensor, unit: "1/m^2", formula: "measured x += c x^3", short: "position-sensor error with x^3", meaning: "a position sensor whose gain changes towards the ends of the track", basis: |s| s.x * s.x * s.x },
+    TermDef { key: "const", dof: Dof::Ball, unit: "N", formula: "c", short: "constant force along the track", meaning: "a constant force along the track: a track tilted against the beam", basis: Basis::Const },
+    TermDef { key: "x", dof: Dof::Ball, unit: "N/m", formula: "c x", short: "force per metre of ball position (bowed track)", meaning: "a force growing with the ball's position: a bowed track (its slope grows along it) or a spring-like pull", basis: Basis::X },
+    TermDef { key: "x2", dof: Dof::Ball, unit: "N/m^2", formula: "c x^2", short: "force with the square of the position", meaning: "a force with the square of the position: a track whose slope grows towards both ends the same way (an S-shaped track)", basis: Basis::X2 },
+    TermDef { key: "x3", dof: Dof::Ball, unit: "N/m^3", formula: "c x^3", short: "force with the cube of the position", meaning: "a force with the cube of the position: a track bent up or down at both ends", basis: Basis::X3 },
+    TermDef { key: "xd", dof: Dof::Ball, unit: "N s/m", formula: "c xd", short: "linear drag on the ball", meaning: "a force proportional to the ball's velocity: linear drag (rolling resistance)", basis: Basis::Xd },
+    TermDef { key: "xd_abs_xd", dof: Dof::Ball, unit: "N s^2/m^2", formula: "c xd |xd|", short: "quadratic drag on the ball", meaning: "a drag with the square of the ball's speed (air or rolling drag growing with speed)", basis: Basis::XdAbsXd },
+    TermDef { key: "tanh_xd", dof: Dof::Ball, unit: "N", formula: "c tanh(xd / 5 mm/s)", short: "smoothed dry friction on the ball", meaning: "dry friction on the ball, smoothed", basis: Basis::TanhXd },
+    TermDef { key: "wave_sin", dof: Dof::Ball, unit: "N", formula: "c sin(2 pi x / wavelength)", short: "wavy track, sine part", meaning: "a wavy track: a slope rippling with the position", basis: Basis::WaveSin },
+    TermDef { key: "wave_cos", dof: Dof::Ball, unit: "N", formula: "c cos(2 pi x / wavelength)", short: "wavy track, cosine part", meaning: "a wavy track: a slope rippling with the position", basis: Basis::WaveCos },
+    TermDef { key: "theta3", dof: Dof::Ball, unit: "N/rad^3", formula: "c theta^3", short: "slope force with the cube of the angle", meaning: "a slope force not proportional to the beam angle (a large-angle or cam-driven track)", basis: Basis::Theta3 },
+    TermDef { key: "ad", dof: Dof::Ball, unit: "N s/rad", formula: "c ad", short: "ball force with the beam rate", meaning: "a force proportional to the beam's rate (the ball dragged along by the turning beam)", basis: Basis::Ad },
+    TermDef { key: "x_ad2", dof: Dof::Ball, unit: "N s^2/(m rad^2)", formula: "c x ad^2", short: "centripetal force", meaning: "the centripetal pull on the ball as the beam turns", basis: Basis::XAd2 },
+    TermDef { key: "x_xd", dof: Dof::Ball, unit: "N s/m^2", formula: "c x xd", short: "drag changing along the track", meaning: "a drag that changes along the track (a rough patch, a track narrowing to one side)", basis: Basis::XXd },
+    TermDef { key: "beam_const", dof: Dof::Beam, unit: "N m", formula: "c", short: "constant torque on the beam", meaning: "a constant torque on the beam: an unbalanced beam or an offset in the drive", basis: Basis::BeamConst },
+    TermDef { key: "beam_alpha", dof: Dof::Beam, unit: "N m/rad", formula: "c alpha", short: "torque per radian of beam angle", meaning: "a torque proportional to the beam angle: a spring on the beam (a cable, the drive's compliance)", basis: Basis::BeamAlpha },
+    TermDef { key: "beam_ad", dof: Dof::Beam, unit: "N m s/rad", formula: "c ad", short: "linear damping of the beam", meaning: "a torque proportional to the beam's rate: damping of the drive", basis: Basis::BeamAd },
+    TermDef { key: "beam_ad_abs_ad", dof: Dof::Beam, unit: "N m s^2/rad^2", formula: "c ad |ad|", short: "quadratic damping of the beam", meaning: "a damping with the square of the beam's rate", basis: Basis::BeamAdAbsAd },
+    TermDef { key: "beam_x", dof: Dof::Beam, unit: "N m/m", formula: "c x", short: "beam torque per metre of ball position", meaning: "a torque proportional to the ball's position beyond its weight: a ball mass or pivot not as declared", basis: Basis::BeamX },
+    TermDef { key: "sensor_x2", dof: Dof::Sensor, unit: "1/m", formula: "measured x += c x^2", short: "position-sensor error with x^2", meaning: "a position sensor that reads differently on the two sides", basis: Basis::SensorX2 },
+    TermDef { key: "sensor_x3", dof: Dof::Sensor, unit: "1/m^2", formula: "measured x += c x^3", short: "position-sensor error with x^3", meaning: "a position sensor whose gain changes towards the ends of the track", basis: Basis::SensorX3 },
 ];
 
 /// Number of terms.
@@ -116,11 +196,11 @@ pub struct ForceTerms {
 
 impl ForceTerms {
     #[inline]
-    fn sum(&self, dof: Dof, s: &TermState) -> f64 {
-        let mut f = 0.0;
+    fn sum<T: Real>(&self, dof: Dof, s: &TermState<T>) -> T {
+        let mut f = T::cst(0.0);
         for (t, c) in TERMS.iter().zip(&self.c) {
             if *c != 0.0 && t.dof == dof {
-                f += c * (t.basis)(s);
+                f = f + t.basis.eval(s) * *c;
             }
         }
         f
@@ -128,7 +208,7 @@ impl ForceTerms {
 
     /// Force on the ball (N).
     #[inline]
-    pub fn ball_force(&self, x: &State, theta: f64, alpha: f64, ad: f64) -> f64 {
+    pub fn ball_force<T: Real>(&self, x: &StateOf<T>, theta: T, alpha: T, ad: T) -> T {
         self.sum(
             Dof::Ball,
             &TermState {
@@ -144,9 +224,9 @@ impl ForceTerms {
 
     /// Torque on the beam (N m).
     #[inline]
-    pub fn beam_torque(&self, x: &State) -> f64 {
+    pub fn beam_torque<T: Real>(&self, x: &StateOf<T>) -> T {
         if !self.any_beam {
-            return 0.0;
+            return T::cst(0.0);
         }
         self.sum(
             Dof::Beam,

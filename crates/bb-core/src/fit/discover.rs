@@ -249,7 +249,7 @@ fn basis_rms(t: usize, s: &Scales, wavenumber: f64) -> f64 {
         .iter()
         .map(|st| {
             let st = TermState { wavenumber, ..*st };
-            (TERMS[t].basis)(&st).powi(2)
+            TERMS[t].basis.eval(&st).powi(2)
         })
         .sum();
     (sum / s.states.len().max(1) as f64).sqrt()

@@ -1,11 +1,12 @@
 //! Guard crossings: exact root isolation for affine guards on the dense output's polynomial;
-//! sub-sampled detection and Illinois refinement for the others.
+//! subdivision with rigorous enclosures (or the interpolation's error estimate) and Illinois
+//! refinement for the others.
 
 use super::poly::{
     affine_poly, eval, intersection, lobatto_quartic, roots, roots_into, sign_after_start,
     sign_on_unit, sign_sets, union, Poly, LOBATTO, MAX_ROOTS,
 };
-use super::{Dense, Guards, OdeSystem, State, EVENT_TOL, NG_MAX};
+use super::{Dense, Enclosure, Guards, OdeSystem, State, EVENT_TOL, NG_MAX};
 
 /// Whether a guard going from `ga` to `gb` crosses zero in direction `dir`
 /// (+1: from below to zero or above; -1: from above to zero or below; 0: either).
@@ -267,8 +268,8 @@ pub(crate) enum Search {
 /// Omega, the friction stops, the beam's ends, the break-away terms of the linear
 /// equations) are polynomials along the step: their crossings are located exactly
 /// ([`affine_crossing`]), however short the visit. The others (the nonlinear break-away
-/// terms, a law's domain) are searched by validated subdivision ([`sampled_crossing`]), refined by
-/// [`illinois`].
+/// terms, a law's domain) are searched by subdivision with their rigorous enclosures where
+/// the system has them ([`sampled_crossing`]), refined by [`illinois`].
 ///
 /// With the step's local error vector `err` it also reports a graze whose sign the step
 /// cannot resolve ([`Search::Unresolved`]; the caller shortens the step around it).
@@ -402,18 +403,21 @@ pub(crate) fn find_event<S: OdeSystem>(
 }
 
 /// The earliest crossing of the guards not marked `skip` (those that are not affine in the
-/// state), by validated subdivision of the step (see [`find_event`]); the search stops at
-/// `until` when an earlier guard already crossed.
+/// state), by subdivision of the step (see [`find_event`]); the search stops at `until`
+/// when an earlier guard already crossed.
 ///
 /// On an interval of the step each guard is interpolated by a quartic at the
 /// Chebyshev-Lobatto nodes, with an estimate `e` of its interpolation error
-/// ([`lobatto_quartic`]). A guard whose quartic stays farther than `e` from zero on the
-/// interval (the Bernstein hull) has no root there; one whose quartic is monotone and whose
-/// values at the interval's ends cross in its direction has its crossing bracketed, refined
-/// by [`illinois`]. Any other interval is halved, the earlier half first, down to
-/// [`MIN_SPLIT`] seconds, where the ends' signs decide. A visit shorter than the nodes'
-/// spacing is so seen (the quartic dips towards zero and the interval is split), however
-/// short, down to that width.
+/// ([`lobatto_quartic`]). A guard the system encloses ([`OdeSystem::guard_enclosure`]) has
+/// no root on the interval when its enclosure there excludes zero, and only then; one
+/// without an enclosure when its quartic stays farther than `e` from zero (the Bernstein
+/// hull). One whose quartic is monotone and whose values at the interval's ends cross in its
+/// direction has its crossing bracketed, refined by [`illinois`] (with an enclosure, the
+/// part before it is then proven free of roots, [`enclosed_crossing`], or its first root
+/// taken). Any other interval is halved, the earlier half first, down to [`MIN_SPLIT`]
+/// seconds, where the ends' signs decide. A visit shorter than the nodes' spacing is so
+/// seen: with an enclosure always, down to that width; without, when the quartic dips
+/// towards zero.
 #[allow(clippy::too_many_arguments)]
 fn sampled_crossing<S: OdeSystem>(
     sys: &S,
@@ -460,7 +464,7 @@ fn sampled_crossing<S: OdeSystem>(
                     });
                 }
             } else if crossed(g_start[i], gp[i], dir) {
-                let t = refine(sys, dense, i, ta, tp, g_start[i], gp[i]);
+                let t = refine(sys, dense, i, ta, tp, g_start[i], gp[i]).1;
                 if best.is_none_or(|(_, b)| t < b) {
                     best = Some((i, t));
                 }
@@ -582,9 +586,17 @@ pub(crate) const MIN_SPLIT: f64 = 1e-12;
 /// intervals reached decide: a safeguard; a guard resting on zero is decided at once).
 const SPLIT_BUDGET: usize = 4096;
 
-/// The crossing of guard `i` bracketed by `[a, b]`, to [`EVENT_TOL`] (the time on the
-/// crossed side).
-fn refine<S: OdeSystem>(sys: &S, dense: &Dense, i: usize, a: f64, b: f64, ga: f64, gb: f64) -> f64 {
+/// The crossing of guard `i` bracketed by `[a, b]`, to [`EVENT_TOL`]: the final bracket,
+/// its end on the crossed side.
+fn refine<S: OdeSystem>(
+    sys: &S,
+    dense: &Dense,
+    i: usize,
+    a: f64,
+    b: f64,
+    ga: f64,
+    gb: f64,
+) -> (f64, f64) {
     let tol = EVENT_TOL.max(4.0 * f64::EPSILON * b.abs());
     illinois(
         |t| {
@@ -598,7 +610,36 @@ fn refine<S: OdeSystem>(sys: &S, dense: &Dense, i: usize, a: f64, b: f64, ga: f6
         gb,
         tol,
     )
-    .1
+}
+
+/// The earliest crossing of guard `i` on `[a, b]` (values `ga`, `gb` at the ends) by its
+/// enclosures alone: an interval whose enclosure excludes zero has no root; any other is
+/// halved, the earlier half first, down to [`MIN_SPLIT`] seconds (or the end of the
+/// budget), where the ends' signs decide.
+fn enclosed_crossing<S: OdeSystem>(
+    sys: &S,
+    dense: &Dense,
+    i: usize,
+    (a, b): (f64, f64),
+    (ga, gb): (f64, f64),
+    budget: &mut usize,
+) -> Option<f64> {
+    let dir = sys.direction(i);
+    let clear = sys
+        .guard_enclosure(i, &dense.enclose(a, b, sys.dim()))
+        .is_some_and(|g| g.excludes_zero());
+    if clear {
+        return None;
+    }
+    *budget = budget.saturating_sub(1);
+    if b - a <= MIN_SPLIT || *budget == 0 {
+        return crossed(ga, gb, dir).then_some(b);
+    }
+    let m = a + 0.5 * (b - a);
+    let mut g = [0.0; NG_MAX];
+    sys.guards(m, &dense.eval(m), &mut g);
+    enclosed_crossing(sys, dense, i, (a, m), (ga, g[i]), budget)
+        .or_else(|| enclosed_crossing(sys, dense, i, (m, b), (g[i], gb), budget))
 }
 
 /// The earliest crossing on `[a, b]` of the `active` guards, with their values at the ends
@@ -614,6 +655,8 @@ fn subdivide<S: OdeSystem>(
 ) -> Option<(usize, f64)> {
     let ng = sys.nguards();
     let w = b - a;
+    // The dense output's enclosure on the interval, built when a guard has one.
+    let mut xs = None;
     // The interior nodes.
     let mut gn = [[0.0; NG_MAX]; 5];
     gn[0] = *ga;
@@ -636,7 +679,19 @@ fn subdivide<S: OdeSystem>(
         let (mut lo, mut hi) = (p, p);
         lo[0] -= e;
         hi[0] += e;
-        if sign_on_unit(&lo) == Some(1.0) || sign_on_unit(&hi) == Some(-1.0) {
+        // No root on the interval: proven by the guard's enclosure where it has one (the
+        // quartic's error is an estimate), else by the quartic staying farther than it.
+        // (A guard the system encloses whose enclosure is unbounded here proves nothing:
+        // the interval is split, not left to the quartic.)
+        let enclosed = sys.encloses(i).then(|| {
+            sys.guard_enclosure(i, xs.get_or_insert_with(|| dense.enclose(a, b, sys.dim())))
+                .unwrap_or(Enclosure::UNBOUNDED)
+        });
+        let clear = match enclosed {
+            Some(g) => g.excludes_zero(),
+            None => sign_on_unit(&lo) == Some(1.0) || sign_on_unit(&hi) == Some(-1.0),
+        };
+        if clear {
             // No root on the interval; with the step's error vector, an extremum of the
             // quartic within the guard's error of zero is a graze the step cannot resolve.
             active[i] = false;
@@ -667,20 +722,37 @@ fn subdivide<S: OdeSystem>(
         let ends_cross = crossed(v[0], v[4], dir);
         // A guard that does not move on the interval beyond rounding or ZERO_START (one
         // resting on zero: the beam rate of a beam-angle plant under a held input) has no
-        // visit a split could find: the ends decide.
+        // visit a split could find: the ends decide. With an enclosure, only its own width
+        // shows that (the quartic through the nodes is flat over a visit between them).
         let scale = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let flat = p[1..].iter().map(|c| c.abs()).sum::<f64>()
-            <= ZERO_START.max(16.0 * f64::EPSILON * scale);
+        let still = ZERO_START.max(16.0 * f64::EPSILON * scale);
+        let flat = match enclosed {
+            Some(g) => g.l.abs() + g.r <= still,
+            None => p[1..].iter().map(|c| c.abs()).sum::<f64>() <= still,
+        };
         // Monotone, with the ends farther than the error from zero unless they cross (or as
         // narrow as it gets): the ends' signs decide.
         let monotone = sign_on_unit(&dp).is_some();
-        if narrow || flat || (monotone && (ends_cross || v[0].abs().min(v[4].abs()) > e)) {
+        // (With an enclosure, ends on one side prove nothing: it did not exclude zero.)
+        let apart = enclosed.is_none() && v[0].abs().min(v[4].abs()) > e;
+        if narrow || flat || (monotone && (ends_cross || apart)) {
             active[i] = false;
             if ends_cross {
                 let t = if narrow || flat {
                     b
                 } else {
-                    refine(sys, dense, i, a, b, v[0], v[4])
+                    let (t0, t1) = refine(sys, dense, i, a, b, v[0], v[4]);
+                    // With an enclosure, the crossing is the first only once the part
+                    // before it is proven free of roots (the quartic's monotony is an
+                    // estimate).
+                    if enclosed.is_some() && t0 > a {
+                        let mut g = [0.0; NG_MAX];
+                        sys.guards(t0, &dense.eval(t0), &mut g);
+                        enclosed_crossing(sys, dense, i, (a, t0), (v[0], g[i]), budget)
+                            .unwrap_or(t1)
+                    } else {
+                        t1
+                    }
                 };
                 if best.is_none_or(|(_, tb)| t < tb) {
                     best = Some((i, t));

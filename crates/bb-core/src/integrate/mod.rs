@@ -16,23 +16,27 @@
 //!   ([`poly`]), so a visit of any length is seen: a graze deeper than the integration error
 //!   is always made. A guard on zero at the step start takes its side from its derivative;
 //! - the other guards (the friction break-away forces of the nonlinear equations, a law's
-//!   domain, the guards of the beam-angle plants) are searched by validated subdivision:
-//!   on an interval of the step each is interpolated by a quartic at the Chebyshev-Lobatto
-//!   nodes with an estimate of the interpolation error ([`poly::lobatto_quartic`]); an
-//!   interval where the quartic stays farther than that from zero has no root, one where it
-//!   is monotone and the ends cross has its crossing bracketed and refined by the Illinois
-//!   method to [`EVENT_TOL`] seconds, and any other is halved, down to 1e-12 s. A visit
-//!   between the nodes is so seen, however short, down to that width.
+//!   domain, the guards of the beam-angle plants) are searched by subdivision: on an
+//!   interval of the step each is interpolated by a quartic at the Chebyshev-Lobatto nodes
+//!   ([`poly::lobatto_quartic`]), which locates a crossing (bracketed and refined by the
+//!   Illinois method to [`EVENT_TOL`] seconds where the quartic is monotone and the ends
+//!   cross). Where the system encloses the guard ([`OdeSystem::guard_enclosure`], the rig
+//!   under a held input), an interval has no root only when the rigorous enclosure of the
+//!   guard on the dense output excludes zero ([`enclosure`]), and a crossing is the first
+//!   only once the part before it is so proven free of roots; elsewhere the quartic's
+//!   interpolation-error estimate decides. Any other interval is halved, down to 1e-12 s.
 //!
 //! When several guards cross in one step, the earliest crossing wins and the rest of the
 //! step is discarded, so crossings are handled in time order.
 
 mod dopri5;
+pub mod enclosure;
 mod events;
 pub mod poly;
 mod rk4;
 
 pub use dopri5::Dopri5;
+pub use enclosure::{Enclosure, Real, StateOf};
 pub use events::{crossed, illinois};
 pub use rk4::Rk4;
 
@@ -80,6 +84,18 @@ pub trait OdeSystem {
     fn guard_affine(&self, _i: usize, _parts: &mut [(State, f64); 4]) -> usize {
         0
     }
+    /// A rigorous enclosure of guard `i` over an interval of a step on which the state lies
+    /// in `x` (the dense output's enclosure, [`Dense::enclose`]), for a guard that is not
+    /// affine; `None` (the default) when the system cannot bound it. With it, the event
+    /// search proves an interval free of roots only by the enclosure.
+    fn guard_enclosure(&self, _i: usize, _x: &StateOf<Enclosure>) -> Option<Enclosure> {
+        None
+    }
+    /// Whether [`OdeSystem::guard_enclosure`] can bound guard `i` (so that the dense
+    /// output's enclosure is worth building).
+    fn encloses(&self, _i: usize) -> bool {
+        false
+    }
 }
 
 /// Dense output of one accepted step.
@@ -125,6 +141,46 @@ impl Dense {
                 Some((r[0].inf(&y1) - dev, r[0].sup(&y1) + dev))
             }
         }
+    }
+
+    /// The dense output on `[ta, tb]` (inside the step) as an enclosure of each state
+    /// component in the time scaled to `[-1, 1]` ([`Enclosure`]): the interpolant's own
+    /// formula in enclosure arithmetic, so every value [`Dense::eval`] gives on the interval
+    /// is inside (rounding included). Entries past `n` are 0.
+    pub fn enclose(&self, ta: f64, tb: f64, n: usize) -> StateOf<Enclosure> {
+        let (t0, h) = match *self {
+            Dense::Hermite { t0, h, .. } | Dense::Dopri { t0, h, .. } => (t0, h),
+        };
+        let (sa, sb) = ((ta - t0) / h, (tb - t0) / h);
+        let m = 0.5 * sa + 0.5 * sb;
+        // Widened by the rounding of the step fraction eval computes.
+        let w = (0.5 * (sb - sa)).abs() * (1.0 + 4.0 * f64::EPSILON)
+            + 4.0 * f64::EPSILON * m.abs().max(sa.abs()).max(sb.abs());
+        let s = Enclosure::affine(m, w);
+        let mut out = StateOf::<Enclosure>::from_element(Enclosure::cst(0.0));
+        match *self {
+            Dense::Hermite {
+                h, y0, y1, f0, f1, ..
+            } => {
+                let s2 = s * s;
+                let s3 = s2 * s;
+                let h00 = s3 * 2.0 - s2 * 3.0 + 1.0;
+                let h10 = s3 - s2 * 2.0 + s;
+                let h01 = s3 * -2.0 + s2 * 3.0;
+                let h11 = s3 - s2;
+                for k in 0..n {
+                    out[k] = h00 * y0[k] + h10 * h * f0[k] + h01 * y1[k] + h11 * h * f1[k];
+                }
+            }
+            Dense::Dopri { ref r, .. } => {
+                let s1 = -s + 1.0;
+                for k in 0..n {
+                    out[k] =
+                        (((s1 * r[4][k] + r[3][k]) * s + r[2][k]) * s1 + r[1][k]) * s + r[0][k];
+                }
+            }
+        }
+        out
     }
 
     /// State at time `t` inside the step.

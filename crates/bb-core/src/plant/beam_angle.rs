@@ -4,7 +4,7 @@
 use super::PlantModel;
 use crate::effects::Effects;
 use crate::error::{check_nonnegative, check_positive, Result};
-use crate::integrate::State;
+use crate::integrate::{Real, StateOf};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -69,10 +69,10 @@ impl BeamAngle {
     /// Ball: (effective mass, driving force without dry friction). Without a declared mass
     /// the ball has unit mass (force effects then need `m`, checked when they are resolved).
     #[inline(always)]
-    pub fn ball_drive(&self, e: &Effects, x: &State, theta: f64) -> (f64, f64) {
+    pub fn ball_drive<T: Real>(&self, e: &Effects, x: &StateOf<T>, theta: T) -> (f64, T) {
         let m = self.m.unwrap_or(1.0);
         let mb = m * (1.0 + e.rolling_inertia * self.inertia_ratio);
-        (mb, m * self.g * theta.sin() - e.viscous_ball * x[1])
+        (mb, theta.sin() * (m * self.g) - x[1] * e.viscous_ball)
     }
 
     /// `xdot = A x + B alpha` at the origin with the rolling-inertia ratio.

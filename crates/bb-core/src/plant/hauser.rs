@@ -4,7 +4,7 @@
 use super::PlantModel;
 use crate::effects::Effects;
 use crate::error::{check_positive, invalid, Result};
-use crate::integrate::State;
+use crate::integrate::{Real, StateOf};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -88,21 +88,21 @@ impl HauserSpec {
 impl Hauser {
     /// Ball: (unit mass, driving force without dry friction).
     #[inline(never)]
-    pub fn ball_drive(&self, e: &Effects, x: &State, theta: f64, ad: f64) -> (f64, f64) {
+    pub fn ball_drive<T: Real>(&self, e: &Effects, x: &StateOf<T>, theta: T, ad: T) -> (f64, T) {
         let cent = match self.equations {
             HauserEquations::Full => x[0] * ad * ad,
-            HauserEquations::Approximate => 0.0,
+            HauserEquations::Approximate => T::cst(0.0),
         };
-        (1.0, cent - self.g * theta.sin() - e.viscous_ball * x[1])
+        (1.0, cent - theta.sin() * self.g - x[1] * e.viscous_ball)
     }
 
     /// Beam: (inertia L^2 + q1^2, driving torque without dry friction).
     #[inline(never)]
-    pub fn beam_drive(&self, e: &Effects, x: &State, u_app: f64) -> (f64, f64) {
-        let visc = e.viscous_beam * x[3];
+    pub fn beam_drive<T: Real>(&self, e: &Effects, x: &StateOf<T>, u_app: T) -> (T, T) {
+        let visc = x[3] * e.viscous_beam;
         (
-            self.l * self.l + x[0] * x[0],
-            u_app - 2.0 * x[0] * x[1] * x[3] - self.g * x[0] * x[2].cos() - visc,
+            x[0] * x[0] + self.l * self.l,
+            u_app - x[0] * 2.0 * x[1] * x[3] - x[0] * self.g * x[2].cos() - visc,
         )
     }
 

@@ -4,7 +4,7 @@
 use super::PlantModel;
 use crate::effects::Effects;
 use crate::error::{check_finite, check_positive, invalid, Result};
-use crate::integrate::State;
+use crate::integrate::{Real, StateOf};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -129,22 +129,25 @@ impl He2007 {
 
     /// Ball: (effective mass, driving force without dry friction), eq. 1 or 3.
     #[inline(always)]
-    pub fn ball_drive(&self, e: &Effects, x: &State, theta: f64, ad: f64) -> (f64, f64) {
+    pub fn ball_drive<T: Real>(&self, e: &Effects, x: &StateOf<T>, theta: T, ad: T) -> (f64, T) {
         let mb = self.ball_mass(e.rolling_inertia);
         let grav = match self.equations {
             Equations::Nonlinear => ball_gravity_nonlinear(self.m, self.g, x[0], ad, theta),
-            Equations::Linear => self.m * self.g * theta,
+            Equations::Linear => theta * (self.m * self.g),
         };
-        (mb, grav - e.viscous_ball * x[1])
+        (mb, grav - x[1] * e.viscous_ball)
     }
 
     /// Beam: (inertia, driving torque without dry friction), eq. 2 or 4.
     #[inline(always)]
-    pub fn beam_drive(&self, e: &Effects, x: &State, u_app: f64) -> (f64, f64) {
-        let visc = e.viscous_beam * x[3];
+    pub fn beam_drive<T: Real>(&self, e: &Effects, x: &StateOf<T>, u_app: T) -> (T, T) {
+        let visc = x[3] * e.viscous_beam;
         match self.equations {
             Equations::Nonlinear => beam_drive_nonlinear(self, x, u_app, visc),
-            Equations::Linear => (self.j, self.b * u_app + self.m * self.g * x[0] - visc),
+            Equations::Linear => (
+                T::cst(self.j),
+                u_app * self.b + x[0] * (self.m * self.g) - visc,
+            ),
         }
     }
 
@@ -172,14 +175,14 @@ impl He2007 {
 // LLVM hoists the (pure) sin/cos calls above the `equations` branch, so the linear model paid
 // for them too (a tenth of a run's time).
 #[inline(never)]
-fn ball_gravity_nonlinear(m: f64, g: f64, x: f64, ad: f64, theta: f64) -> f64 {
-    m * x * ad * ad + m * g * theta.sin()
+fn ball_gravity_nonlinear<T: Real>(m: f64, g: f64, x: T, ad: T, theta: T) -> T {
+    x * m * ad * ad + theta.sin() * (m * g)
 }
 
 #[inline(never)]
-fn beam_drive_nonlinear(p: &He2007, x: &State, u_app: f64, visc: f64) -> (f64, f64) {
+fn beam_drive_nonlinear<T: Real>(p: &He2007, x: &StateOf<T>, u_app: T, visc: T) -> (T, T) {
     (
-        p.m * x[0] * x[0] + p.j,
-        p.b * u_app - 2.0 * p.m * x[0] * x[1] * x[3] + p.m * p.g * x[0] * x[2].cos() - visc,
+        x[0] * p.m * x[0] + p.j,
+        u_app * p.b - x[0] * (2.0 * p.m) * x[1] * x[3] + x[0] * (p.m * p.g) * x[2].cos() - visc,
     )
 }

@@ -19,7 +19,7 @@ pub use yu2009::{Yu2009, Yu2009Spec, YuEquations};
 
 use crate::effects::Effects;
 use crate::error::{check_positive, Result};
-use crate::integrate::State;
+use crate::integrate::{Real, StateOf};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -237,7 +237,7 @@ impl PlantModel {
     /// Ball: (effective mass, driving force without dry friction) at state `x` with the ball
     /// seeing `theta` and the beam turning at `ad`.
     #[inline(always)]
-    pub fn ball_drive(&self, e: &Effects, x: &State, theta: f64, ad: f64) -> (f64, f64) {
+    pub fn ball_drive<T: Real>(&self, e: &Effects, x: &StateOf<T>, theta: T, ad: T) -> (f64, T) {
         match self {
             PlantModel::He2007(p) => p.ball_drive(e, x, theta, ad),
             PlantModel::BeamAngle(p) => p.ball_drive(e, x, theta),
@@ -248,10 +248,10 @@ impl PlantModel {
 
     /// Beam (not `beam_angle`): (inertia, driving torque without dry friction).
     #[inline(always)]
-    pub fn beam_drive(&self, e: &Effects, x: &State, u_app: f64) -> (f64, f64) {
+    pub fn beam_drive<T: Real>(&self, e: &Effects, x: &StateOf<T>, u_app: T) -> (T, T) {
         match self {
             PlantModel::He2007(p) => p.beam_drive(e, x, u_app),
-            PlantModel::BeamAngle(_) => (1.0, 0.0),
+            PlantModel::BeamAngle(_) => (T::cst(1.0), T::cst(0.0)),
             PlantModel::Hauser(p) => p.beam_drive(e, x, u_app),
             PlantModel::Yu2009(p) => p.beam_drive(e, x, u_app),
         }

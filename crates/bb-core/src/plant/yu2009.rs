@@ -4,7 +4,7 @@
 use super::PlantModel;
 use crate::effects::Effects;
 use crate::error::{check_nonnegative, check_positive, invalid, Result};
-use crate::integrate::State;
+use crate::integrate::{Real, StateOf};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -180,34 +180,34 @@ impl Yu2009 {
     }
 
     /// Gravity torque of ball and beam about the pivot, `(m g r + L/2 M g) cos alpha` (N m).
-    pub fn gravity_torque(&self, r: f64, alpha: f64) -> f64 {
-        (self.m * self.g * r + 0.5 * self.l * self.mb * self.g) * alpha.cos()
+    pub fn gravity_torque<T: Real>(&self, r: T, alpha: T) -> T {
+        (r * (self.m * self.g) + 0.5 * self.l * self.mb * self.g) * alpha.cos()
     }
 }
 impl Yu2009 {
     /// Ball: (m k4 with the rolling ratio, driving force without dry friction), eq. 4b.
     #[inline(never)]
-    pub fn ball_drive(&self, e: &Effects, x: &State, theta: f64, ad: f64) -> (f64, f64) {
+    pub fn ball_drive<T: Real>(&self, e: &Effects, x: &StateOf<T>, theta: T, ad: T) -> (f64, T) {
         (
             self.m * self.k4_rolling(e.rolling_inertia),
-            self.m * (x[0] * ad * ad - self.g * theta.sin()) - e.viscous_ball * x[1],
+            (x[0] * ad * ad - theta.sin() * self.g) * self.m - x[1] * e.viscous_ball,
         )
     }
 
     /// Beam: (inertia, driving torque without dry friction), eq. 11 or 20.
     #[inline(never)]
-    pub fn beam_drive(&self, e: &Effects, x: &State, u_app: f64) -> (f64, f64) {
-        let visc = e.viscous_beam * x[3];
+    pub fn beam_drive<T: Real>(&self, e: &Effects, x: &StateOf<T>, u_app: T) -> (T, T) {
+        let visc = x[3] * e.viscous_beam;
         match self.equations {
             YuEquations::Full => (
-                self.m * x[0] * x[0] + self.k1,
-                self.k2 * u_app
-                    - self.k3 * x[3]
-                    - 2.0 * self.m * x[0] * x[1] * x[3]
+                x[0] * self.m * x[0] + self.k1,
+                u_app * self.k2
+                    - x[3] * self.k3
+                    - x[0] * (2.0 * self.m) * x[1] * x[3]
                     - self.gravity_torque(x[0], x[2])
                     - visc,
             ),
-            YuEquations::Simplified => (self.k1, self.k2 * u_app - self.k3 * x[3] - visc),
+            YuEquations::Simplified => (T::cst(self.k1), u_app * self.k2 - x[3] * self.k3 - visc),
         }
     }
 
