@@ -83,7 +83,8 @@ fn rigs() -> Vec<(&'static str, Scenario)> {
     ]
 }
 
-/// A random Dormand-Prince dense output around a state of the rig's size.
+/// A random dense output (Dormand-Prince's or RK4's Hermite interpolant) around a state of
+/// the rig's size.
 fn dense(rng: &mut ChaCha8Rng, n: usize, h: f64) -> Dense {
     let scale = [0.2, 0.3, 0.05, 0.5, 1.0, 1.0];
     let mut r = [State::zeros(); 5];
@@ -93,7 +94,18 @@ fn dense(rng: &mut ChaCha8Rng, n: usize, h: f64) -> Dense {
             rj[k] = rng.gen_range(-s..s);
         }
     }
-    Dense::Dopri { t0: 0.3, h, r }
+    if rng.gen_bool(0.5) {
+        return Dense::Dopri { t0: 0.3, h, r };
+    }
+    // RK4's cubic Hermite interpolant from the same numbers.
+    Dense::Hermite {
+        t0: 0.3,
+        h,
+        y0: r[0],
+        y1: r[0] + r[1],
+        f0: r[2] / h,
+        f1: r[3] / h,
+    }
 }
 
 /// Every guard value on a random interval of a random step lies in the guard's enclosure,
@@ -150,6 +162,7 @@ fn test_guard_enclosures_contain_every_value_and_are_tight() {
                 };
                 let (lo, hi) = g.range();
                 let (mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY);
+                let mut vals = [0.0; 41];
                 for j in 0..=40 {
                     let t = a + (b - a) * j as f64 / 40.0;
                     let mut out: Guards = [0.0; 10];
@@ -162,7 +175,22 @@ fn test_guard_enclosures_contain_every_value_and_are_tight() {
                     );
                     vmin = vmin.min(v);
                     vmax = vmax.max(v);
+                    vals[j] = v;
                 }
+                // Tight everywhere: the width is of the order of the values' spread and their
+                // curvature over the interval (second differences, per unit of the scaled
+                // time squared), not of the state's size (no cancellation of the
+                // interpolant's basis functions).
+                let curv = (1..40)
+                    .map(|j| (vals[j + 1] - 2.0 * vals[j] + vals[j - 1]).abs() * 400.0)
+                    .fold(0.0, f64::max);
+                let scale = vmin.abs().max(vmax.abs()).max(1e-3);
+                assert!(
+                    hi - lo <= 20.0 * (vmax - vmin + curv) + 1e-12 * scale,
+                    "{name}, case {case}, guard {i}: width {:e} for a spread {:e}, curvature {curv:e}",
+                    hi - lo,
+                    vmax - vmin
+                );
                 checked += 1;
                 if g.excludes_zero() {
                     excluded += 1;

@@ -687,14 +687,18 @@ fn subdivide<S: OdeSystem>(
             sys.guard_enclosure(i, xs.get_or_insert_with(|| dense.enclose(a, b, sys.dim())))
                 .unwrap_or(Enclosure::UNBOUNDED)
         });
+        let quartic_clear = sign_on_unit(&lo) == Some(1.0) || sign_on_unit(&hi) == Some(-1.0);
         let clear = match enclosed {
             Some(g) => g.excludes_zero(),
-            None => sign_on_unit(&lo) == Some(1.0) || sign_on_unit(&hi) == Some(-1.0),
+            None => quartic_clear,
         };
-        if clear {
-            // No root on the interval; with the step's error vector, an extremum of the
-            // quartic within the guard's error of zero is a graze the step cannot resolve.
-            active[i] = false;
+        if clear || quartic_clear {
+            // No root on the interval (proven, or by the quartic while the enclosure goes on
+            // splitting); with the step's error vector, an extremum of the quartic within the
+            // guard's error of zero is a graze the step cannot resolve: the step is shortened
+            // around it (the interpolant of a longer step may not cross where the solution
+            // does, which no enclosure of the interpolant can see).
+            //
             // Only a quartic that turns inside the interval can graze there (the ends are
             // the guard's own values).
             let turns = step.near.err.is_some() && sign_on_unit(&dp_of(&p)).is_none();
@@ -716,6 +720,9 @@ fn subdivide<S: OdeSystem>(
                     }
                 }
             }
+        }
+        if clear {
+            active[i] = false;
             continue;
         }
         let dp = dp_of(&p);

@@ -144,40 +144,59 @@ impl Dense {
     }
 
     /// The dense output on `[ta, tb]` (inside the step) as an enclosure of each state
-    /// component in the time scaled to `[-1, 1]` ([`Enclosure`]): the interpolant's own
-    /// formula in enclosure arithmetic, so every value [`Dense::eval`] gives on the interval
-    /// is inside (rounding included). Entries past `n` are 0.
+    /// component in the time scaled to `[-1, 1]` ([`Enclosure`]): each component's
+    /// polynomial re-centred on the interval (its Taylor coefficients there, so that the
+    /// enclosure's width is the interpolant's own curvature, without the cancellation of the
+    /// interpolant's basis functions), with the rounding of the power form and of the shift
+    /// bounded; every value [`Dense::eval`] gives on the interval is inside. Entries past `n`
+    /// are 0.
     pub fn enclose(&self, ta: f64, tb: f64, n: usize) -> StateOf<Enclosure> {
-        let (t0, h) = match *self {
-            Dense::Hermite { t0, h, .. } | Dense::Dopri { t0, h, .. } => (t0, h),
+        let (t0, h, scale) = match *self {
+            Dense::Hermite {
+                t0,
+                h,
+                ref y0,
+                ref y1,
+                ref f0,
+                ref f1,
+            } => (t0, h, y0.abs() + y1.abs() + (f0.abs() + f1.abs()) * h.abs()),
+            Dense::Dopri { t0, h, ref r } => (
+                t0,
+                h,
+                r[0].abs() + r[1].abs() + r[2].abs() + r[3].abs() + r[4].abs(),
+            ),
         };
         let (sa, sb) = ((ta - t0) / h, (tb - t0) / h);
         let m = 0.5 * sa + 0.5 * sb;
         // Widened by the rounding of the step fraction eval computes.
         let w = (0.5 * (sb - sa)).abs() * (1.0 + 4.0 * f64::EPSILON)
             + 4.0 * f64::EPSILON * m.abs().max(sa.abs()).max(sb.abs());
-        let s = Enclosure::affine(m, w);
+        let pc = self.power_coeffs();
         let mut out = StateOf::<Enclosure>::from_element(Enclosure::cst(0.0));
-        match *self {
-            Dense::Hermite {
-                h, y0, y1, f0, f1, ..
-            } => {
-                let s2 = s * s;
-                let s3 = s2 * s;
-                let h00 = s3 * 2.0 - s2 * 3.0 + 1.0;
-                let h10 = s3 - s2 * 2.0 + s;
-                let h01 = s3 * -2.0 + s2 * 3.0;
-                let h11 = s3 - s2;
-                for k in 0..n {
-                    out[k] = h00 * y0[k] + h10 * h * f0[k] + h01 * y1[k] + h11 * h * f1[k];
+        let reach = m.abs() + w;
+        for k in 0..n {
+            // Taylor coefficients at m (repeated synthetic division), times w^j.
+            let mut q = [pc[0][k], pc[1][k], pc[2][k], pc[3][k], pc[4][k]];
+            let size: f64 = (0..5).map(|i| q[i].abs() * reach.powi(i as i32)).sum();
+            for j in 0..4 {
+                for i in (j..4).rev() {
+                    q[i] += m * q[i + 1];
                 }
             }
-            Dense::Dopri { ref r, .. } => {
-                let s1 = -s + 1.0;
-                for k in 0..n {
-                    out[k] =
-                        (((s1 * r[4][k] + r[3][k]) * s + r[2][k]) * s1 + r[1][k]) * s + r[0][k];
-                }
+            let c: Vec<f64> = (0..5).map(|j| q[j] * w.powi(j as i32)).collect();
+            // c0 + c1 e + c2 e^2 + c3 e^3 + c4 e^4 on e in [-1, 1]: the even powers in
+            // [0, 1] are centred at half.
+            let centre = c[0] + 0.5 * c[2] + 0.5 * c[4];
+            let rest = 0.5 * c[2].abs() + c[3].abs() + 0.5 * c[4].abs();
+            // Rounding: of the power form against eval's own formula, and of the shift.
+            let round = 64.0 * f64::EPSILON * (size + scale[k]) + 1e-300;
+            out[k] = Enclosure {
+                c: centre,
+                l: c[1],
+                r: (rest + round) * (1.0 + 4.0 * f64::EPSILON),
+            };
+            if !(out[k].c.is_finite() && out[k].l.is_finite() && out[k].r.is_finite()) {
+                out[k] = Enclosure::UNBOUNDED;
             }
         }
         out
