@@ -723,6 +723,23 @@ impl<'a, D: Drive> ModeSystem<'a, D> {
     }
 }
 
+impl<D: Drive> ModeSystem<'_, D> {
+    /// The input with which rig guard `i` is enclosed: the held input; under a continuous
+    /// law (whose input is not enclosed) 0 for the guards that do not read the input (on a
+    /// plant with a beam, the ball's force, the band and the beam's end are functions of the
+    /// state alone), `None` for the others (the beam's torque).
+    fn enclosure_input(&self, i: usize) -> Option<f64> {
+        if let Some(u) = self.drive.held() {
+            return Some(u);
+        }
+        let state_only = matches!(
+            self.kinds[i],
+            GuardKind::Ball(_) | GuardKind::Band(_) | GuardKind::BeamEnd
+        );
+        (self.rig.plant.has_beam() && state_only).then_some(0.0)
+    }
+}
+
 impl<D: Drive> OdeSystem for ModeSystem<'_, D> {
     fn dim(&self) -> usize {
         self.rig.nx()
@@ -763,22 +780,43 @@ impl<D: Drive> OdeSystem for ModeSystem<'_, D> {
             return self.drive.domain_enclosure(x);
         }
         self.rig
-            .guard_enclosure(self.kinds[i], &self.modes, x, self.drive.held()?)
+            .guard_enclosure(self.kinds[i], &self.modes, x, self.enclosure_input(i)?)
     }
     fn encloses(&self, i: usize) -> bool {
         if i >= self.ng_rig {
             // A law's domain guard (a function of the state alone).
             return self.drive.has_domain();
         }
-        // The rig's guards under a held input (a continuous law's input is not enclosed).
-        self.drive.held().is_some() && self.rig.effects.n_custom == 0
+        self.enclosure_input(i).is_some() && self.rig.effects.n_custom == 0
     }
     fn guards_exclude_box(&self, lo: &State, hi: &State) -> bool {
-        self.ng == self.ng_rig
-            && self.kinds[..self.ng].iter().all(|&k| {
-                self.rig
-                    .guard_range(k, &self.modes, lo, hi)
-                    .is_some_and(|(a, b)| a > 0.0 || b < 0.0)
-            })
+        if self.ng != self.ng_rig {
+            return false;
+        }
+        // The simple guards by interval arithmetic on the box; the others by their
+        // enclosures over it (every state component independent in its range, widened by
+        // the box's own rounding).
+        let mut boxed: Option<StateOf<Enclosure>> = None;
+        (0..self.ng).all(|i| {
+            if let Some((a, b)) = self.rig.guard_range(self.kinds[i], &self.modes, lo, hi) {
+                return a > 0.0 || b < 0.0;
+            }
+            if !self.encloses(i) {
+                return false;
+            }
+            let n = self.dim();
+            let xs = boxed.get_or_insert_with(|| {
+                StateOf::<Enclosure>::from_fn(|k, _| {
+                    if k < n {
+                        let d = 8.0 * f64::EPSILON * (lo[k].abs() + hi[k].abs()) + 1e-300;
+                        Enclosure::hull(lo[k] - d, hi[k] + d)
+                    } else {
+                        Enclosure::cst(0.0)
+                    }
+                })
+            });
+            self.guard_enclosure(i, xs)
+                .is_some_and(|g| g.excludes_zero())
+        })
     }
 }

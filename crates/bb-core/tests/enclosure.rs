@@ -355,3 +355,64 @@ fn test_law_domain_enclosures_contain_every_value() {
     }
     assert!(checked > 3000, "{checked}");
 }
+
+/// Under a continuous law (its input not enclosed) the guards that do not read the input
+/// are enclosed all the same: the ball's dry friction on Gordillo's ii_oscillator loop.
+#[test]
+fn test_ball_guards_under_a_continuous_law_are_enclosed() {
+    use bb_core::controller::{reference_samples, LawDrive};
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+    let text = std::fs::read_to_string(root.join("gordillo2002_ii_approx.toml")).unwrap()
+        + "\n[[effect]]\nkind = \"coulomb_ball\"\nf = 0.05\n";
+    let sc = Scenario::from_toml_str(&text, "law", Some(&root)).unwrap();
+    let law = sc.controller.as_ref().and_then(|c| c.law()).unwrap();
+    let mut checked = 0;
+    for case in 0..600 {
+        let ball = [Friction::Stuck, Friction::SlipPlus, Friction::SlipMinus][case % 3];
+        let modes = Modes {
+            band: BandMode::Hold,
+            memory: 0.0,
+            beam: Friction::Absent,
+            ball,
+        };
+        let drive = LawDrive {
+            law,
+            reference: &sc.reference,
+            held: reference_samples(&sc.reference, 0.3),
+        };
+        let sys = ModeSystem::with_drive(&sc.rig, modes, drive);
+        let h = 10f64.powi(rng.gen_range(-4..-1));
+        let d = dense(&mut rng, 4, h);
+        let a = 0.3 + rng.gen_range(0.0..0.9) * h;
+        let b = a + h * 10f64.powi(rng.gen_range(-6..-1));
+        let xs = d.enclose(a, b, 4);
+        for i in 0..sys.nguards() {
+            let is_ball = matches!(sys.kind(i), bb_core::rig::GuardKind::Ball(_));
+            if is_ball {
+                assert!(sys.encloses(i), "case {case}: ball guard {i} not enclosed");
+            }
+            let Some(g) = sys
+                .encloses(i)
+                .then(|| sys.guard_enclosure(i, &xs))
+                .flatten()
+            else {
+                continue;
+            };
+            let (lo, hi) = g.range();
+            for j in 0..=20 {
+                let t = a + (b - a) * j as f64 / 20.0;
+                let mut out: Guards = [0.0; 10];
+                sys.guards(t, &d.eval(t), &mut out);
+                assert!(
+                    lo <= out[i] && out[i] <= hi,
+                    "case {case}, guard {i} ({:?}): {} outside [{lo}, {hi}]",
+                    sys.kind(i),
+                    out[i]
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 600, "{checked}");
+}

@@ -21,7 +21,7 @@
 //!   ([`poly::lobatto_quartic`]), which locates a crossing (bracketed and refined by the
 //!   Illinois method to [`EVENT_TOL`] seconds where the quartic is monotone and the ends
 //!   cross). Where the system encloses the guard ([`OdeSystem::guard_enclosure`], the rig
-//!   under a held input), an interval has no root only when the rigorous enclosure of the
+//!   under a held input, a law's domain), an interval has no root only when the rigorous enclosure of the
 //!   guard on the dense output excludes zero ([`enclosure`]), and a crossing is the first
 //!   only once the part before it is so proven free of roots; elsewhere the quartic's
 //!   interpolation-error estimate decides. Any other interval is halved, down to 1e-12 s.
