@@ -14,15 +14,14 @@ use bb_core::scenario::Scenario;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-const HE2007: &str = r#"model = "he2007"
-m = 0.27
-r = 0.02
-Ib = 4.32e-5
-Iw = 0.1402
-g = 9.8
-J = 0.1402
-input_gain = 0.49
-"#;
+mod common;
+
+/// The He Zhen plant's keys (the shared linear rig's, without its `equations`).
+fn he2007() -> String {
+    common::HE_PLANT_LINEAR
+        .replace("[plant]\n", "")
+        .replace("equations = \"linear\"\n", "")
+}
 
 /// A scenario with `plant` (the `[plant]` table's keys) and `effects` (`[[effect]]` tables).
 fn scenario(plant: &str, effects: &str) -> Scenario {
@@ -48,14 +47,14 @@ fn rigs() -> Vec<(&'static str, Scenario)> {
         (
             "he2007 nonlinear",
             scenario(
-                &format!("{HE2007}equations = \"nonlinear\"\n"),
+                &format!("{}equations = \"nonlinear\"\n", he2007()),
                 &format!("{frictions}{beam}{bdz}{terms}"),
             ),
         ),
         (
             "he2007 linear, lag",
             scenario(
-                &format!("{HE2007}equations = \"linear\"\n"),
+                &format!("{}equations = \"linear\"\n", he2007()),
                 &format!("{frictions}{beam}{bdz}{terms}{input}"),
             ),
         ),
@@ -322,14 +321,12 @@ fn test_a_visit_between_the_nodes_is_found_by_the_enclosure() {
 #[test]
 fn test_law_domain_enclosures_contain_every_value() {
     let mut rng = ChaCha8Rng::seed_from_u64(12);
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
     let mut checked = 0;
     for file in [
         "gordillo2002_ii_approx.toml",
         "hauser1992_approx_tracking.toml",
     ] {
-        let text = std::fs::read_to_string(root.join(file)).unwrap();
-        let sc = Scenario::from_toml_str(&text, file, Some(&root)).unwrap();
+        let sc = common::load(file);
         let law = sc.controller.as_ref().and_then(|c| c.law()).unwrap();
         assert!(law.has_domain(), "{file}");
         for case in 0..2000 {
@@ -362,10 +359,10 @@ fn test_law_domain_enclosures_contain_every_value() {
 fn test_ball_guards_under_a_continuous_law_are_enclosed() {
     use bb_core::controller::{reference_samples, LawDrive};
     let mut rng = ChaCha8Rng::seed_from_u64(13);
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
-    let text = std::fs::read_to_string(root.join("gordillo2002_ii_approx.toml")).unwrap()
+    let path = common::scenario_path("gordillo2002_ii_approx.toml");
+    let text = std::fs::read_to_string(&path).unwrap()
         + "\n[[effect]]\nkind = \"coulomb_ball\"\nf = 0.05\n";
-    let sc = Scenario::from_toml_str(&text, "law", Some(&root)).unwrap();
+    let sc = Scenario::from_toml_str(&text, "law", path.parent()).unwrap();
     let law = sc.controller.as_ref().and_then(|c| c.law()).unwrap();
     let mut checked = 0;
     for case in 0..600 {
