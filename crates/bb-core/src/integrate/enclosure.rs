@@ -17,7 +17,7 @@
 //! cannot be bounded (a division by a range containing zero, a term the type cannot see into,
 //! a non-finite value) gives the unbounded enclosure, which proves nothing.
 //!
-//! No interval crate is used: the one Rust crate with rigorous elementary functions (inari)
+//! No interval crate is used: inari, the Rust interval crate with rigorous elementary functions,
 //! needs a Haswell-specific build and GMP/MPFR for `sin`/`cos`, and interval arithmetic alone
 //! would lose the second-order width that makes short grazes cheap to prove absent.
 //!
