@@ -364,8 +364,7 @@ impl Rig {
             return None;
         }
         let k = self.kinematics(x, u_in);
-        let g = self.guard_value_k(kind, m, x, &k);
-        (!g.is_unbounded()).then_some(g)
+        self.guard_value_k(kind, m, x, &k).bounded()
     }
 
     /// Modes at the start of a run: theta centred in the play, frictions sliding with the
@@ -668,8 +667,7 @@ impl Drive for crate::controller::LawDrive<'_> {
         self.law.domain(x)
     }
     fn domain_enclosure(&self, x: &StateOf<Enclosure>) -> Option<Enclosure> {
-        let g = self.law.domain(x);
-        (!g.is_unbounded()).then_some(g)
+        self.law.domain(x).bounded()
     }
 }
 

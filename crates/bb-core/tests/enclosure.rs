@@ -247,8 +247,7 @@ impl OdeSystem for Dip {
         self.enclose
     }
     fn guard_enclosure(&self, _i: usize, x: &StateOf<Enclosure>) -> Option<Enclosure> {
-        let g = dip(x[0], self.x0, self.w);
-        (!g.is_unbounded()).then_some(g)
+        dip(x[0], self.x0, self.w).bounded()
     }
 }
 

@@ -165,6 +165,11 @@ impl Enclosure {
         !self.r.is_finite()
     }
 
+    /// `Some(self)` unless it bounds nothing.
+    pub fn bounded(self) -> Option<Enclosure> {
+        (!self.is_unbounded()).then_some(self)
+    }
+
     /// The range `[lo, hi]` of every function in the set, rounded outwards.
     pub fn range(&self) -> (f64, f64) {
         if self.is_unbounded() {

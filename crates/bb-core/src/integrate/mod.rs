@@ -183,7 +183,12 @@ impl Dense {
                     q[i] += m * q[i + 1];
                 }
             }
-            let c: Vec<f64> = (0..5).map(|j| q[j] * w.powi(j as i32)).collect();
+            let mut c = q;
+            let mut wj = 1.0;
+            for cj in c.iter_mut() {
+                *cj *= wj;
+                wj *= w;
+            }
             // c0 + c1 e + c2 e^2 + c3 e^3 + c4 e^4 on e in [-1, 1]: the even powers in
             // [0, 1] are centred at half.
             let centre = c[0] + 0.5 * c[2] + 0.5 * c[4];
