@@ -31,7 +31,7 @@
 //!    cross-validated cost lower, every coefficient's 95 % interval excluding 0. A catalogue
 //!    effect the terms make redundant is then taken out (the backward step).
 
-use super::{Candidate, CandidateKind, Evaluation, FittedSet, Members, Search};
+use super::{Candidate, CandidateKind, Evaluation, FittedSet, Members, Search, Start};
 use crate::effects::terms::{Dof, TermState, TERMS, WAVE};
 use crate::effects::{EffectKind, EffectSpec, FitParam, Values};
 use crate::error::Result;
@@ -1226,7 +1226,7 @@ fn prune_bic(
             search.cands[ci].params = reduced.clone();
             let mut members = fs.members.clone();
             members.last_mut().expect("member").1 = start;
-            let r = search.fit(members, warm, false)?;
+            let r = search.fit(members, warm, false, Start::Grid)?;
             let d = r.bic - fs.bic;
             let names = g
                 .iter()
@@ -1297,7 +1297,7 @@ fn prune_intervals(
         search.cands[ci].params = reduced;
         let mut members = fs.members.clone();
         members.last_mut().expect("member").1 = start;
-        fs = search.fit(members, warm, false)?;
+        fs = search.fit(members, warm, false, Start::Grid)?;
     }
     Ok(fs)
 }
@@ -1332,7 +1332,7 @@ pub(super) fn completed_by_terms(
         let mut members = fs.members.clone();
         members.retain(|(c, _)| !is_terms(&search.cands[*c]));
         members.push((ci, start));
-        let g = match search.fit(members, &fs.eval.inner, false) {
+        let g = match search.fit(members, &fs.eval.inner, false, Start::Grid) {
             Ok(g) => prune(search, ci, g, &fs.eval.inner, min_delta_bic, &mut quiet)?,
             Err(crate::error::Error::Scenario(_)) => continue,
             Err(e) => return Err(e),

@@ -209,39 +209,31 @@ pub fn levenberg_marquardt_points<F: FnMut(&[f64], Point) -> Vec<f64>>(
     }
 }
 
-/// Minimise a scalar function of one variable on `[a, b]` by golden-section search
-/// (derivative-free: the cost of a non-smooth effect such as a backlash is only continuous).
-pub fn golden_section<F: FnMut(f64) -> f64>(
-    mut f: F,
-    mut a: f64,
-    mut b: f64,
-    iters: usize,
-) -> (f64, f64) {
-    let gr = (5f64.sqrt() - 1.0) / 2.0;
-    let mut c = b - gr * (b - a);
-    let mut d = a + gr * (b - a);
-    let mut fc = f(c);
-    let mut fd = f(d);
-    for _ in 0..iters {
-        if fc < fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - gr * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + gr * (b - a);
-            fd = f(d);
+/// Brent's minimisation on `[a, b]` (argmin's `BrentOpt`: golden section with parabolic
+/// steps), to an absolute tolerance `t` on the minimiser and at most `max_evals` evaluations
+/// of `f`; returns the best point evaluated and its value.
+pub fn brent<F: FnMut(f64) -> f64>(f: F, a: f64, b: f64, t: f64, max_evals: u64) -> (f64, f64) {
+    use argmin::core::{CostFunction, Error, Executor, State};
+    use argmin::solver::brent::BrentOpt;
+    struct Cost<F>(std::cell::RefCell<F>);
+    impl<F: FnMut(f64) -> f64> CostFunction for Cost<F> {
+        type Param = f64;
+        type Output = f64;
+        fn cost(&self, x: &f64) -> Result<f64, Error> {
+            Ok((self.0.borrow_mut())(*x))
         }
     }
-    if fc < fd {
-        (c, fc)
-    } else {
-        (d, fd)
-    }
+    let solver = BrentOpt::new(a, b).set_tolerance(0.0, t);
+    let res = Executor::new(Cost(std::cell::RefCell::new(f)), solver)
+        .configure(|s| s.max_iters(max_evals.saturating_sub(1)))
+        .timer(false)
+        .run()
+        .expect("Brent's method on a finite bracket");
+    let st = res.state();
+    (
+        st.get_best_param().copied().unwrap_or(a),
+        st.get_best_cost(),
+    )
 }
 
 #[cfg(test)]
@@ -331,8 +323,43 @@ mod tests {
     }
 
     #[test]
-    fn test_golden_section_non_smooth() {
-        let (x, _) = golden_section(|x| (x - 0.3).abs(), 0.0, 1.0, 60);
-        assert!((x - 0.3).abs() < 1e-9);
+    fn test_brent_smooth_and_non_smooth() {
+        // A smooth minimum: the parabolic steps reach the tolerance in fewer evaluations
+        // than a golden section needs (14 for a bracket of 0.3 %).
+        let mut n = 0;
+        let (x, fx) = brent(
+            |x| {
+                n += 1;
+                (x - 0.3).powi(2) + 1.0
+            },
+            0.0,
+            1.0,
+            8e-4,
+            14,
+        );
+        assert!(
+            (x - 0.3).abs() < 3e-3 && (fx - 1.0).abs() < 1e-5,
+            "{x} {fx}"
+        );
+        assert!(n < 10, "{n} evaluations");
+        // A kink (the golden steps take over), and the cap on evaluations.
+        let (x, _) = brent(|x| (x - 0.3).abs(), 0.0, 1.0, 1e-9, 60);
+        assert!((x - 0.3).abs() < 1e-6, "{x}");
+        let mut n = 0;
+        let (x, _) = brent(
+            |x| {
+                n += 1;
+                (x - 0.3).abs()
+            },
+            0.0,
+            1.0,
+            1e-12,
+            14,
+        );
+        assert!(n <= 14, "{n} evaluations");
+        assert!((x - 0.3).abs() < 0.02, "{x}");
+        // A minimum at the end of the bracket.
+        let (x, _) = brent(|x| x, 0.0, 1.0, 1e-4, 40);
+        assert!(x < 1e-3, "{x}");
     }
 }

@@ -23,7 +23,7 @@ use crate::measured::MeasuredData;
 use crate::plant::PlantModel;
 use crate::rig::Rig;
 use crate::scenario::file::PlantSpec;
-use lm::{golden_section, levenberg_marquardt_points, LmOptions, Point};
+use lm::{brent, levenberg_marquardt_points, LmOptions, Point};
 use nalgebra::DMatrix;
 use predict::{BeamTrack, WindowFit, WindowModel};
 pub use report::{
@@ -278,6 +278,23 @@ struct MemoEntry {
 
 /// Evaluations remembered by [`Evaluator::evaluate_with`], at most...
 const MEMO_LEN: usize = 16;
+
+/// Chunks of windows an evaluation that may be given up is fitted in
+/// ([`Evaluator::evaluate_unless`]).
+pub const EVAL_CHUNKS: usize = 5;
+
+/// `f(i)` for every index of `idx`, in order; on rayon threads with the `parallel` feature.
+fn map_indices<T: Send>(idx: &[usize], f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        idx.par_iter().map(|&i| f(i)).collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        idx.iter().map(|&i| f(i)).collect()
+    }
+}
 /// ... and at most this many numbers in all (64 MB: a long log keeps fewer).
 const MEMO_FLOATS: usize = 8 << 20;
 
@@ -353,8 +370,8 @@ pub struct Evaluator<'a> {
     /// Effects (besides the declared ones) the beam tracks are computed with: those the
     /// search has accepted, not the candidate being tried.
     track_effects: Mutex<Vec<EffectSpec>>,
-    /// The last evaluations (newest last): a search asks for the same one again (a golden
-    /// section's best point, a polish of a model just polished), and an evaluation is a
+    /// The last evaluations (newest last): a search asks for the same one again (a line
+    /// search's best point, a polish of a model just polished), and an evaluation is a
     /// pure function of its model, beam track and warm start.
     memo: Mutex<std::collections::VecDeque<MemoEntry>>,
 }
@@ -478,22 +495,100 @@ impl<'a> Evaluator<'a> {
     ) -> Result<Evaluation> {
         let rig = self.rig_with(plant_spec, added)?;
         let track = self.track(plant_spec, &rig)?;
-        let same_track = |t: &Option<Arc<BeamTrack>>| match (t, &track) {
+        if let Some(e) = self.remembered(plant_spec, added, &track, warm) {
+            return Ok(e);
+        }
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
+        let per = wm.map_windows(|w, k0| wm.fit_window(k0, warm.and_then(|c| c.get(w))));
+        Ok(self.remember(plant_spec, added, track, warm, per, wm.n_resid()))
+    }
+
+    /// [`Evaluator::evaluate_with`], given up (`Ok(None)`) as soon as `hopeless` says so of
+    /// the window costs known so far (`Some` for a window fitted). The windows are fitted in
+    /// [`EVAL_CHUNKS`] interleaved chunks (window `w` in chunk `w % EVAL_CHUNKS`), asked after
+    /// each; every window's fit is the one [`Evaluator::evaluate_with`] makes, so a complete
+    /// evaluation is the same to the bit. Only complete evaluations are remembered.
+    pub fn evaluate_unless(
+        &self,
+        plant_spec: &PlantSpec,
+        added: &[EffectSpec],
+        warm: Option<&[WindowFit]>,
+        hopeless: &dyn Fn(&[Option<f64>]) -> bool,
+    ) -> Result<Option<Evaluation>> {
+        let rig = self.rig_with(plant_spec, added)?;
+        let track = self.track(plant_spec, &rig)?;
+        if let Some(e) = self.remembered(plant_spec, added, &track, warm) {
+            return Ok(Some(e));
+        }
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
+        let nw = wm.starts.len();
+        let mut fits: Vec<Option<WindowFit>> = (0..nw).map(|_| None).collect();
+        let mut costs: Vec<Option<f64>> = vec![None; nw];
+        for c in 0..EVAL_CHUNKS.min(nw) {
+            let ws: Vec<usize> = (c..nw).step_by(EVAL_CHUNKS).collect();
+            let chunk = map_indices(&ws, |w| {
+                wm.fit_window(wm.starts[w], warm.and_then(|a| a.get(w)))
+            });
+            for (w, f) in ws.into_iter().zip(chunk) {
+                costs[w] = Some(window_cost(&f));
+                fits[w] = Some(f);
+            }
+            if c + 1 < EVAL_CHUNKS.min(nw) && hopeless(&costs) {
+                return Ok(None);
+            }
+        }
+        let per: Vec<WindowFit> = fits
+            .into_iter()
+            .map(|f| f.expect("every chunk fitted"))
+            .collect();
+        Ok(Some(self.remember(
+            plant_spec,
+            added,
+            track,
+            warm,
+            per,
+            wm.n_resid(),
+        )))
+    }
+
+    /// A remembered evaluation of the same model, beam track and warm start.
+    fn remembered(
+        &self,
+        plant_spec: &PlantSpec,
+        added: &[EffectSpec],
+        track: &Option<Arc<BeamTrack>>,
+        warm: Option<&[WindowFit]>,
+    ) -> Option<Evaluation> {
+        let same_track = |t: &Option<Arc<BeamTrack>>| match (t, track) {
             (None, None) => true,
             (Some(a), Some(b)) => Arc::ptr_eq(a, b),
             _ => false,
         };
-        if let Some(m) = self.memo.lock().expect("memo").iter().rev().find(|m| {
-            m.plant == *plant_spec
-                && m.added == added
-                && same_track(&m.track)
-                && same_warm(m.warm.as_deref(), warm)
-        }) {
-            return Ok(m.eval.clone());
-        }
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
-        let per = wm.map_windows(|w, k0| wm.fit_window(k0, warm.and_then(|c| c.get(w))));
-        let mut r = Vec::with_capacity(per.len() * wm.n_resid());
+        self.memo
+            .lock()
+            .expect("memo")
+            .iter()
+            .rev()
+            .find(|m| {
+                m.plant == *plant_spec
+                    && m.added == added
+                    && same_track(&m.track)
+                    && same_warm(m.warm.as_deref(), warm)
+            })
+            .map(|m| m.eval.clone())
+    }
+
+    /// The evaluation of the window fits `per`, remembered.
+    fn remember(
+        &self,
+        plant_spec: &PlantSpec,
+        added: &[EffectSpec],
+        track: Option<Arc<BeamTrack>>,
+        warm: Option<&[WindowFit]>,
+        per: Vec<WindowFit>,
+        n_resid: usize,
+    ) -> Evaluation {
+        let mut r = Vec::with_capacity(per.len() * n_resid);
         for f in &per {
             r.extend_from_slice(&f.r);
         }
@@ -514,7 +609,7 @@ impl<'a> Evaluator<'a> {
         if keep > 0 {
             memo.push_back(entry);
         }
-        Ok(eval)
+        eval
     }
 
     /// The window model of a plant with `added` effects (on the beam track it implies).
@@ -719,12 +814,21 @@ impl Default for SearchOptions {
     }
 }
 
+/// Where [`Search::fit`] starts the last member's parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Start {
+    /// The best point of the parameters' grid (a new member).
+    Grid,
+    /// The member's values (a joint refit of members fitted before).
+    Values,
+}
+
 struct Search<'a, 'b> {
     ev: &'b Evaluator<'a>,
     cands: Vec<Candidate>,
     n_resid: usize,
     /// While a candidate is fitted: the last member's parameters and the per-window costs
-    /// of every evaluation on its path (grid, scans, golden sections, LM, polish), for the
+    /// of every evaluation on its path (grid, scans, line searches, LM, polish), for the
     /// blocked cross-validation.
     path: std::cell::RefCell<Option<FitPath>>,
 }
@@ -783,10 +887,16 @@ fn best_of_windows(a: Vec<WindowFit>, b: Vec<WindowFit>) -> Evaluation {
     Evaluation { r, inner, rss }
 }
 
+/// The windows `lo..hi` of each cross-validation block of `nw` windows.
+fn cv_blocks(nw: usize) -> impl Iterator<Item = (usize, usize)> {
+    let blocks = CV_BLOCKS.min(nw.max(1));
+    (0..blocks).map(move |b| (b * nw / blocks, (b + 1) * nw / blocks))
+}
+
 /// Blocked cross-validated cost of a candidate from its fit's path: for each of
 /// `CV_BLOCKS` contiguous blocks of windows, the parameters are those of the path's point
 /// with the least cost on the other windows, and the block is scored at them. The path
-/// holds every point the fit evaluated (dense near the optimum: golden sections, LM steps)
+/// holds every point the fit evaluated (dense near the optimum: line searches, LM steps)
 /// and the neutral value (the earlier model, `earlier`), so a block whose neighbours do not
 /// want the effect is scored without it. The windows' initial states are fitted on each
 /// window itself at every point, as in the prediction error of `bb predict`; a held-out
@@ -795,10 +905,8 @@ fn best_of_windows(a: Vec<WindowFit>, b: Vec<WindowFit>) -> Evaluation {
 /// scored on.
 fn blocked_cv(path: &FitPath, earlier: &[f64], earlier_history: &[f64]) -> f64 {
     let nw = earlier.len();
-    let blocks = CV_BLOCKS.min(nw.max(1));
     let mut total = 0.0;
-    for b in 0..blocks {
-        let (lo, hi) = (b * nw / blocks, (b + 1) * nw / blocks);
+    for (lo, hi) in cv_blocks(nw) {
         let outside = |c: &[f64]| -> f64 {
             c.iter()
                 .enumerate()
@@ -832,7 +940,7 @@ fn neighbours_kept(e: &Evaluation) -> usize {
     (MEMO_FLOATS / e.size().max(1)).clamp(1, NEIGHBOURS_KEPT)
 }
 
-/// The points a one-parameter search (scan, golden section) has evaluated, with their
+/// The points a one-parameter search (scan, line search) has evaluated, with their
 /// evaluations: each new point's windows are warm-started from the nearest of them. The
 /// windows' optimum moves with the parameter, and a cost with several minima (a band's
 /// captures, dry friction's sticking) keeps to the basin of its neighbour, so the frozen
@@ -969,6 +1077,52 @@ impl Search<'_, '_> {
         Ok(e)
     }
 
+    /// [`Search::evaluate`], given up (`None`) once the windows fitted so far prove that
+    /// it is worse than `than` (an evaluation on the path) wherever it could be chosen: in
+    /// its cost, and, while the path is kept, in its cost outside every cross-validation
+    /// block (the held-out choice takes the path's least there, see [`blocked_cv`]). What
+    /// is given up would never have been chosen, so results are the same to the bit.
+    fn evaluate_unless_worse(
+        &self,
+        members: &[(usize, Vec<f64>)],
+        warm: Option<&[WindowFit]>,
+        than: &Evaluation,
+    ) -> Result<Option<Evaluation>> {
+        // Window costs sum in another order than an evaluation's cost: a margin far above
+        // the rounding of 10^4 terms.
+        const MARGIN: f64 = 1.0 + 1e-9;
+        let bar = window_costs(than);
+        let blocks: Vec<(usize, usize, f64)> = if self.path.borrow().is_some() {
+            cv_blocks(bar.len())
+                .map(|(lo, hi)| {
+                    let out: f64 = bar[..lo].iter().chain(&bar[hi..]).sum();
+                    (lo, hi, out)
+                })
+                .collect()
+        } else {
+            vec![]
+        };
+        let hopeless = |c: &[Option<f64>]| {
+            let known = |r: std::ops::Range<usize>| -> f64 { c[r].iter().flatten().sum() };
+            known(0..c.len()) > than.rss * MARGIN
+                && blocks
+                    .iter()
+                    .all(|&(lo, hi, out)| known(0..lo) + known(hi..c.len()) > out * MARGIN)
+        };
+        let e = self.ev.evaluate_unless(
+            &self.plant(members)?,
+            &self.specs(members),
+            warm,
+            &hopeless,
+        )?;
+        if let (Some(e), Some(path)) = (&e, self.path.borrow_mut().as_mut()) {
+            if let Some((_, p)) = members.last() {
+                path.push((p.clone(), window_costs(e), history_costs(e)));
+            }
+        }
+        Ok(e)
+    }
+
     /// Parameter `j` of member `i` over the points `pts`, the others held; the best point is
     /// kept if it improves on `e0`. Each point's windows are warm-started from the nearest
     /// point evaluated before it ([`Neighbours`]).
@@ -995,9 +1149,11 @@ impl Search<'_, '_> {
         Ok(())
     }
 
-    /// Golden section on parameter `j` of member `i` over `[a, b]` (within its bounds), the
-    /// others held; the result is kept if it improves on `e0`.
-    fn golden(
+    /// Brent's search ([`brent`]: golden-section steps, parabolic where the cost allows) on
+    /// parameter `j` of member `i` over `[a, b]` (within its bounds), the others held, to a
+    /// bracket of about 0.3 % of `[a, b]` (what 12 golden-section steps reach) and at most
+    /// 14 evaluations (what they take); the result is kept if it improves on `e0`.
+    fn line_search(
         &self,
         members: &mut [(usize, Vec<f64>)],
         e0: &mut Evaluation,
@@ -1014,7 +1170,7 @@ impl Search<'_, '_> {
         let v = members[i].1[j];
         let mut near = Neighbours::new(v, e0);
         let mut failed = None;
-        let (xb, _) = golden_section(
+        let (xb, _) = brent(
             |x| {
                 members[i].1[j] = x;
                 match self.evaluate(members, Some(near.nearest(x))) {
@@ -1031,7 +1187,8 @@ impl Search<'_, '_> {
             },
             a,
             b,
-            12,
+            8e-4 * (b - a),
+            14,
         );
         if let Some(err) = failed {
             return Err(err);
@@ -1173,42 +1330,56 @@ impl Search<'_, '_> {
         Ok(bic(eval.rss, self.n_resid, k_global + k_inner))
     }
 
-    /// Fit the parameters of the last member (grid start) and then all members jointly.
-    /// `fixed` members keep their values in the grid stage.
+    /// Fit the parameters of the last member and then, when `joint`, all members jointly.
+    /// With [`Start::Grid`] the last member starts from the best point of its grid; with
+    /// [`Start::Values`] (a joint refit of members fitted before) from its values.
     fn fit(
         &self,
         mut members: Vec<(usize, Vec<f64>)>,
         warm: &[WindowFit],
         joint: bool,
+        start: Start,
     ) -> Result<FittedSet> {
         let last = members.len() - 1;
         let cand = &self.cands[members[last].0];
-        // Grid start over the new member's parameters (the product grid).
+        // Grid start over the new member's parameters (the product grid), or its values.
         let mut grid: Vec<Vec<f64>> = vec![vec![]];
-        for p in &cand.params {
-            grid = grid
-                .iter()
-                .flat_map(|g| {
-                    p.grid.iter().map(move |v| {
-                        let mut h = g.clone();
-                        h.push(*v);
-                        h
-                    })
-                })
-                .collect();
+        match start {
+            Start::Grid => {
+                for p in &cand.params {
+                    grid = grid
+                        .iter()
+                        .flat_map(|g| {
+                            p.grid.iter().map(move |v| {
+                                let mut h = g.clone();
+                                h.push(*v);
+                                h
+                            })
+                        })
+                        .collect();
+                }
+            }
+            Start::Values => grid = vec![members[last].1.clone()],
         }
         let mut best: Option<(f64, Vec<f64>, Evaluation)> = None;
         for g in grid {
             members[last].1 = g.clone();
-            let e = self.evaluate(&members, Some(warm))?;
-            if best.as_ref().is_none_or(|b| e.rss < b.0) {
-                best = Some((e.rss, g, e));
+            // After the first point, a point is given up once it cannot be the best.
+            let e = match &best {
+                None => Some(self.evaluate(&members, Some(warm))?),
+                Some((_, _, b)) => self.evaluate_unless_worse(&members, Some(warm), b)?,
+            };
+            if let Some(e) = e {
+                if best.as_ref().is_none_or(|b| e.rss < b.0) {
+                    best = Some((e.rss, g, e));
+                }
             }
         }
         let (_, g0, mut e0) = best.expect("non-empty grid");
         members[last].1 = g0.clone();
-        // Golden sections between the grid neighbours of each new parameter in turn, the
-        // others held (robust for the non-smooth costs of bands, delays and dry friction),
+        // Line searches between the grid neighbours of each new parameter in turn, the
+        // others held (Brent's: robust for the non-smooth costs of bands, delays and dry
+        // friction, and fewer evaluations where the cost is smooth),
         // then LM below. Two passes when there are several parameters, the second on
         // brackets half as wide.
         let passes = if cand.params.len() == 1 { 1 } else { 2 };
@@ -1245,7 +1416,7 @@ impl Search<'_, '_> {
                     a = v - 0.5 * (v - a);
                     b = v + 0.5 * (b - v);
                 }
-                self.golden(&mut members, &mut e0, last, j, a, b)?;
+                self.line_search(&mut members, &mut e0, last, j, a, b)?;
             }
         }
         // Joint: the earlier effects' parameters too, within 25 % of their values (after a
@@ -1262,7 +1433,7 @@ impl Search<'_, '_> {
                     }
                     let v = members[i].1[j];
                     let w = 0.25 * (v - ps.neutral).abs() + 0.1 * ps.scale;
-                    self.golden(&mut members, &mut e0, i, j, v - w, v + w)?;
+                    self.line_search(&mut members, &mut e0, i, j, v - w, v + w)?;
                 }
             }
         }
@@ -1652,7 +1823,7 @@ pub fn fit_validated(
     // candidate; the BIC counts them.
     if let Some(pi) = plant_index {
         let start: Vec<f64> = search.cands[pi].params.iter().map(|p| p.neutral).collect();
-        current = search.fit(vec![(pi, start)], &base.inner, true)?;
+        current = search.fit(vec![(pi, start)], &base.inner, true, Start::Grid)?;
         chosen = current.members.clone();
         progress.say(&format!(
             "uncertain plant parameters: {}; fit {}",
@@ -1806,7 +1977,7 @@ pub fn fit_validated(
                 search.cands[ci].params.iter().map(|p| p.neutral).collect(),
             ));
             *search.path.borrow_mut() = Some(Vec::new());
-            let fitted = search.fit(members, &current.eval.inner, false);
+            let fitted = search.fit(members, &current.eval.inner, false, Start::Grid);
             let fitted = match fitted {
                 Ok(fs) if is_terms(&search.cands[ci]) => {
                     let mut say = |line: &str| progress.say(&format!("  {line}"));
@@ -2098,11 +2269,17 @@ pub fn fit_validated(
             if progress.inner.cancelled() {
                 return Err(Error::Interrupted);
             }
-            let jc = search.fit(round[ic].1.members.clone(), &round[ic].1.eval.inner, true)?;
+            let jc = search.fit(
+                round[ic].1.members.clone(),
+                &round[ic].1.eval.inner,
+                true,
+                Start::Values,
+            )?;
             let jt = search.fit(
                 round[pick].1.members.clone(),
                 &round[pick].1.eval.inner,
                 true,
+                Start::Values,
             )?;
             let kind = search.cands[round[ic].0].name();
             progress.say(&format!(
@@ -2192,7 +2369,7 @@ pub fn fit_validated(
         }
         // Joint refit of every added parameter.
         let joint = if best.members.len() > 1 {
-            let j = search.fit(best.members.clone(), &best.eval.inner, true)?;
+            let j = search.fit(best.members.clone(), &best.eval.inner, true, Start::Values)?;
             if j.bic <= best.bic {
                 j
             } else {
@@ -2290,7 +2467,7 @@ pub fn fit_validated(
                 if reduced_specs.iter().any(|e| e.kind.is_band()) {
                     ev.set_track_effects(&reduced_specs);
                 }
-                let fs = search.fit(reduced, &current.eval.inner, true)?;
+                let fs = search.fit(reduced, &current.eval.inner, true, Start::Values)?;
                 ev.set_track_effects(&search.specs(&current.members));
                 let kind = search.cands[current.members[i].0].name();
                 progress.say(&format!(

@@ -4,7 +4,7 @@
 
 use super::poly::{
     affine_poly, eval, intersection, lobatto_quartic, roots, roots_into, sign_after_start,
-    sign_on_unit, sign_sets, union, Poly, LOBATTO, MAX_ROOTS,
+    sign_on_unit, sign_sets, union, Poly, Spans, LOBATTO, MAX_ROOTS,
 };
 use super::{Dense, Enclosure, Guards, OdeSystem, State, EVENT_TOL, NG_MAX};
 
@@ -132,8 +132,8 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
     if all_proven {
         return None;
     }
-    let mut sets_up: Vec<(f64, f64)> = Vec::new();
-    let mut sets_down: Vec<(f64, f64)> = vec![(0.0, 1.0)];
+    let mut sets_up = Spans::new();
+    let mut sets_down: Spans = smallvec::smallvec![(0.0, 1.0)];
     // The side each part takes just after the start: its sign, or for a part on zero
     // (within ZERO_START) that of its first non-zero derivative (0: it does not move).
     let mut starts: [(f64, f64); 4] = [(0.0, 0.0); 4];
@@ -147,16 +147,16 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
                 p[0].signum()
             },
         );
-        let (up, down) = match proven {
+        let (up, down): (Spans, Spans) = match proven {
             Some(sg) => {
                 if sg > 0.0 {
-                    (vec![(0.0, 1.0)], vec![])
+                    (smallvec::smallvec![(0.0, 1.0)], Spans::new())
                 } else {
-                    (vec![], vec![(0.0, 1.0)])
+                    (Spans::new(), smallvec::smallvec![(0.0, 1.0)])
                 }
             }
             _ => {
-                let (mut up, mut down) = (Vec::new(), Vec::new());
+                let (mut up, mut down) = (Spans::new(), Spans::new());
                 sign_sets(&p, ZERO_START, &mut up, &mut down);
                 (up, down)
             }

@@ -5,9 +5,14 @@
 //! step has no root at all.
 
 use super::{Dense, State};
+use smallvec::SmallVec;
 
 /// Coefficients `c[k]` of `p(s) = sum c[k] s^k`, `s` in `[0, 1]` the fraction of the step.
 pub type Poly = [f64; 5];
+
+/// A sorted list of disjoint closed intervals of the unit step (inline up to 8: a quartic's
+/// sign sets and their unions stay off the heap on the event search's path).
+pub type Spans = SmallVec<[(f64, f64); 8]>;
 
 impl Dense {
     /// The dense output as a polynomial in the step fraction `s` in `[0, 1]`:
@@ -394,25 +399,26 @@ pub fn sign_after_start(c: &Poly) -> f64 {
 /// A start within `zero` of zero is on zero: its side is that of the first non-zero
 /// derivative ([`sign_after_start`]), and roots while `|p|` stays within `zero` of the
 /// start are rounding, not crossings.
-pub fn sign_sets(c: &Poly, zero: f64, up: &mut Vec<(f64, f64)>, down: &mut Vec<(f64, f64)>) {
-    let mut rs: Vec<f64> = Vec::with_capacity(4);
-    roots(c, 0.0, 1.0, &mut rs);
+pub fn sign_sets(c: &Poly, zero: f64, up: &mut Spans, down: &mut Spans) {
+    let mut found = [0.0; MAX_ROOTS];
+    let n = roots_into(c, 0.0, 1.0, &mut found);
+    let mut rs = &found[..n];
     let mut first_sign = None;
     if c[0].abs() <= zero {
         first_sign = Some(sign_after_start(c));
         while let Some(&r) = rs.first() {
             if r == 0.0 || eval(c, 0.5 * r).abs() <= zero {
-                rs.remove(0);
+                rs = &rs[1..];
             } else {
                 break;
             }
         }
     }
-    let mut pts = Vec::with_capacity(rs.len() + 2);
+    let mut pts: SmallVec<[f64; MAX_ROOTS + 2]> = SmallVec::new();
     pts.push(0.0);
     pts.extend(rs.iter().copied().filter(|r| *r > 0.0 && *r < 1.0));
     pts.push(1.0);
-    let push = |set: &mut Vec<(f64, f64)>, a: f64, b: f64| match set.last_mut() {
+    let push = |set: &mut Spans, a: f64, b: f64| match set.last_mut() {
         Some(last) if last.1 >= a => last.1 = last.1.max(b),
         _ => set.push((a, b)),
     };
@@ -442,10 +448,10 @@ pub fn sign_sets(c: &Poly, zero: f64, up: &mut Vec<(f64, f64)>, down: &mut Vec<(
 }
 
 /// Union of two sorted lists of disjoint closed intervals.
-pub fn union(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
-    let mut all: Vec<(f64, f64)> = a.iter().chain(b).copied().collect();
+pub fn union(a: &[(f64, f64)], b: &[(f64, f64)]) -> Spans {
+    let mut all: SmallVec<[(f64, f64); 16]> = a.iter().chain(b).copied().collect();
     all.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let mut out: Vec<(f64, f64)> = Vec::with_capacity(all.len());
+    let mut out = Spans::new();
     for (lo, hi) in all {
         match out.last_mut() {
             Some(last) if last.1 >= lo => last.1 = last.1.max(hi),
@@ -456,9 +462,9 @@ pub fn union(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
 }
 
 /// Intersection of two sorted lists of disjoint closed intervals.
-pub fn intersection(a: &[(f64, f64)], b: &[(f64, f64)]) -> Vec<(f64, f64)> {
+pub fn intersection(a: &[(f64, f64)], b: &[(f64, f64)]) -> Spans {
     let (mut i, mut j) = (0, 0);
-    let mut out = Vec::new();
+    let mut out = Spans::new();
     while i < a.len() && j < b.len() {
         let lo = a[i].0.max(b[j].0);
         let hi = a[i].1.min(b[j].1);
@@ -553,32 +559,32 @@ mod tests {
         roots(&c, 0.0, 1.0, &mut out);
         assert_eq!(out.len(), 2, "{out:?}");
         assert!((out[0] - (0.5 - 1e-6)).abs() < 1e-9 && (out[1] - (0.5 + 1e-6)).abs() < 1e-9);
-        let (mut up, mut down) = (Vec::new(), Vec::new());
+        let (mut up, mut down) = (Spans::new(), Spans::new());
         sign_sets(&c, 1e-13, &mut up, &mut down);
         assert_eq!(up.len(), 1, "{up:?}");
         assert!((up[0].0 - out[0]).abs() < 1e-15 && (up[0].1 - out[1]).abs() < 1e-15);
-        assert_eq!(down, vec![(0.0, out[0]), (out[1], 1.0)]);
+        assert_eq!(down[..], [(0.0, out[0]), (out[1], 1.0)]);
     }
 
     #[test]
     fn a_start_on_zero_takes_the_side_of_its_derivative() {
         // p(s) = 1e-15 - s (on zero at the start, falling): no crossing at the start.
-        let (mut up, mut down) = (Vec::new(), Vec::new());
+        let (mut up, mut down) = (Spans::new(), Spans::new());
         sign_sets(&[1e-15, -1.0, 0.0, 0.0, 0.0], 1e-13, &mut up, &mut down);
-        assert_eq!(up, vec![(0.0, 0.0)]);
-        assert_eq!(down, vec![(0.0, 1.0)]);
+        assert_eq!(up[..], [(0.0, 0.0)]);
+        assert_eq!(down[..], [(0.0, 1.0)]);
         // Touching zero from below at s = 0.5: a point of the up set.
-        let (mut up, mut down) = (Vec::new(), Vec::new());
+        let (mut up, mut down) = (Spans::new(), Spans::new());
         sign_sets(&[-0.25, 1.0, -1.0, 0.0, 0.0], 1e-13, &mut up, &mut down);
-        assert_eq!(up, vec![(0.5, 0.5)]);
-        assert_eq!(down, vec![(0.0, 1.0)]);
+        assert_eq!(up[..], [(0.5, 0.5)]);
+        assert_eq!(down[..], [(0.0, 1.0)]);
         assert_eq!(
-            intersection(&[(0.0, 0.4), (0.6, 1.0)], &[(0.3, 0.7)]),
-            vec![(0.3, 0.4), (0.6, 0.7)]
+            intersection(&[(0.0, 0.4), (0.6, 1.0)], &[(0.3, 0.7)])[..],
+            [(0.3, 0.4), (0.6, 0.7)]
         );
         assert_eq!(
-            union(&[(0.0, 0.4)], &[(0.3, 0.7), (0.9, 1.0)]),
-            vec![(0.0, 0.7), (0.9, 1.0)]
+            union(&[(0.0, 0.4)], &[(0.3, 0.7), (0.9, 1.0)])[..],
+            [(0.0, 0.7), (0.9, 1.0)]
         );
     }
 
