@@ -91,13 +91,18 @@ fn combined(effects: &[Injected], seed: u64) {
     let mut cells = Vec::new();
     for f in found {
         let kind = f["kind"].as_str().unwrap();
-        // The round it was added in: the last in which it was a candidate.
-        let cv = report["tried"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|t| t["kind"] == kind)
-            .max_by_key(|t| t["round"].as_u64().unwrap())
+        // The round it was added in: the last in which it was a candidate (of several
+        // candidates of its kind there, such as terms beside and in place of an effect,
+        // the one with the lowest BIC).
+        let tried = report["tried"].as_array().unwrap();
+        let of_kind = || tried.iter().filter(|t| t["kind"] == kind);
+        let last = of_kind().map(|t| t["round"].as_u64().unwrap()).max();
+        let cv = of_kind()
+            .filter(|t| t["round"].as_u64() == last)
+            .min_by(|a, b| {
+                let d = |t: &&serde_json::Value| t["delta_bic"].as_f64().unwrap();
+                d(a).total_cmp(&d(b))
+            })
             .map_or(f64::NAN, |t| t["cv_delta"].as_f64().unwrap());
         let params: Vec<String> = f["params"]
             .as_object()

@@ -33,6 +33,7 @@ pub use report::{
 use serde::Serialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
+use std::rc::Rc;
 use std::sync::{Arc, Mutex};
 
 /// One free parameter of a candidate effect (see [`crate::effects::FitParam`]).
@@ -1902,6 +1903,9 @@ pub fn fit_validated(
         } else {
             in_round
         };
+        // Terms proposed in place of an earlier effect: the member taken out, and the model
+        // without it (evaluated).
+        let mut in_place: BTreeMap<usize, Rc<(usize, FittedSet)>> = BTreeMap::new();
         // The discovery's candidate: the terms beyond the catalogue that explain the current
         // model's residual, fitted and judged beside the catalogue's (one group of terms per
         // round; a model that has terms gets its next group proposed as their extension).
@@ -1937,8 +1941,10 @@ pub fn fit_validated(
                 let mut say = |line: &str| progress.say(&format!("  {line}"));
                 discover::propose(&search, &current, &why, &mut say)
             };
+            let mut stage_ran = false;
             match prop {
                 Ok(mut prop) => {
+                    stage_ran = true;
                     for cand in std::mem::take(&mut prop.candidates) {
                         search.cands.push(cand);
                         signatures.push(f64::NAN);
@@ -1958,6 +1964,71 @@ pub fn fit_validated(
                 }
                 Err(e) => return Err(e),
             }
+            // Terms in place of a stand-in: an effect accepted earlier at a plausible value
+            // can have taken up part of what terms describe (a linear sensor gain for a
+            // cubic sensor error, found first). Beside it the terms gain little, and the
+            // terms the current residual proposes are sized for what it leaves. So for each
+            // earlier catalogue effect the model without it is evaluated (the others held),
+            // the terms its residual proposes are fitted in its place, and they are judged
+            // in the round with the rest; added, they take the effect out.
+            if !has_terms && stage_ran {
+                for (i, (ce, pe)) in current.members.clone().into_iter().enumerate() {
+                    if search.cands[ce].is_plant() || is_terms(&search.cands[ce]) {
+                        continue;
+                    }
+                    if progress.inner.cancelled() {
+                        return Err(Error::Interrupted);
+                    }
+                    let mut reduced = current.members.clone();
+                    reduced.remove(i);
+                    let reduced_specs = search.specs(&reduced);
+                    let band = reduced_specs.iter().any(|e| e.kind.is_band());
+                    if band {
+                        ev.set_track_effects(&reduced_specs);
+                    }
+                    let proposed = search
+                        .evaluate(&reduced, Some(&current.eval.inner))
+                        .and_then(|e| {
+                            let bic = search.score(&reduced, &e)?;
+                            let fs = FittedSet {
+                                members: reduced.clone(),
+                                eval: e,
+                                bic,
+                                half_width: vec![],
+                            };
+                            let mut quiet = |_: &str| {};
+                            let prop = discover::propose(&search, &fs, &why, &mut quiet)?;
+                            Ok((fs, prop))
+                        });
+                    if band {
+                        ev.set_track_effects(&search.specs(&current.members));
+                    }
+                    match proposed {
+                        Ok((fs, prop)) => {
+                            let e_name = search.cands[ce].name();
+                            progress.say(&format!(
+                                "  without {e_name} {} (delta BIC {:+.1}) the residual proposes {}",
+                                fmt_params(&search.cands[ce], &pe),
+                                fs.bic - current.bic,
+                                if prop.candidates.is_empty() {
+                                    "nothing".to_string()
+                                } else {
+                                    prop.discovery.proposed.join(", ")
+                                }
+                            ));
+                            let base = Rc::new((i, fs));
+                            for cand in prop.candidates {
+                                search.cands.push(cand);
+                                signatures.push(f64::NAN);
+                                in_round.push(search.cands.len() - 1);
+                                in_place.insert(search.cands.len() - 1, base.clone());
+                            }
+                        }
+                        Err(Error::Scenario(_)) => {}
+                        Err(e) => return Err(e),
+                    }
+                }
+            }
         }
         let n_round = in_round.len();
         progress.total = progress.done + n_round;
@@ -1967,30 +2038,41 @@ pub fn fit_validated(
                 return Err(Error::Interrupted);
             }
             let kind = search.cands[ci].name();
-            let mut members = current.members.clone();
+            let base = in_place.get(&ci).cloned();
+            let (mut members, warm) = match &base {
+                Some(b) => (b.1.members.clone(), &b.1.eval.inner),
+                None => (current.members.clone(), &current.eval.inner),
+            };
             // Terms extending the model's: the extended effect replaces the model's.
             if is_terms(&search.cands[ci]) {
                 members.retain(|(c, _)| !is_terms(&search.cands[*c]));
+            }
+            let band = base.is_some() && search.specs(&members).iter().any(|e| e.kind.is_band());
+            if band {
+                ev.set_track_effects(&search.specs(&members));
             }
             members.push((
                 ci,
                 search.cands[ci].params.iter().map(|p| p.neutral).collect(),
             ));
             *search.path.borrow_mut() = Some(Vec::new());
-            let fitted = search.fit(members, &current.eval.inner, false, Start::Grid);
+            let fitted = search.fit(members, warm, false, Start::Grid);
             let fitted = match fitted {
                 Ok(fs) if is_terms(&search.cands[ci]) => {
                     let mut say = |line: &str| progress.say(&format!("  {line}"));
-                    discover::prune(
-                        &mut search,
-                        ci,
-                        fs,
-                        &current.eval.inner,
-                        opts.min_delta_bic,
-                        &mut say,
-                    )
+                    discover::prune(&mut search, ci, fs, warm, opts.min_delta_bic, &mut say)
                 }
                 other => other,
+            };
+            if band {
+                ev.set_track_effects(&search.specs(&current.members));
+            }
+            let kind_label = match &base {
+                Some(b) => format!(
+                    "{kind} (in place of {})",
+                    search.cands[current.members[b.0].0].name()
+                ),
+                None => kind.to_string(),
             };
             let mut path = search.path.borrow_mut().take().unwrap_or_default();
             match fitted {
@@ -2006,7 +2088,7 @@ pub fn fit_validated(
                     let spent = t_round.elapsed().as_secs_f64();
                     let left = spent / n_done as f64 * (n_round - n_done) as f64;
                     progress.say(&format!(
-                        "  [round {}, {n_done}/{n_round}, {spent:.0} s, about {left:.0} s left] tried {kind:<18} {}  delta BIC {:+.1}",
+                        "  [round {}, {n_done}/{n_round}, {spent:.0} s, about {left:.0} s left] tried {kind_label:<18} {}  delta BIC {:+.1}",
                         round_no,
                         fmt_params(&search.cands[ci], &fs.members.last().expect("member").1),
                         fs.bic - current.bic
@@ -2024,6 +2106,11 @@ pub fn fit_validated(
         if round.is_empty() {
             break;
         }
+        let in_place_names: BTreeMap<usize, String> = in_place
+            .iter()
+            .map(|(ci, b)| (*ci, search.cands[current.members[b.0].0].name().to_string()))
+            .collect();
+        let in_place_of = |ci: usize| in_place_names.get(&ci).cloned();
         // The same effort for the earlier model: every candidate's fit ends with cold
         // restarts of its windows; the earlier model is evaluated again from the window fits
         // of the best candidates of the round and keeps, window by window, the better fit.
@@ -2216,6 +2303,7 @@ pub fn fit_validated(
             for (i, (ci, fs)) in round.iter().enumerate() {
                 let d = fs.bic - current.bic;
                 rejected.push(Rejected {
+                    in_place_of: in_place_of(*ci),
                     ci95: neutral_ok[i].0.clone(),
                     cv_delta: round2(cv_delta[i], 2),
                     delta_bic: round2(d, 1),
@@ -2347,6 +2435,7 @@ pub fn fit_validated(
                 cv_delta: round2(cv_delta[i], 2),
                 delta_bic: round2(fs.bic - current.bic, 1),
                 excludes_neutral: neutral_ok[i].1,
+                in_place_of: in_place_of(*ci),
                 kind: search.cands[*ci].name().into(),
                 params: params_of(&search.cands[*ci], &fs.members.last().expect("member").1),
                 round: round_no + n_plant,
@@ -2387,6 +2476,35 @@ pub fn fit_validated(
             fmt_params(cand, &joint.members.last().expect("member").1),
             joint.bic - current.bic
         ));
+        // Terms fitted in place of an earlier effect: that effect is taken out.
+        let old_effects: Vec<usize> = (0..current.members.len())
+            .filter(|&i| !search.cands[current.members[i].0].is_plant())
+            .collect();
+        for (pos, &i) in old_effects.iter().enumerate().rev() {
+            let (ce, pe) = &current.members[i];
+            if is_terms(&search.cands[*ce]) || joint.members.iter().any(|(c, _)| c == ce) {
+                continue;
+            }
+            let e_cand = &search.cands[*ce];
+            progress.say(&format!(
+                "removed {} {}  (replaced by the terms)",
+                e_cand.name(),
+                fmt_params(e_cand, pe)
+            ));
+            let without = in_place.get(&best_c).map_or(f64::NAN, |b| b.1.bic);
+            removed.push(Removed {
+                delta_bic: round2(without - current.bic, 1),
+                kind: e_cand.name().into(),
+                params: params_of(e_cand, pe),
+                reason: format!(
+                    "the terms its removal leaves in the residual, fitted in its place in round {round_no}, lower BIC by {:.1} against the model with it: it stood in for part of what they describe",
+                    current.bic - best.bic
+                ),
+                round: round_no,
+            });
+            found.remove(pos);
+            gone.push(*ce);
+        }
         // Extended terms replace the model's entry; their BIC change and cross-validated
         // gain are over their rounds.
         let mut delta_bic = round2(joint.bic - current.bic, 1);

@@ -123,6 +123,10 @@ pub struct Rejected {
     pub delta_bic: f64,
     /// Whether some parameter's 95 % interval excludes its neutral value.
     pub excludes_neutral: bool,
+    /// The earlier effect it was fitted in place of (terms its removal leaves in the
+    /// residual), if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub in_place_of: Option<String>,
     /// `kind`.
     pub kind: String,
     /// Its fitted parameters.
@@ -161,6 +165,10 @@ pub struct Tried {
     pub delta_bic: f64,
     /// Whether some parameter's 95 % interval excludes its neutral value.
     pub excludes_neutral: bool,
+    /// The earlier effect it was fitted in place of (terms its removal leaves in the
+    /// residual), if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub in_place_of: Option<String>,
     /// `kind`.
     pub kind: String,
     /// Its fitted parameters.
