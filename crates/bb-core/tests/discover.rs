@@ -283,3 +283,44 @@ fn test_a_stand_in_is_compared_one_step_ahead_with_plausible_effects() {
     assert_eq!(terms[0].0, "x", "{terms:?}");
     assert!((terms[0].1 - bow).abs() < 0.25 * bow, "{terms:?}");
 }
+
+#[test]
+fn test_terms_replace_a_stand_in_at_a_plausible_value() {
+    // An actuator lag and a cubic position-sensor error. A linear sensor gain (ball_sensor,
+    // a plausible value near 0.985) takes up part of the cubic error when found first;
+    // beside it the cubic term gains little. Fitted in its place, the cubic term explains
+    // the error and the gain is taken out.
+    let (tau, c3) = (0.02, -1.5);
+    let r = fit_log(
+        &format!(
+            "[[effect]]\nkind = \"actuator_lag\"\ntau = {tau}\n[[effect]]\nkind = \"force_terms\"\nsensor_x3 = {c3}\n"
+        ),
+        505,
+        60.0,
+        DiscoverMode::On,
+    );
+    let mut kinds: Vec<&str> = r.effects.iter().map(|e| e.kind.as_str()).collect();
+    kinds.sort();
+    assert_eq!(kinds, ["actuator_lag", "force_terms"], "{:#?}", r.effects);
+    let lag = r.effects.iter().find(|e| e.kind == "actuator_lag").unwrap();
+    assert!(
+        (lag.params["tau"] - tau).abs() < 0.25 * tau,
+        "{:?}",
+        lag.params
+    );
+    let d = r.discovery.as_ref().expect("discovery ran");
+    let terms: Vec<(&str, f64)> = d.found.iter().map(|t| (t.term.as_str(), t.value)).collect();
+    assert_eq!(terms.len(), 1, "{terms:?}");
+    assert_eq!(terms[0].0, "sensor_x3", "{terms:?}");
+    assert!((terms[0].1 - c3).abs() < 0.25 * c3.abs(), "{terms:?}");
+    // On this log the gain is found first (round 1, scale 0.985) and the lag second; in
+    // round 3 the cubic term fitted in the gain's place wins, and the gain is reported as
+    // replaced by it. (Without the fit in place the gain stayed, beside dry beam friction.)
+    assert!(
+        r.removed
+            .iter()
+            .any(|x| x.kind == "ball_sensor" && x.reason.contains("in its place")),
+        "{:#?}",
+        r.removed
+    );
+}
