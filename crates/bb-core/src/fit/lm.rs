@@ -211,7 +211,7 @@ pub fn levenberg_marquardt_points<F: FnMut(&[f64], Point) -> Vec<f64>>(
 
 /// Brent's minimisation on `[a, b]` (argmin's `BrentOpt`: golden section with parabolic
 /// steps), to an absolute tolerance `t` on the minimiser and at most `max_evals` evaluations
-/// of `f`; returns the best point evaluated and its value.
+/// of `f`; returns the best point evaluated and its value (NaN and infinity if none).
 pub fn brent<F: FnMut(f64) -> f64>(f: F, a: f64, b: f64, t: f64, max_evals: u64) -> (f64, f64) {
     use argmin::core::{CostFunction, Error, Executor, State};
     use argmin::solver::brent::BrentOpt;
@@ -224,16 +224,22 @@ pub fn brent<F: FnMut(f64) -> f64>(f: F, a: f64, b: f64, t: f64, max_evals: u64)
         }
     }
     let solver = BrentOpt::new(a, b).set_tolerance(0.0, t);
-    let res = Executor::new(Cost(std::cell::RefCell::new(f)), solver)
+    // The cost never fails (a failed evaluation is infinite), so neither does the run;
+    // should argmin report an error all the same, no point is returned (NaN).
+    match Executor::new(Cost(std::cell::RefCell::new(f)), solver)
         .configure(|s| s.max_iters(max_evals.saturating_sub(1)))
         .timer(false)
         .run()
-        .expect("Brent's method on a finite bracket");
-    let st = res.state();
-    (
-        st.get_best_param().copied().unwrap_or(a),
-        st.get_best_cost(),
-    )
+    {
+        Ok(res) => {
+            let st = res.state();
+            (
+                st.get_best_param().copied().unwrap_or(f64::NAN),
+                st.get_best_cost(),
+            )
+        }
+        Err(_) => (f64::NAN, f64::INFINITY),
+    }
 }
 
 #[cfg(test)]
