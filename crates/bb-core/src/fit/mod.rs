@@ -279,25 +279,12 @@ struct MemoEntry {
 
 /// Evaluations remembered by [`Evaluator::evaluate_with`], at most...
 const MEMO_LEN: usize = 16;
+/// ... and at most this many numbers in all (64 MB: a long log keeps fewer).
+const MEMO_FLOATS: usize = 8 << 20;
 
 /// Chunks of windows an evaluation that may be given up is fitted in
 /// ([`Evaluator::evaluate_unless`]).
 pub const EVAL_CHUNKS: usize = 5;
-
-/// `f(i)` for every index of `idx`, in order; on rayon threads with the `parallel` feature.
-fn map_indices<T: Send>(idx: &[usize], f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        idx.par_iter().map(|&i| f(i)).collect()
-    }
-    #[cfg(not(feature = "parallel"))]
-    {
-        idx.iter().map(|&i| f(i)).collect()
-    }
-}
-/// ... and at most this many numbers in all (64 MB: a long log keeps fewer).
-const MEMO_FLOATS: usize = 8 << 20;
 
 impl MemoEntry {
     /// Numbers held.
@@ -527,9 +514,8 @@ impl<'a> Evaluator<'a> {
         let mut costs: Vec<Option<f64>> = vec![None; nw];
         for c in 0..EVAL_CHUNKS.min(nw) {
             let ws: Vec<usize> = (c..nw).step_by(EVAL_CHUNKS).collect();
-            let chunk = map_indices(&ws, |w| {
-                wm.fit_window(wm.starts[w], warm.and_then(|a| a.get(w)))
-            });
+            let chunk =
+                wm.map_windows_at(&ws, |w, k0| wm.fit_window(k0, warm.and_then(|a| a.get(w))));
             for (w, f) in ws.into_iter().zip(chunk) {
                 costs[w] = Some(window_cost(&f));
                 fits[w] = Some(f);
@@ -706,6 +692,23 @@ impl<'a> Evaluator<'a> {
         true
     }
 
+    /// `f()` with the beam tracks of a model with `effects` when it has a band (a band is
+    /// judged on the track the model implies; without one no track is used), then the
+    /// tracks of `restore` (the current model's, at its current values) from then on.
+    pub fn on_tracks_of<T>(
+        &self,
+        effects: &[EffectSpec],
+        restore: &[EffectSpec],
+        f: impl FnOnce() -> T,
+    ) -> T {
+        if effects.iter().any(|e| e.kind.is_band()) {
+            self.set_track_effects(effects);
+        }
+        let out = f();
+        self.set_track_effects(restore);
+        out
+    }
+
     /// Number of free per-window parameters of a model over all windows: the initial
     /// states, and every discrete choice of a window's start (capture or not, another band
     /// history), which the window fit makes by its cost like any parameter.
@@ -814,6 +817,20 @@ impl Default for SearchOptions {
         }
     }
 }
+
+/// Terms proposed in place of an earlier effect of the model.
+struct InPlace {
+    /// Its kind.
+    kind: &'static str,
+    /// The model without it (evaluated, the others held).
+    without: FittedSet,
+}
+
+/// Tolerance of a line search, relative to its bracket: a final bracket of about 0.3 % of
+/// the start's, what 12 golden-section steps reach (Brent stops at about four tolerances).
+const LINE_SEARCH_TOL: f64 = 8e-4;
+/// At most the 14 evaluations those 12 steps take.
+const LINE_SEARCH_EVALS: u64 = 14;
 
 /// Where [`Search::fit`] starts the last member's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -1070,12 +1087,17 @@ impl Search<'_, '_> {
         let e = self
             .ev
             .evaluate_with(&self.plant(members)?, &self.specs(members), warm)?;
+        self.record(members, &e);
+        Ok(e)
+    }
+
+    /// Add an evaluation of `members` to the candidate's path, while it is kept.
+    fn record(&self, members: &[(usize, Vec<f64>)], e: &Evaluation) {
         if let Some(path) = self.path.borrow_mut().as_mut() {
             if let Some((_, p)) = members.last() {
-                path.push((p.clone(), window_costs(&e), history_costs(&e)));
+                path.push((p.clone(), window_costs(e), history_costs(e)));
             }
         }
-        Ok(e)
     }
 
     /// [`Search::evaluate`], given up (`None`) once the windows fitted so far prove that
@@ -1116,10 +1138,8 @@ impl Search<'_, '_> {
             warm,
             &hopeless,
         )?;
-        if let (Some(e), Some(path)) = (&e, self.path.borrow_mut().as_mut()) {
-            if let Some((_, p)) = members.last() {
-                path.push((p.clone(), window_costs(e), history_costs(e)));
-            }
+        if let Some(e) = &e {
+            self.record(members, e);
         }
         Ok(e)
     }
@@ -1188,8 +1208,8 @@ impl Search<'_, '_> {
             },
             a,
             b,
-            8e-4 * (b - a),
-            14,
+            LINE_SEARCH_TOL * (b - a),
+            LINE_SEARCH_EVALS,
         );
         if let Some(err) = failed {
             return Err(err);
@@ -1905,7 +1925,7 @@ pub fn fit_validated(
         };
         // Terms proposed in place of an earlier effect: the member taken out, and the model
         // without it (evaluated).
-        let mut in_place: BTreeMap<usize, Rc<(usize, FittedSet)>> = BTreeMap::new();
+        let mut in_place: BTreeMap<usize, Rc<InPlace>> = BTreeMap::new();
         // The discovery's candidate: the terms beyond the catalogue that explain the current
         // model's residual, fitted and judged beside the catalogue's (one group of terms per
         // round; a model that has terms gets its next group proposed as their extension).
@@ -1941,10 +1961,9 @@ pub fn fit_validated(
                 let mut say = |line: &str| progress.say(&format!("  {line}"));
                 discover::propose(&search, &current, &why, &mut say)
             };
-            let mut stage_ran = false;
+            let stage_ran = prop.is_ok();
             match prop {
                 Ok(mut prop) => {
-                    stage_ran = true;
                     for cand in std::mem::take(&mut prop.candidates) {
                         search.cands.push(cand);
                         signatures.push(f64::NAN);
@@ -1981,28 +2000,20 @@ pub fn fit_validated(
                     }
                     let mut reduced = current.members.clone();
                     reduced.remove(i);
-                    let reduced_specs = search.specs(&reduced);
-                    let band = reduced_specs.iter().any(|e| e.kind.is_band());
-                    if band {
-                        ev.set_track_effects(&reduced_specs);
-                    }
-                    let proposed = search
-                        .evaluate(&reduced, Some(&current.eval.inner))
-                        .and_then(|e| {
-                            let bic = search.score(&reduced, &e)?;
-                            let fs = FittedSet {
-                                members: reduced.clone(),
-                                eval: e,
-                                bic,
-                                half_width: vec![],
-                            };
-                            let mut quiet = |_: &str| {};
-                            let prop = discover::propose(&search, &fs, &why, &mut quiet)?;
-                            Ok((fs, prop))
-                        });
-                    if band {
-                        ev.set_track_effects(&search.specs(&current.members));
-                    }
+                    let (specs, restore) = (search.specs(&reduced), search.specs(&current.members));
+                    let proposed = ev.on_tracks_of(&specs, &restore, || {
+                        let e = search.evaluate(&reduced, Some(&current.eval.inner))?;
+                        let bic = search.score(&reduced, &e)?;
+                        let fs = FittedSet {
+                            members: reduced.clone(),
+                            eval: e,
+                            bic,
+                            half_width: vec![],
+                        };
+                        let mut quiet = |_: &str| {};
+                        let prop = discover::propose(&search, &fs, &why, &mut quiet)?;
+                        Ok((fs, prop))
+                    });
                     match proposed {
                         Ok((fs, prop)) => {
                             let e_name = search.cands[ce].name();
@@ -2016,7 +2027,10 @@ pub fn fit_validated(
                                     prop.discovery.proposed.join(", ")
                                 }
                             ));
-                            let base = Rc::new((i, fs));
+                            let base = Rc::new(InPlace {
+                                kind: e_name,
+                                without: fs,
+                            });
                             for cand in prop.candidates {
                                 search.cands.push(cand);
                                 signatures.push(f64::NAN);
@@ -2040,38 +2054,36 @@ pub fn fit_validated(
             let kind = search.cands[ci].name();
             let base = in_place.get(&ci).cloned();
             let (mut members, warm) = match &base {
-                Some(b) => (b.1.members.clone(), &b.1.eval.inner),
+                Some(b) => (b.without.members.clone(), &b.without.eval.inner),
                 None => (current.members.clone(), &current.eval.inner),
             };
             // Terms extending the model's: the extended effect replaces the model's.
             if is_terms(&search.cands[ci]) {
                 members.retain(|(c, _)| !is_terms(&search.cands[*c]));
             }
-            let band = base.is_some() && search.specs(&members).iter().any(|e| e.kind.is_band());
-            if band {
-                ev.set_track_effects(&search.specs(&members));
-            }
+            // In place of an earlier effect, the model is judged on the tracks it implies.
+            let restore = search.specs(&current.members);
+            let specs = if base.is_some() {
+                search.specs(&members)
+            } else {
+                restore.clone()
+            };
             members.push((
                 ci,
                 search.cands[ci].params.iter().map(|p| p.neutral).collect(),
             ));
             *search.path.borrow_mut() = Some(Vec::new());
-            let fitted = search.fit(members, warm, false, Start::Grid);
-            let fitted = match fitted {
-                Ok(fs) if is_terms(&search.cands[ci]) => {
-                    let mut say = |line: &str| progress.say(&format!("  {line}"));
-                    discover::prune(&mut search, ci, fs, warm, opts.min_delta_bic, &mut say)
+            let fitted = ev.on_tracks_of(&specs, &restore, || {
+                match search.fit(members, warm, false, Start::Grid) {
+                    Ok(fs) if is_terms(&search.cands[ci]) => {
+                        let mut say = |line: &str| progress.say(&format!("  {line}"));
+                        discover::prune(&mut search, ci, fs, warm, opts.min_delta_bic, &mut say)
+                    }
+                    other => other,
                 }
-                other => other,
-            };
-            if band {
-                ev.set_track_effects(&search.specs(&current.members));
-            }
+            });
             let kind_label = match &base {
-                Some(b) => format!(
-                    "{kind} (in place of {})",
-                    search.cands[current.members[b.0].0].name()
-                ),
+                Some(b) => format!("{kind} (in place of {})", b.kind),
                 None => kind.to_string(),
             };
             let mut path = search.path.borrow_mut().take().unwrap_or_default();
@@ -2106,11 +2118,7 @@ pub fn fit_validated(
         if round.is_empty() {
             break;
         }
-        let in_place_names: BTreeMap<usize, String> = in_place
-            .iter()
-            .map(|(ci, b)| (*ci, search.cands[current.members[b.0].0].name().to_string()))
-            .collect();
-        let in_place_of = |ci: usize| in_place_names.get(&ci).cloned();
+        let in_place_of = |ci: usize| in_place.get(&ci).map(|b| b.kind.to_string());
         // The same effort for the earlier model: every candidate's fit ends with cold
         // restarts of its windows; the earlier model is evaluated again from the window fits
         // of the best candidates of the round and keeps, window by window, the better fit.
@@ -2491,7 +2499,7 @@ pub fn fit_validated(
                 e_cand.name(),
                 fmt_params(e_cand, pe)
             ));
-            let without = in_place.get(&best_c).map_or(f64::NAN, |b| b.1.bic);
+            let without = in_place.get(&best_c).map_or(f64::NAN, |b| b.without.bic);
             removed.push(Removed {
                 delta_bic: round2(without - current.bic, 1),
                 kind: e_cand.name().into(),
@@ -2580,13 +2588,11 @@ pub fn fit_validated(
                 let mut reduced = current.members.clone();
                 reduced.remove(i);
                 // A band in the reduced set is judged on the beam track the reduced set
-                // implies (without a band, no track is used).
-                let reduced_specs = search.specs(&reduced);
-                if reduced_specs.iter().any(|e| e.kind.is_band()) {
-                    ev.set_track_effects(&reduced_specs);
-                }
-                let fs = search.fit(reduced, &current.eval.inner, true, Start::Values)?;
-                ev.set_track_effects(&search.specs(&current.members));
+                // implies.
+                let (specs, restore) = (search.specs(&reduced), search.specs(&current.members));
+                let fs = ev.on_tracks_of(&specs, &restore, || {
+                    search.fit(reduced, &current.eval.inner, true, Start::Values)
+                })?;
                 let kind = search.cands[current.members[i].0].name();
                 progress.say(&format!(
                     "  without {kind}: delta BIC {:+.1}",

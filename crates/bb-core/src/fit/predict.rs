@@ -327,22 +327,24 @@ impl<'a> WindowModel<'a> {
     /// `f(w, k0)` for every window `w` starting at sample `k0`, in window order; on rayon
     /// threads with the `parallel` feature (the results do not depend on the thread count).
     pub fn map_windows<T: Send>(&self, f: impl Fn(usize, usize) -> T + Sync + Send) -> Vec<T> {
+        let all: Vec<usize> = (0..self.starts.len()).collect();
+        self.map_windows_at(&all, f)
+    }
+
+    /// [`WindowModel::map_windows`] over the windows `ws` only, in their order.
+    pub fn map_windows_at<T: Send>(
+        &self,
+        ws: &[usize],
+        f: impl Fn(usize, usize) -> T + Sync + Send,
+    ) -> Vec<T> {
         #[cfg(feature = "parallel")]
         {
             use rayon::prelude::*;
-            self.starts
-                .par_iter()
-                .enumerate()
-                .map(|(w, &k0)| f(w, k0))
-                .collect()
+            ws.par_iter().map(|&w| f(w, self.starts[w])).collect()
         }
         #[cfg(not(feature = "parallel"))]
         {
-            self.starts
-                .iter()
-                .enumerate()
-                .map(|(w, &k0)| f(w, k0))
-                .collect()
+            ws.iter().map(|&w| f(w, self.starts[w])).collect()
         }
     }
 
