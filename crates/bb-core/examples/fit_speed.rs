@@ -59,6 +59,18 @@ const SELF_MADE: &[(&str, &str)] = &[
         "self-made angle_offset + coulomb_ball + saturation",
         "[[effect]]\nkind = \"angle_offset\"\nalpha0 = 0.008\n[[effect]]\nkind = \"coulomb_ball\"\nf = 0.02\n[[effect]]\nkind = \"saturation\"\nlimit = 0.7\n",
     ),
+    (
+        "self-made coulomb_ball + coulomb_beam (two stick-slips)",
+        "[[effect]]\nkind = \"coulomb_ball\"\nf = 0.015\n[[effect]]\nkind = \"coulomb_beam\"\ntc = 0.015\n",
+    ),
+    (
+        "self-made coulomb_beam + backlash_deadzone + input_delay",
+        "[[effect]]\nkind = \"coulomb_beam\"\ntc = 0.015\n[[effect]]\nkind = \"backlash_deadzone\"\na1 = 0.005\na2 = 0.003\ndalpha = 1e-4\ndalphadot = 0.002\n[[effect]]\nkind = \"input_delay\"\ndelay = 0.03\n",
+    ),
+    (
+        "self-made coulomb_ball + viscous_beam + actuator_lag",
+        "[[effect]]\nkind = \"coulomb_ball\"\nf = 0.02\n[[effect]]\nkind = \"viscous_beam\"\nb = 0.1\n[[effect]]\nkind = \"actuator_lag\"\ntau = 0.03\n",
+    ),
 ];
 
 fn load_average() -> String {

@@ -461,3 +461,33 @@ fn combined_actuator_lag_cubic_sensor() {
         113,
     );
 }
+
+/// The exchange step, in CI: dry ball friction, beam damping and an actuator lag. Before the
+/// damping is in the model a pure input delay explains the lag's phase slightly better by
+/// BIC and is added; once the damping is found, the lag (the delay's rival in its round) in
+/// the delay's place lowers BIC, and the fit ends with the three injected effects. Without
+/// the exchange it ended with the delay, the damping 25 % low and a spurious angle-sensor
+/// gain.
+#[test]
+fn test_an_exchange_puts_the_lag_in_place_of_the_delay() {
+    combined(
+        &[
+            Injected {
+                kind: "coulomb_ball",
+                toml: "f = 0.02",
+                truth: &[("f", 0.02)],
+            },
+            Injected {
+                kind: "viscous_beam",
+                toml: "b = 0.1",
+                truth: &[("b", 0.1)],
+            },
+            Injected {
+                kind: "actuator_lag",
+                toml: "tau = 0.03",
+                truth: &[("tau", 0.03)],
+            },
+        ],
+        114,
+    );
+}

@@ -832,6 +832,25 @@ const LINE_SEARCH_TOL: f64 = 8e-4;
 /// At most the 14 evaluations those 12 steps take.
 const LINE_SEARCH_EVALS: u64 = 14;
 
+/// A rival of an added effect: a catalogue effect of the effect's round that passed there
+/// on its own and explained at least [`RIVAL_SHARE`] of what the effect did, tried again in
+/// its place once later effects are in the model (the exchange step).
+struct Rival {
+    /// Its candidate.
+    ci: usize,
+    /// Its values in that round.
+    p: Vec<f64>,
+    /// How far behind the effect it was by BIC in that round.
+    gap: f64,
+    /// The round the effect was added in.
+    round: usize,
+}
+
+/// A rival explained at least this share of the added effect's BIC gain in its round.
+const RIVAL_SHARE: f64 = 0.5;
+/// At most this many rivals are kept per added effect (the best of its round).
+const MAX_RIVALS: usize = 2;
+
 /// Where [`Search::fit`] starts the last member's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Start {
@@ -1859,6 +1878,8 @@ pub fn fit_validated(
     let mut removed: Vec<Removed> = Vec::new();
     // Kinds the backward step took out: not tried again.
     let mut gone: Vec<usize> = Vec::new();
+    // The rivals of each added catalogue effect, by its candidate (the exchange step).
+    let mut rivals: BTreeMap<usize, Vec<Rival>> = BTreeMap::new();
     // Every step's model, for the validation log: (label, members).
     let mut steps: Vec<(String, Members)> = vec![("declared".into(), vec![])];
     if plant_index.is_some() {
@@ -2172,6 +2193,7 @@ pub fn fit_validated(
                 && neutral_ok[i].1
                 && cv_delta[i] < 0.0
         };
+        let passed_own: Vec<bool> = (0..round.len()).map(passes_own).collect();
         // Terms beyond the catalogue are added only if they beat every catalogue effect that
         // passes by the margin: a named effect of the catalogue, with its own physics, is the
         // better explanation of what both explain.
@@ -2401,6 +2423,41 @@ pub fn fit_validated(
         let (best_c, best) = round[pick].clone();
         let pick_cv = cv_delta[pick];
         let adds_terms = is_terms(&search.cands[best_c]);
+        // The pick's rivals: catalogue effects of the round that could have been added in
+        // it (they pass on their own), at plausible values, and explained at least half of
+        // what it did. An effect found first can take up what a
+        // later one explains (a delay found before the beam's damping, for the actuator's
+        // lag): once later effects are in the model, each rival is tried in its place.
+        if !adds_terms && !search.cands[best_c].is_plant() {
+            let gain = best.bic - current.bic;
+            let rs: Vec<Rival> = round
+                .iter()
+                .enumerate()
+                .filter(|(i, (ci, fs))| {
+                    let cand = &search.cands[*ci];
+                    *i != pick
+                        && passed_own[*i]
+                        && !is_terms(cand)
+                        && !cand.is_plant()
+                        && !in_place.contains_key(ci)
+                        && gain < 0.0
+                        && fs.bic - current.bic <= RIVAL_SHARE * gain
+                        && cand
+                            .implausible(&fs.members.last().expect("member").1)
+                            .is_none()
+                })
+                .take(MAX_RIVALS)
+                .map(|(_, (ci, fs))| Rival {
+                    ci: *ci,
+                    p: fs.members.last().expect("member").1.clone(),
+                    gap: fs.bic - best.bic,
+                    round: round_no,
+                })
+                .collect();
+            if !rs.is_empty() {
+                rivals.insert(best_c, rs);
+            }
+        }
         if let Some(later) = pending.take() {
             if adds_terms {
                 extensions.push(format!(
@@ -2572,57 +2629,59 @@ pub fn fit_validated(
         // The newest effect is tried too (no credit without an effect): it was fitted beside
         // the earlier effects held, so its gain includes what refitting them would give;
         // against them refitted jointly with the same effort it must still bring the margin.
+        // Then the exchange step (below); after an exchange, the backward step again.
         loop {
-            let effect_members: Vec<usize> = (0..current.members.len())
-                .filter(|&i| !search.cands[current.members[i].0].is_plant())
-                .collect();
-            if effect_members.len() < 2 {
-                break;
-            }
-            let newest = *effect_members.last().expect("two effects");
-            let mut best_drop: Option<(usize, FittedSet)> = None;
-            for &i in &effect_members {
-                if progress.inner.cancelled() {
-                    return Err(Error::Interrupted);
+            loop {
+                let effect_members: Vec<usize> = (0..current.members.len())
+                    .filter(|&i| !search.cands[current.members[i].0].is_plant())
+                    .collect();
+                if effect_members.len() < 2 {
+                    break;
                 }
-                let mut reduced = current.members.clone();
-                reduced.remove(i);
-                // A band in the reduced set is judged on the beam track the reduced set
-                // implies.
-                let (specs, restore) = (search.specs(&reduced), search.specs(&current.members));
-                let fs = ev.on_tracks_of(&specs, &restore, || {
-                    search.fit(reduced, &current.eval.inner, true, Start::Values)
-                })?;
-                let kind = search.cands[current.members[i].0].name();
+                let newest = *effect_members.last().expect("two effects");
+                let mut best_drop: Option<(usize, FittedSet)> = None;
+                for &i in &effect_members {
+                    if progress.inner.cancelled() {
+                        return Err(Error::Interrupted);
+                    }
+                    let mut reduced = current.members.clone();
+                    reduced.remove(i);
+                    // A band in the reduced set is judged on the beam track the reduced set
+                    // implies.
+                    let (specs, restore) = (search.specs(&reduced), search.specs(&current.members));
+                    let fs = ev.on_tracks_of(&specs, &restore, || {
+                        search.fit(reduced, &current.eval.inner, true, Start::Values)
+                    })?;
+                    let kind = search.cands[current.members[i].0].name();
+                    progress.say(&format!(
+                        "  without {kind}: delta BIC {:+.1}",
+                        fs.bic - current.bic
+                    ));
+                    if fs.bic - current.bic < opts.min_delta_bic
+                        && best_drop.as_ref().is_none_or(|(_, b)| fs.bic < b.bic)
+                    {
+                        best_drop = Some((i, fs));
+                    }
+                }
+                let Some((i, fs)) = best_drop else {
+                    break;
+                };
+                ev.set_track_effects(&search.specs(&fs.members));
+                let (ci, p) = current.members[i].clone();
+                let cand = &search.cands[ci];
+                let later: Vec<&str> = current.members[i + 1..]
+                    .iter()
+                    .filter(|(c, _)| !search.cands[*c].is_plant())
+                    .map(|(c, _)| search.cands[*c].name())
+                    .collect();
+                let d = fs.bic - current.bic;
                 progress.say(&format!(
-                    "  without {kind}: delta BIC {:+.1}",
-                    fs.bic - current.bic
+                    "removed {} {}  (taking it out changes BIC by {:+.1})",
+                    cand.name(),
+                    fmt_params(cand, &p),
+                    d
                 ));
-                if fs.bic - current.bic < opts.min_delta_bic
-                    && best_drop.as_ref().is_none_or(|(_, b)| fs.bic < b.bic)
-                {
-                    best_drop = Some((i, fs));
-                }
-            }
-            let Some((i, fs)) = best_drop else {
-                break;
-            };
-            ev.set_track_effects(&search.specs(&fs.members));
-            let (ci, p) = current.members[i].clone();
-            let cand = &search.cands[ci];
-            let later: Vec<&str> = current.members[i + 1..]
-                .iter()
-                .filter(|(c, _)| !search.cands[*c].is_plant())
-                .map(|(c, _)| search.cands[*c].name())
-                .collect();
-            let d = fs.bic - current.bic;
-            progress.say(&format!(
-                "removed {} {}  (taking it out changes BIC by {:+.1})",
-                cand.name(),
-                fmt_params(cand, &p),
-                d
-            ));
-            removed.push(Removed {
+                removed.push(Removed {
                 delta_bic: round2(d, 1),
                 kind: cand.name().into(),
                 params: params_of(cand, &p),
@@ -2641,15 +2700,159 @@ pub fn fit_validated(
                 },
                 round: effect_members.len(),
             });
+                let pos = effect_members
+                    .iter()
+                    .position(|&m| m == i)
+                    .expect("an effect member");
+                found.remove(pos);
+                gone.push(ci);
+                current = fs;
+                chosen = current.members.clone();
+                steps.push((search.step_label(&current.members), current.members.clone()));
+            }
+            // The exchange step: each earlier effect's rivals (catalogue effects of its round
+            // that explained at least half as much) are tried in its place, the rest refitted
+            // jointly. A rival is taken in its place when that lowers BIC by the margin an effect
+            // needs to be added, lowers the blocked cross-validated cost, and its interval
+            // excludes its neutral value at a plausible value; greedy forward selection cannot
+            // undo a choice made before the effect that decides it was in the model. A rival
+            // that falls further behind than it was in its round is not tried again.
+            let effect_members: Vec<usize> = (0..current.members.len())
+                .filter(|&i| !search.cands[current.members[i].0].is_plant())
+                .collect();
+            let newest = effect_members.last().copied();
+            let mut best_x: Option<(usize, usize, FittedSet, f64)> = None;
+            let mut dropped: Vec<(usize, usize)> = Vec::new();
+            for &i in &effect_members {
+                let e_ci = current.members[i].0;
+                if Some(i) == newest {
+                    continue;
+                }
+                let Some(rs) = rivals.get(&e_ci) else {
+                    continue;
+                };
+                for (k, r) in rs.iter().enumerate() {
+                    if chosen.iter().any(|(c, _)| *c == r.ci) || gone.contains(&r.ci) {
+                        continue;
+                    }
+                    if progress.inner.cancelled() {
+                        return Err(Error::Interrupted);
+                    }
+                    let mut m = current.members.clone();
+                    m.remove(i);
+                    m.push((r.ci, r.p.clone()));
+                    let (specs, restore) = (search.specs(&m), search.specs(&current.members));
+                    *search.path.borrow_mut() = Some(Vec::new());
+                    let fitted = ev.on_tracks_of(&specs, &restore, || {
+                        search.fit(m, &current.eval.inner, true, Start::Values)
+                    });
+                    let mut path = search.path.borrow_mut().take().unwrap_or_default();
+                    let fs = match fitted {
+                        Ok(fs) => fs,
+                        Err(Error::Scenario(e)) => {
+                            progress.say(&format!(
+                                "  {} exchanged for {}: skipped ({e})",
+                                search.cands[e_ci].name(),
+                                search.cands[r.ci].name()
+                            ));
+                            dropped.push((e_ci, k));
+                            continue;
+                        }
+                        Err(e) => return Err(e),
+                    };
+                    let rp = fs.members.last().expect("member").1.clone();
+                    path.push((rp.clone(), window_costs(&fs.eval), history_costs(&fs.eval)));
+                    let (earlier_costs, earlier_history) =
+                        (window_costs(&current.eval), history_costs(&current.eval));
+                    let earlier_cv: f64 = if earlier_history == earlier_costs {
+                        current.eval.rss
+                    } else {
+                        earlier_history.iter().sum()
+                    };
+                    let cv = blocked_cv(&path, &earlier_costs, &earlier_history) - earlier_cv;
+                    let d = fs.bic - current.bic;
+                    let excludes = search.last_interval(r.ci, &fs).1;
+                    let plausible = search.cands[r.ci].implausible(&rp).is_none();
+                    progress.say(&format!(
+                        "  {} exchanged for {} {}: delta BIC {d:+.1}, cross-validated {cv:+.1}",
+                        search.cands[e_ci].name(),
+                        search.cands[r.ci].name(),
+                        fmt_params(&search.cands[r.ci], &rp)
+                    ));
+                    if d <= -opts.min_delta_bic && cv < 0.0 && excludes && plausible {
+                        if best_x.as_ref().is_none_or(|(_, _, b, _)| fs.bic < b.bic) {
+                            best_x = Some((i, k, fs, cv));
+                        }
+                    } else if d > r.gap.max(0.0) + opts.min_delta_bic {
+                        dropped.push((e_ci, k));
+                    }
+                }
+            }
+            let exchanged = best_x.map(|(i, k, fs, cv)| {
+            let (e_ci, e_p) = current.members[i].clone();
+            let r = &rivals[&e_ci][k];
+            let (e_name, r_name) = (search.cands[e_ci].name(), search.cands[r.ci].name());
+            let d = fs.bic - current.bic;
+            let later: Vec<&str> = current.members[i + 1..]
+                .iter()
+                .filter(|(c, _)| !search.cands[*c].is_plant())
+                .map(|(c, _)| search.cands[*c].name())
+                .collect();
+            progress.say(&format!(
+                "exchanged {e_name} {} for {r_name} {}  (delta BIC {d:+.1})",
+                fmt_params(&search.cands[e_ci], &e_p),
+                fmt_params(&search.cands[r.ci], &fs.members.last().expect("member").1)
+            ));
+            let why = format!(
+                "{r_name} was {:.1} of BIC behind {e_name} in round {}; with {} in the model, {r_name} in its place lowers BIC by {:.1} and the blocked cross-validated cost by {:.1}",
+                r.gap,
+                r.round,
+                later.join(", "),
+                -d,
+                -cv
+            );
+            removed.push(Removed {
+                delta_bic: round2(d, 1),
+                kind: e_name.into(),
+                params: params_of(&search.cands[e_ci], &e_p),
+                reason: format!("exchanged for {r_name}: {why}"),
+                round: effect_members.len(),
+            });
             let pos = effect_members
                 .iter()
                 .position(|&m| m == i)
                 .expect("an effect member");
-            found.remove(pos);
-            gone.push(ci);
+            let was = found.remove(pos);
+            let cand = &search.cands[r.ci];
+            found.push(FoundEffect {
+                kind: r_name.into(),
+                evidence: format!(
+                    "acts through {}; the declared model's residual correlates with its signature (r = {:.2}); exchanged for {e_name}: {why}",
+                    cand.acts_through,
+                    signatures[r.ci]
+                ),
+                confusable_with: vec![],
+                delta_bic: round2(was.delta_bic + d, 1),
+                params: Params::new(),
+                ci95: Intervals::new(),
+            });
+            gone.push(e_ci);
+            rivals.remove(&e_ci);
+            ev.set_track_effects(&search.specs(&fs.members));
             current = fs;
             chosen = current.members.clone();
             steps.push((search.step_label(&current.members), current.members.clone()));
+        });
+            for (e_ci, k) in dropped.into_iter().rev() {
+                if let Some(rs) = rivals.get_mut(&e_ci) {
+                    if k < rs.len() {
+                        rs.remove(k);
+                    }
+                }
+            }
+            if exchanged.is_none() {
+                break;
+            }
         }
     }
     // Parameters and intervals of the final joint fit, in the order the effects were added.
