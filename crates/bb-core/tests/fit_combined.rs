@@ -491,3 +491,116 @@ fn test_an_exchange_puts_the_lag_in_place_of_the_delay() {
         114,
     );
 }
+
+// Combinations added in session 20 after the exchange step, to check it on logs it was not
+// made on (study cases, outside CI).
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_viscous_ball_input_delay_angle_sensor() {
+    combined(
+        &[
+            Injected {
+                kind: "viscous_ball",
+                toml: "c = 0.12",
+                truth: &[("c", 0.12)],
+            },
+            Injected {
+                kind: "input_delay",
+                toml: "delay = 0.025",
+                truth: &[("delay", 0.025)],
+            },
+            Injected {
+                kind: "angle_sensor",
+                toml: "scale = 1.04",
+                truth: &[("scale", 1.04)],
+            },
+        ],
+        115,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_rolling_inertia_coulomb_beam() {
+    combined(
+        &[
+            Injected {
+                kind: "rolling_inertia",
+                toml: "ratio = 1.8",
+                truth: &[("ratio", 1.8)],
+            },
+            Injected {
+                kind: "coulomb_beam",
+                toml: "tc = 0.015",
+                truth: &[("tc", 0.015)],
+            },
+        ],
+        116,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_saturation_actuator_lag() {
+    combined(
+        &[
+            Injected {
+                kind: "saturation",
+                toml: "limit = 0.6",
+                truth: &[("limit", 0.6)],
+            },
+            Injected {
+                kind: "actuator_lag",
+                toml: "tau = 0.025",
+                truth: &[("tau", 0.025)],
+            },
+        ],
+        117,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_ball_sensor_backlash() {
+    combined(
+        &[
+            Injected {
+                kind: "ball_sensor",
+                toml: "offset = -0.004\nscale = 0.96",
+                truth: &[("offset", -0.004), ("scale", 0.96)],
+            },
+            Injected {
+                kind: "backlash",
+                toml: "a1 = 0.005",
+                truth: &[("a1", 0.005)],
+            },
+        ],
+        118,
+    );
+}
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_angle_offset_viscous_beam_coulomb_ball() {
+    combined(
+        &[
+            Injected {
+                kind: "angle_offset",
+                toml: "alpha0 = 0.005",
+                truth: &[("alpha0", 0.005)],
+            },
+            Injected {
+                kind: "viscous_beam",
+                toml: "b = 0.08",
+                truth: &[("b", 0.08)],
+            },
+            Injected {
+                kind: "coulomb_ball",
+                toml: "f = 0.015",
+                truth: &[("f", 0.015)],
+            },
+        ],
+        119,
+    );
+}

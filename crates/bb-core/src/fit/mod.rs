@@ -848,6 +848,9 @@ struct Rival {
 
 /// A rival explained at least this share of the added effect's BIC gain in its round.
 const RIVAL_SHARE: f64 = 0.5;
+/// A catalogue effect is compared one step ahead with the terms that win its round when it
+/// gains at least this share of what they gain.
+const TERMS_RIVAL_SHARE: f64 = 0.25;
 /// At most this many rivals are kept per added effect (the best of its round).
 const MAX_RIVALS: usize = 2;
 
@@ -2265,6 +2268,7 @@ pub fn fit_validated(
             .map(|(ci, fs)| search.cands[*ci].implausible(&fs.members.last().expect("member").1))
             .collect();
         let mut lookahead_note: Option<String> = None;
+        let passed: Vec<bool> = (0..round.len()).map(passes).collect();
         let pick = match pick {
             Some(s)
                 if opts.discover != discover::DiscoverMode::Off
@@ -2325,6 +2329,84 @@ pub fn fit_validated(
                         }
                         _ => Some(s),
                     }
+                }
+            }
+            other => other,
+        };
+        // Terms that win a round in a model without terms are compared one step ahead too,
+        // with the best catalogue effects at plausible values that pass and gain at least a
+        // quarter as much: the terms completed by the catalogue effect (fitted beside them)
+        // against the catalogue effect completed by the terms its own residual proposes. A
+        // short ripple whose troughs hold the ball mimics dry friction and beats it alone
+        // (a 16.5 mm wave for dry friction beside a 60 mm one); the friction completed by the
+        // wave its residual proposes beats the ripple completed by the friction. The same
+        // number of steps on both sides: a catalogue effect whose completion wins by the
+        // margin is added first, its terms in the next round.
+        let pick = match pick {
+            Some(s)
+                if is_terms(&search.cands[round[s].0])
+                    && !has_terms
+                    && terms_room
+                    && in_place.get(&round[s].0).is_none() =>
+            {
+                let gain_s = round[s].1.bic - current.bic;
+                let others: Vec<usize> = (0..round.len())
+                    .filter(|&i| {
+                        i != s
+                            && passed[i]
+                            && !is_terms(&search.cands[round[i].0])
+                            && implausible[i].is_none()
+                            && round[i].1.bic - current.bic <= TERMS_RIVAL_SHARE * gain_s
+                    })
+                    .take(discover::LOOKAHEAD)
+                    .collect();
+                let mut best_other: Option<(usize, f64, f64, f64)> = None;
+                for &i in &others {
+                    if progress.inner.cancelled() {
+                        return Err(Error::Interrupted);
+                    }
+                    let fs = &round[i].1;
+                    let c_ahead =
+                        discover::completed_by_terms(&mut search, fs, opts.min_delta_bic)?
+                            .map_or(fs.bic, |g| g.bic.min(fs.bic));
+                    let ci = round[i].0;
+                    let mut m = round[s].1.members.clone();
+                    m.push((
+                        ci,
+                        search.cands[ci].params.iter().map(|p| p.neutral).collect(),
+                    ));
+                    let t_ahead = match search.fit(m, &round[s].1.eval.inner, false, Start::Grid) {
+                        Ok(f) => f.bic.min(round[s].1.bic),
+                        Err(Error::Scenario(_)) => round[s].1.bic,
+                        Err(e) => return Err(e),
+                    };
+                    let name = search.cands[ci].name();
+                    progress.say(&format!(
+                        "  one step ahead: {name} with its terms delta BIC {:+.1}, against {:+.1} for the terms with {name}",
+                        c_ahead - current.bic,
+                        t_ahead - current.bic
+                    ));
+                    let adv = c_ahead - t_ahead;
+                    if adv < -opts.min_delta_bic && best_other.is_none_or(|(_, a, _, _)| adv < a) {
+                        best_other = Some((i, adv, c_ahead, t_ahead));
+                    }
+                }
+                signatures.resize(search.cands.len(), f64::NAN);
+                match best_other {
+                    Some((i, _, c_ahead, t_ahead)) => {
+                        let name = search.cands[round[i].0].name();
+                        let note = format!(
+                            "added before the terms that won its round (delta BIC {:+.1}): completed by the terms its residual proposes, it reaches delta BIC {:+.1}, against {:+.1} for the terms completed by {name}",
+                            gain_s,
+                            c_ahead - current.bic,
+                            t_ahead - current.bic
+                        );
+                        progress.say(&format!("  {note}"));
+                        terms_reason = Some(format!("{name} goes first: {note}"));
+                        lookahead_note = Some(note);
+                        Some(i)
+                    }
+                    None => Some(s),
                 }
             }
             other => other,

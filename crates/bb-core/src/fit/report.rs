@@ -141,7 +141,8 @@ pub struct Rejected {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Removed {
     /// BIC change of taking it out (the rest refitted jointly; below the margin an effect
-    /// must bring to be added).
+    /// must bring to be added); for an effect exchanged for a rival (`reason` "exchanged
+    /// for ..."), the BIC change of the exchange (below minus the margin).
     pub delta_bic: f64,
     /// `kind`.
     pub kind: String,
