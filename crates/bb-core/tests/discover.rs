@@ -324,3 +324,29 @@ fn test_terms_replace_a_stand_in_at_a_plausible_value() {
         r.removed
     );
 }
+
+#[test]
+fn test_dry_friction_goes_before_a_ripple_that_mimics_it() {
+    // Dry ball friction on a wavy track (60 mm). Alone, a short ripple whose troughs hold
+    // the ball as the friction does beats the friction; compared one step ahead (the
+    // friction completed by the terms its residual proposes, against the ripple's terms
+    // completed by the friction) the friction goes first, and the wave then found is the
+    // track's.
+    let (f, amp, wl) = (0.015, 0.03, 0.06);
+    let r = fit_log(
+        &format!(
+            "[[effect]]\nkind = \"coulomb_ball\"\nf = {f}\n[[effect]]\nkind = \"force_terms\"\nwave_sin = {amp}\nwavelength = {wl}\n"
+        ),
+        506,
+        120.0,
+        DiscoverMode::On,
+    );
+    let kinds: Vec<&str> = r.effects.iter().map(|e| e.kind.as_str()).collect();
+    assert_eq!(kinds, ["coulomb_ball", "force_terms"], "{:#?}", r.effects);
+    let got_f = r.effects[0].params["f"];
+    assert!((got_f - f).abs() < 0.25 * f, "f = {got_f}");
+    let terms = &r.effects[1].params;
+    assert!((terms["wavelength"] - wl).abs() < 0.1 * wl, "{terms:?}");
+    let a = terms["wave_sin"].hypot(terms.get("wave_cos").copied().unwrap_or(0.0));
+    assert!((a - amp).abs() < 0.25 * amp, "{terms:?}");
+}

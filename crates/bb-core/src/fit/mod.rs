@@ -2347,7 +2347,7 @@ pub fn fit_validated(
                 if is_terms(&search.cands[round[s].0])
                     && !has_terms
                     && terms_room
-                    && in_place.get(&round[s].0).is_none() =>
+                    && !in_place.contains_key(&round[s].0) =>
             {
                 let gain_s = round[s].1.bic - current.bic;
                 let others: Vec<usize> = (0..round.len())
