@@ -2764,24 +2764,24 @@ pub fn fit_validated(
                     d
                 ));
                 removed.push(Removed {
-                delta_bic: round2(d, 1),
-                kind: cand.name().into(),
-                params: params_of(cand, &p),
-                reason: if i == newest {
-                    format!(
-                        "against the earlier effects refitted jointly with the same effort, taking it out changes BIC by only {d:+.1} (an effect must lower BIC by {} to be added): its gain was their better optimum",
-                        opts.min_delta_bic
-                    )
-                } else {
-                    format!(
-                        "once {} was added, taking it out changes BIC by only {:+.1} (an effect must lower BIC by {} to be added): what it explained, the later effects explain",
-                        later.join(", "),
-                        d,
-                        opts.min_delta_bic
-                    )
-                },
-                round: effect_members.len(),
-            });
+                    delta_bic: round2(d, 1),
+                    kind: cand.name().into(),
+                    params: params_of(cand, &p),
+                    reason: if i == newest {
+                        format!(
+                            "against the earlier effects refitted jointly with the same effort, taking it out changes BIC by only {d:+.1} (an effect must lower BIC by {} to be added): its gain was their better optimum",
+                            opts.min_delta_bic
+                        )
+                    } else {
+                        format!(
+                            "once {} was added, taking it out changes BIC by only {:+.1} (an effect must lower BIC by {} to be added): what it explained, the later effects explain",
+                            later.join(", "),
+                            d,
+                            opts.min_delta_bic
+                        )
+                    },
+                    round: effect_members.len(),
+                });
                 let pos = effect_members
                     .iter()
                     .position(|&m| m == i)
@@ -2870,61 +2870,62 @@ pub fn fit_validated(
                     }
                 }
             }
-            let exchanged = best_x.map(|(i, k, fs, cv)| {
-            let (e_ci, e_p) = current.members[i].clone();
-            let r = &rivals[&e_ci][k];
-            let (e_name, r_name) = (search.cands[e_ci].name(), search.cands[r.ci].name());
-            let d = fs.bic - current.bic;
-            let later: Vec<&str> = current.members[i + 1..]
-                .iter()
-                .filter(|(c, _)| !search.cands[*c].is_plant())
-                .map(|(c, _)| search.cands[*c].name())
-                .collect();
-            progress.say(&format!(
-                "exchanged {e_name} {} for {r_name} {}  (delta BIC {d:+.1})",
-                fmt_params(&search.cands[e_ci], &e_p),
-                fmt_params(&search.cands[r.ci], &fs.members.last().expect("member").1)
-            ));
-            let why = format!(
-                "{r_name} was {:.1} of BIC behind {e_name} in round {}; with {} in the model, {r_name} in its place lowers BIC by {:.1} and the blocked cross-validated cost by {:.1}",
-                r.gap,
-                r.round,
-                later.join(", "),
-                -d,
-                -cv
-            );
-            removed.push(Removed {
-                delta_bic: round2(d, 1),
-                kind: e_name.into(),
-                params: params_of(&search.cands[e_ci], &e_p),
-                reason: format!("exchanged for {r_name}: {why}"),
-                round: effect_members.len(),
-            });
-            let pos = effect_members
-                .iter()
-                .position(|&m| m == i)
-                .expect("an effect member");
-            let was = found.remove(pos);
-            let cand = &search.cands[r.ci];
-            found.push(FoundEffect {
-                kind: r_name.into(),
-                evidence: format!(
-                    "acts through {}; the declared model's residual correlates with its signature (r = {:.2}); exchanged for {e_name}: {why}",
-                    cand.acts_through,
-                    signatures[r.ci]
-                ),
-                confusable_with: vec![],
-                delta_bic: round2(was.delta_bic + d, 1),
-                params: Params::new(),
-                ci95: Intervals::new(),
-            });
-            gone.push(e_ci);
-            rivals.remove(&e_ci);
-            ev.set_track_effects(&search.specs(&fs.members));
-            current = fs;
-            chosen = current.members.clone();
-            steps.push((search.step_label(&current.members), current.members.clone()));
-        });
+            let exchanged = best_x.is_some();
+            if let Some((i, k, fs, cv)) = best_x {
+                let (e_ci, e_p) = current.members[i].clone();
+                let r = &rivals[&e_ci][k];
+                let (e_name, r_name) = (search.cands[e_ci].name(), search.cands[r.ci].name());
+                let d = fs.bic - current.bic;
+                let later: Vec<&str> = current.members[i + 1..]
+                    .iter()
+                    .filter(|(c, _)| !search.cands[*c].is_plant())
+                    .map(|(c, _)| search.cands[*c].name())
+                    .collect();
+                progress.say(&format!(
+                    "exchanged {e_name} {} for {r_name} {}  (delta BIC {d:+.1})",
+                    fmt_params(&search.cands[e_ci], &e_p),
+                    fmt_params(&search.cands[r.ci], &fs.members.last().expect("member").1)
+                ));
+                let why = format!(
+                    "{r_name} was {:.1} of BIC behind {e_name} in round {}; with {} in the model, {r_name} in its place lowers BIC by {:.1} and the blocked cross-validated cost by {:.1}",
+                    r.gap,
+                    r.round,
+                    later.join(", "),
+                    -d,
+                    -cv
+                );
+                removed.push(Removed {
+                    delta_bic: round2(d, 1),
+                    kind: e_name.into(),
+                    params: params_of(&search.cands[e_ci], &e_p),
+                    reason: format!("exchanged for {r_name}: {why}"),
+                    round: effect_members.len(),
+                });
+                let pos = effect_members
+                    .iter()
+                    .position(|&m| m == i)
+                    .expect("an effect member");
+                let was = found.remove(pos);
+                let cand = &search.cands[r.ci];
+                found.push(FoundEffect {
+                    kind: r_name.into(),
+                    evidence: format!(
+                        "acts through {}; the declared model's residual correlates with its signature (r = {:.2}); exchanged for {e_name}: {why}",
+                        cand.acts_through,
+                        signatures[r.ci]
+                    ),
+                    confusable_with: vec![],
+                    delta_bic: round2(was.delta_bic + d, 1),
+                    params: Params::new(),
+                    ci95: Intervals::new(),
+                });
+                gone.push(e_ci);
+                rivals.remove(&e_ci);
+                ev.set_track_effects(&search.specs(&fs.members));
+                current = fs;
+                chosen = current.members.clone();
+                steps.push((search.step_label(&current.members), current.members.clone()));
+            }
             for (e_ci, k) in dropped.into_iter().rev() {
                 if let Some(rs) = rivals.get_mut(&e_ci) {
                     if k < rs.len() {
@@ -2932,7 +2933,7 @@ pub fn fit_validated(
                     }
                 }
             }
-            if exchanged.is_none() {
+            if !exchanged {
                 break;
             }
         }
