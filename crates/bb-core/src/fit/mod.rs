@@ -933,6 +933,21 @@ fn cv_blocks(nw: usize) -> impl Iterator<Item = (usize, usize)> {
     (0..blocks).map(move |b| (b * nw / blocks, (b + 1) * nw / blocks))
 }
 
+/// The blocked cross-validated cost of a candidate's fit `path` minus the earlier model's
+/// cost (`earlier`, the model the candidate is added to or exchanged in), scored the same
+/// way: its held-out windows from the band's history too. Below 0 when the candidate
+/// predicts held-out blocks better.
+fn cv_delta_of(path: &FitPath, earlier: &Evaluation) -> f64 {
+    let costs = window_costs(earlier);
+    let history = history_costs(earlier);
+    let earlier_cv: f64 = if history == costs {
+        earlier.rss
+    } else {
+        history.iter().sum()
+    };
+    blocked_cv(path, &costs, &history) - earlier_cv
+}
+
 /// Blocked cross-validated cost of a candidate from its fit's path: for each of
 /// `CV_BLOCKS` contiguous blocks of windows, the parameters are those of the path's point
 /// with the least cost on the other windows, and the block is scored at them. The path
@@ -2164,21 +2179,12 @@ pub fn fit_validated(
             .map(|(ci, fs)| search.last_interval(*ci, fs))
             .collect();
         // And whose blocked cross-validated cost is below the earlier model's.
-        let earlier_costs = window_costs(&current.eval);
-        let earlier_history = history_costs(&current.eval);
-        // Against the earlier model scored the same way (its held-out windows from the
-        // band's history too).
-        let earlier_cv: f64 = if earlier_history == earlier_costs {
-            current.eval.rss
-        } else {
-            earlier_history.iter().sum()
-        };
         let cv_delta: Vec<f64> = round
             .iter()
             .map(|(ci, _)| {
-                paths.get(ci).map_or(f64::NAN, |p| {
-                    blocked_cv(p, &earlier_costs, &earlier_history) - earlier_cv
-                })
+                paths
+                    .get(ci)
+                    .map_or(f64::NAN, |p| cv_delta_of(p, &current.eval))
             })
             .collect();
         for (i, (ci, fs)) in round.iter().enumerate().take(5) {
@@ -2844,14 +2850,7 @@ pub fn fit_validated(
                     };
                     let rp = fs.members.last().expect("member").1.clone();
                     path.push((rp.clone(), window_costs(&fs.eval), history_costs(&fs.eval)));
-                    let (earlier_costs, earlier_history) =
-                        (window_costs(&current.eval), history_costs(&current.eval));
-                    let earlier_cv: f64 = if earlier_history == earlier_costs {
-                        current.eval.rss
-                    } else {
-                        earlier_history.iter().sum()
-                    };
-                    let cv = blocked_cv(&path, &earlier_costs, &earlier_history) - earlier_cv;
+                    let cv = cv_delta_of(&path, &current.eval);
                     let d = fs.bic - current.bic;
                     let excludes = search.last_interval(r.ci, &fs).1;
                     let plausible = search.cands[r.ci].implausible(&rp).is_none();
