@@ -1128,6 +1128,25 @@ impl Search<'_, '_> {
         Ok(e)
     }
 
+    /// Start keeping the path of the next fit, for its blocked cross-validation.
+    fn start_path(&self) {
+        *self.path.borrow_mut() = Some(Vec::new());
+    }
+
+    /// The path kept since [`Search::start_path`], ending with the fit's final point when
+    /// it succeeded.
+    fn take_path(&self, fitted: &Result<FittedSet>) -> FitPath {
+        let mut path = self.path.borrow_mut().take().unwrap_or_default();
+        if let Ok(fs) = fitted {
+            path.push((
+                fs.members.last().expect("member").1.clone(),
+                window_costs(&fs.eval),
+                history_costs(&fs.eval),
+            ));
+        }
+        path
+    }
+
     /// Add an evaluation of `members` to the candidate's path, while it is kept.
     fn record(&self, members: &[(usize, Vec<f64>)], e: &Evaluation) {
         if let Some(path) = self.path.borrow_mut().as_mut() {
@@ -2111,7 +2130,7 @@ pub fn fit_validated(
                 ci,
                 search.cands[ci].params.iter().map(|p| p.neutral).collect(),
             ));
-            *search.path.borrow_mut() = Some(Vec::new());
+            search.start_path();
             let fitted = ev.on_tracks_of(&specs, &restore, || {
                 match search.fit(members, warm, false, Start::Grid) {
                     Ok(fs) if is_terms(&search.cands[ci]) => {
@@ -2125,14 +2144,9 @@ pub fn fit_validated(
                 Some(b) => format!("{kind} (in place of {})", b.kind),
                 None => kind.to_string(),
             };
-            let mut path = search.path.borrow_mut().take().unwrap_or_default();
+            let path = search.take_path(&fitted);
             match fitted {
                 Ok(fs) => {
-                    path.push((
-                        fs.members.last().expect("member").1.clone(),
-                        window_costs(&fs.eval),
-                        history_costs(&fs.eval),
-                    ));
                     paths.insert(ci, path);
                     n_done += 1;
                     progress.done += 1;
@@ -2830,11 +2844,11 @@ pub fn fit_validated(
                     m.remove(i);
                     m.push((r.ci, r.p.clone()));
                     let (specs, restore) = (search.specs(&m), search.specs(&current.members));
-                    *search.path.borrow_mut() = Some(Vec::new());
+                    search.start_path();
                     let fitted = ev.on_tracks_of(&specs, &restore, || {
                         search.fit(m, &current.eval.inner, true, Start::Values)
                     });
-                    let mut path = search.path.borrow_mut().take().unwrap_or_default();
+                    let path = search.take_path(&fitted);
                     let fs = match fitted {
                         Ok(fs) => fs,
                         Err(Error::Scenario(e)) => {
@@ -2849,7 +2863,6 @@ pub fn fit_validated(
                         Err(e) => return Err(e),
                     };
                     let rp = fs.members.last().expect("member").1.clone();
-                    path.push((rp.clone(), window_costs(&fs.eval), history_costs(&fs.eval)));
                     let cv = cv_delta_of(&path, &current.eval);
                     let d = fs.bic - current.bic;
                     let excludes = search.last_interval(r.ci, &fs).1;
