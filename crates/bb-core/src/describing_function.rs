@@ -508,9 +508,6 @@ pub fn intersections<G: Fn(f64) -> Option<Complex64>>(
         }
     }
     out.sort_by(|a, b| a.omega_rad_s.total_cmp(&b.omega_rad_s));
-    if std::env::var("BB_DF_EVALS").is_ok() {
-        eprintln!("df evaluations: {}", evals.get());
-    }
     if evals.get() >= DF_EVAL_BUDGET {
         return Err(crate::error::Error::Analysis(crate::error::AnalysisError::Singular {
             what: "describing-function intersections".into(),

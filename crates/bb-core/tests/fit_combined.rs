@@ -492,6 +492,38 @@ fn test_an_exchange_puts_the_lag_in_place_of_the_delay() {
     );
 }
 
+/// One form of the band in place of the other, in CI: a deadzone wider than its play
+/// (a1 0.003, a2 0.005 rad) and an undeclared 20 ms input delay. In round 1, without the
+/// delay, the deadzone band ties with the plain play, but its edge is flat between the
+/// angles the beam rests at (no local information: its interval is undetermined) and it
+/// counts a band start for every window whose capture the beam track cannot settle, so
+/// the play is added. Once the delay is in the model, the deadzone band is tried in the
+/// play's place (the exchange step), its edge judged by its profile, and it takes the
+/// play's place. Before, the fit ended with the play beside a spurious ball damping and a
+/// rolling inertia of 0.95. The deadzone's edge is found by a fine scan at the ends of the
+/// flat stretch of its cost: a line search settled anywhere on it (0.0071 for 0.005).
+/// This is the log the failure was found and diagnosed on (seed 902). With seed 115 the
+/// deadzone band's interval was determined in round 1 already and the fit was right
+/// before the fix too.
+#[test]
+fn test_a_deadzone_band_takes_the_plays_place_once_the_delay_is_found() {
+    combined(
+        &[
+            Injected {
+                kind: "backlash_deadzone",
+                toml: "a1 = 0.003\na2 = 0.005\ndalpha = 1e-4\ndalphadot = 0.002",
+                truth: &[("a1", 0.003), ("a2", 0.005)],
+            },
+            Injected {
+                kind: "input_delay",
+                toml: "delay = 0.02",
+                truth: &[("delay", 0.02)],
+            },
+        ],
+        902,
+    );
+}
+
 // Combinations added in session 20 after the exchange step, to check it on logs it was not
 // made on (study cases, outside CI).
 

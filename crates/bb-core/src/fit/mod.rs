@@ -75,6 +75,14 @@ impl Candidate {
         self.kind == CandidateKind::Plant
     }
 
+    /// The group of effects of which a model holds at most one (`band`), if any.
+    pub fn exclusive_group(&self) -> Option<&'static str> {
+        match self.kind {
+            CandidateKind::Effect(k) => k.def().exclusive_group(),
+            CandidateKind::Plant => None,
+        }
+    }
+
     /// Why these parameter values are not plausible for the physical effect, if one is not
     /// (the first such parameter's reason).
     pub fn implausible(&self, p: &[f64]) -> Option<String> {
@@ -791,7 +799,19 @@ pub struct FittedSet {
     pub bic: f64,
     /// 95 % half-widths of every parameter, in member order.
     pub half_width: Vec<f64>,
+    /// For a parameter of the last member the data carry no local information on (a NaN
+    /// half-width: a deadzone's edge, whose cost is flat between the angles the beam comes
+    /// to rest at, with steps), the likelihood-ratio statistic of its neutral value: the
+    /// weighted cost with that parameter alone at neutral (the rest held), less the fit's,
+    /// over the residual variance. NaN where not computed: only the exchange step, where
+    /// one form of the band is tried in place of the other already in the model, computes
+    /// it ([`Search::with_neutral_profile`]). In member order.
+    pub neutral_lr: Vec<f64>,
 }
+
+/// The 95 % point of chi-squared with one degree of freedom: a parameter whose neutral
+/// value raises the cost by more (in units of the residual variance) is excluded from it.
+const CHI2_1_95: f64 = 3.841;
 
 /// Options of the effect search.
 #[derive(Debug, Clone, Copy)]
@@ -871,6 +891,10 @@ struct Search<'a, 'b> {
     /// of every evaluation on its path (grid, scans, line searches, LM, polish), for the
     /// blocked cross-validation.
     path: std::cell::RefCell<Option<FitPath>>,
+    /// While one form of the band is fitted in place of the other ([`Search::fit_band_in_place`]):
+    /// a scanned parameter's coarse scan is followed by a fine scan at the ends of its
+    /// plateau ([`fine_scan_points`]) instead of a line search.
+    fine_staircase: std::cell::Cell<bool>,
 }
 
 /// The members of a fitted set: candidate indices and their parameter values.
@@ -1202,7 +1226,7 @@ impl Search<'_, '_> {
 
     /// Parameter `j` of member `i` over the points `pts`, the others held; the best point is
     /// kept if it improves on `e0`. Each point's windows are warm-started from the nearest
-    /// point evaluated before it ([`Neighbours`]).
+    /// point evaluated before it ([`Neighbours`]). Returns every point's cost.
     fn scan(
         &self,
         members: &mut [(usize, Vec<f64>)],
@@ -1210,12 +1234,14 @@ impl Search<'_, '_> {
         i: usize,
         j: usize,
         pts: &[f64],
-    ) -> Result<()> {
+    ) -> Result<Vec<(f64, f64)>> {
         let mut near = Neighbours::new(members[i].1[j], e0);
         let mut best_x = members[i].1[j];
+        let mut costs = Vec::with_capacity(pts.len());
         for &x in pts {
             members[i].1[j] = x;
             let e = self.evaluate(members, Some(near.nearest(x)))?;
+            costs.push((x, e.rss));
             if e.rss < e0.rss {
                 *e0 = e.clone();
                 best_x = x;
@@ -1223,7 +1249,7 @@ impl Search<'_, '_> {
             near.push(x, e);
         }
         members[i].1[j] = best_x;
-        Ok(())
+        Ok(costs)
     }
 
     /// Brent's search ([`brent`]: golden-section steps, parabolic where the cost allows) on
@@ -1323,14 +1349,27 @@ impl Search<'_, '_> {
         // an effect of its own); the wavelength has no neutral value.
         let terms = cand.kind == CandidateKind::Effect(EffectKind::ForceTerms);
         let mut all_exclude = true;
-        // A parameter the data carry no information on at the fit (NaN: its derivative,
-        // the windows' initial states projected out, is zero) leaves the effect
-        // undetermined: a band whose deadzone edge no capture reaches is no band fitted
-        // to the data but a stand-in, and it is not added.
+        // A parameter the data carry no local information on at the fit (NaN: its
+        // derivative, the windows' initial states projected out, is zero) is judged by its
+        // profile: unless its neutral value raises the cost beyond the 95 % point, it leaves
+        // the effect undetermined. A band whose deadzone edge no capture reaches is no band
+        // fitted to the data but a stand-in, and it is not added; a deadzone the beam rests
+        // in, whose cost is flat between the resting angles, is excluded from 0 by them.
         let mut undetermined = false;
         for (j, ps) in cand.params.iter().enumerate() {
             let hw = fs.half_width.get(offset + j).copied().unwrap_or(f64::NAN);
-            undetermined |= hw.is_nan();
+            if hw.is_nan() {
+                // No local information: its profile decides (see `FittedSet::neutral_lr`).
+                let lr = fs.neutral_lr.get(offset + j).copied().unwrap_or(f64::NAN);
+                out.insert(ps.name.into(), None);
+                if lr > CHI2_1_95 {
+                    excludes = true;
+                } else {
+                    undetermined = true;
+                    all_exclude = false;
+                }
+                continue;
+            }
             if hw.is_finite() {
                 out.insert(ps.name.into(), Some([p[j] - hw, p[j] + hw]));
                 let ex = (p[j] - ps.neutral).abs() > hw;
@@ -1463,8 +1502,9 @@ impl Search<'_, '_> {
         for pass in 0..passes {
             for (j, ps) in cand.params.iter().enumerate() {
                 let mut pts = &ps.grid;
+                let mut coarse = Vec::new();
                 if pass == 0 && !ps.scan.is_empty() {
-                    self.scan(&mut members, &mut e0, last, j, &ps.scan)?;
+                    coarse = self.scan(&mut members, &mut e0, last, j, &ps.scan)?;
                     pts = &ps.scan;
                 }
                 let v = members[last].1[j];
@@ -1493,7 +1533,12 @@ impl Search<'_, '_> {
                     a = v - 0.5 * (v - a);
                     b = v + 0.5 * (b - v);
                 }
-                self.line_search(&mut members, &mut e0, last, j, a, b)?;
+                if pass == 0 && !coarse.is_empty() && self.fine_staircase.get() {
+                    let fine = fine_scan_points(&coarse, e0.rss, self.n_resid, ps, (a, b));
+                    self.scan(&mut members, &mut e0, last, j, &fine)?;
+                } else {
+                    self.line_search(&mut members, &mut e0, last, j, a, b)?;
+                }
             }
         }
         // Joint: the earlier effects' parameters too, within 25 % of their values (after a
@@ -1617,13 +1662,108 @@ impl Search<'_, '_> {
             half_width[offsets[i] + jj] = hw;
         }
         let bic = self.score(&members, &eval)?;
+        let neutral_lr = vec![f64::NAN; half_width.len()];
         Ok(FittedSet {
             members,
             eval,
             bic,
             half_width,
+            neutral_lr,
         })
     }
+
+    /// The members `m`, whose last is one form of the band in place of the other, fitted
+    /// jointly from their values (warm-started from `warm`), the band's deadzone edge with a
+    /// fine scan at its plateau's ends, and its neutral profile. Only here, where a band is
+    /// in the model on its own evidence and the question is its form: in the rounds a flat
+    /// edge is no evidence of a band at all, and the rounds' fits stay as they were.
+    fn fit_band_in_place(&self, m: Members, warm: &[WindowFit]) -> Result<FittedSet> {
+        self.fine_staircase.set(true);
+        let fitted = self.fit(m, warm, true, Start::Values);
+        self.fine_staircase.set(false);
+        self.with_neutral_profile(fitted?)
+    }
+
+    /// `fs` with [`FittedSet::neutral_lr`] filled in: each parameter of the last member
+    /// with no local information, set alone to its neutral value (the rest held) and
+    /// evaluated from the fit's windows and from their cold starts.
+    fn with_neutral_profile(&self, mut fs: FittedSet) -> Result<FittedSet> {
+        let last = fs.members.len() - 1;
+        let cand = &self.cands[fs.members[last].0];
+        let offset: usize = fs.members[..last].iter().map(|(_, p)| p.len()).sum();
+        let k_global: usize = fs.members.iter().map(|(_, p)| p.len()).sum();
+        let dof = (self.n_resid as f64 - (k_global + self.n_inner(&fs.members)?) as f64).max(1.0);
+        for (j, ps) in cand.params.iter().enumerate() {
+            let k = offset + j;
+            if !fs.half_width.get(k).is_some_and(|h| h.is_nan())
+                || fs.members[last].1[j] == ps.neutral
+            {
+                continue;
+            }
+            let mut m = fs.members.clone();
+            m[last].1[j] = ps.neutral;
+            let e = match self.evaluate(&m, Some(&fs.eval.inner)) {
+                Ok(e) => self.polish(&m, e)?,
+                Err(Error::Scenario(_)) => continue,
+                Err(e) => return Err(e),
+            };
+            fs.neutral_lr[k] = (e.rss - fs.eval.rss) / (fs.eval.rss / dof);
+        }
+        Ok(fs)
+    }
+}
+
+/// Points of the fine scan that follows a coarse scan (points and costs `coarse`, the best
+/// cost `best`) of a parameter whose cost is a staircase: a deadzone edge, flat between
+/// the angles the beam rests at, with narrow steps. Brent's method, which assumes one
+/// minimum, settles on whichever step its golden-section points land on. The coarse points
+/// the profile cannot tell from the best at 95 % (within 3.84 residual variances) make a
+/// plateau, and a narrower step down lies at its ends (on a log with a deadzone of
+/// 0.005 rad, the cost was flat within 3 from 0.00495 to 0.0075 and 28 lower on
+/// [0.0048, 0.00495), between two coarse points): half of
+/// [`LINE_SEARCH_EVALS`] points are spread inside the coarse interval below the plateau
+/// and half inside the one above it (`around`, the best point's neighbours, where the
+/// plateau is one point), as many evaluations as the line search they replace.
+fn fine_scan_points(
+    coarse: &[(f64, f64)],
+    best: f64,
+    n_resid: usize,
+    ps: &ParamSpec,
+    around: (f64, f64),
+) -> Vec<f64> {
+    let tol = CHI2_1_95 * best / n_resid.max(1) as f64;
+    let plateau: Vec<f64> = coarse
+        .iter()
+        .filter(|(_, c)| *c <= best + tol)
+        .map(|(x, _)| *x)
+        .collect();
+    let (Some(lo), Some(hi)) = (
+        plateau.iter().copied().reduce(f64::min),
+        plateau.iter().copied().reduce(f64::max),
+    ) else {
+        return vec![];
+    };
+    // Beyond the coarse points: half the best point's bracket.
+    let reach = 0.5 * (around.1 - around.0).abs();
+    let below = coarse
+        .iter()
+        .map(|(x, _)| *x)
+        .filter(|x| *x < lo)
+        .reduce(f64::max)
+        .unwrap_or(lo - reach);
+    let above = coarse
+        .iter()
+        .map(|(x, _)| *x)
+        .filter(|x| *x > hi)
+        .reduce(f64::min)
+        .unwrap_or(hi + reach);
+    let half = (LINE_SEARCH_EVALS / 2) as usize;
+    let inside =
+        |a: f64, b: f64| (1..=half).map(move |k| a + (b - a) * k as f64 / (half + 1) as f64);
+    inside(below, lo)
+        .chain(inside(hi, above))
+        .filter(|x| *x >= ps.lo && *x <= ps.hi)
+        .collect()
 }
 
 /// 95 % half-widths `1.96 sqrt(s2 (A^-1)_kk)` from the information `A`: through the
@@ -1831,6 +1971,7 @@ pub fn fit_validated(
         cands,
         n_resid,
         path: std::cell::RefCell::new(None),
+        fine_staircase: std::cell::Cell::new(false),
     };
     let mut base_bic = search.score(&[], &base)?;
     let before = ev.metrics(&base.r);
@@ -1895,6 +2036,7 @@ pub fn fit_validated(
         eval: base.clone(),
         bic: base_bic,
         half_width: vec![],
+        neutral_lr: vec![],
     };
     // Uncertain plant parameters: fitted first on the declared model, then along with every
     // candidate; the BIC counts them.
@@ -2067,6 +2209,7 @@ pub fn fit_validated(
                             eval: e,
                             bic,
                             half_width: vec![],
+                            neutral_lr: vec![],
                         };
                         let mut quiet = |_: &str| {};
                         let prop = discover::propose(&search, &fs, &why, &mut quiet)?;
@@ -2530,15 +2673,30 @@ pub fn fit_validated(
         // what it did. An effect found first can take up what a
         // later one explains (a delay found before the beam's damping, for the actuator's
         // lag): once later effects are in the model, each rival is tried in its place.
+        // Another form of the pick's exclusive group (the other band) is a rival without
+        // its interval test, which the exchange makes: its round's evidence is made with the
+        // model of that round, and the discrete choices it counts (the band starts the
+        // beam track cannot settle) are fewer once the later effects sharpen the track.
+        // On a log with a deadzone wider than its play and an undeclared delay, the
+        // deadzone band tied with the play in round 1 (its edge's interval undetermined; it
+        // also counted 86 more band-start choices than the play), and with the delay in the
+        // model the true band is 1,590 of BIC ahead of the play.
         if !adds_terms && !search.cands[best_c].is_plant() {
             let gain = best.bic - current.bic;
+            let group = search.cands[best_c].exclusive_group();
+            let sibling_passes = |i: usize| {
+                group.is_some()
+                    && search.cands[round[i].0].exclusive_group() == group
+                    && round[i].1.bic - current.bic <= -opts.min_delta_bic
+                    && cv_delta[i] < 0.0
+            };
             let rs: Vec<Rival> = round
                 .iter()
                 .enumerate()
                 .filter(|(i, (ci, fs))| {
                     let cand = &search.cands[*ci];
                     *i != pick
-                        && passed_own[*i]
+                        && (passed_own[*i] || sibling_passes(*i))
                         && !is_terms(cand)
                         && !cand.is_plant()
                         && !in_place.contains_key(ci)
@@ -2845,8 +3003,20 @@ pub fn fit_validated(
                     m.push((r.ci, r.p.clone()));
                     let (specs, restore) = (search.specs(&m), search.specs(&current.members));
                     search.start_path();
+                    // A band in place of the other band: a deadzone edge the beam rests
+                    // inside is judged by its profile (see `FittedSet::neutral_lr`). Not in
+                    // the rounds: there a flat edge is no evidence of a band at all, and
+                    // a wide deadzone stands in for the ball's stiction (on a log with dry
+                    // ball friction, a saturation and an offset, a2 0.044 rad was taken).
+                    let same_group = search.cands[e_ci].exclusive_group().is_some()
+                        && search.cands[e_ci].exclusive_group()
+                            == search.cands[r.ci].exclusive_group();
                     let fitted = ev.on_tracks_of(&specs, &restore, || {
-                        search.fit(m, &current.eval.inner, true, Start::Values)
+                        if same_group {
+                            search.fit_band_in_place(m, &current.eval.inner)
+                        } else {
+                            search.fit(m, &current.eval.inner, true, Start::Values)
+                        }
                     });
                     let path = search.take_path(&fitted);
                     let fs = match fitted {
