@@ -43,17 +43,6 @@ pub fn shared_synthetic() -> PathBuf {
 /// plant, controller, noise and quantisation) with `effect` added, a 0.1 m square wave of
 /// period 20 s for `t_end` s. Returns the manifest (`log.toml`, with `log.csv`).
 pub fn make_log(dir: &Path, effect: &str, seed: u64, t_end: f64) -> PathBuf {
-    make_log_sim(dir, effect, seed, t_end).0
-}
-
-/// [`make_log`], with the simulation that made the log (its modes and events are the
-/// truth a test can check its premise on).
-pub fn make_log_sim(
-    dir: &Path,
-    effect: &str,
-    seed: u64,
-    t_end: f64,
-) -> (PathBuf, bb_core::sim::SimResponse) {
     let manifest = std::fs::read_to_string(shared_synthetic().join("null/fit.toml")).unwrap();
     let table = |name: &str| -> String {
         let start = manifest.find(&format!("[{name}]")).unwrap();
@@ -78,7 +67,7 @@ pub fn make_log_sim(
     let m = manifest.replace("file = \"fit.csv\"", "file = \"log.csv\"");
     let p = dir.join("log.toml");
     std::fs::write(&p, m).unwrap();
-    (p, r)
+    p
 }
 
 /// A fixed seed and `cases` cases in the suite, so that a run is the same on every machine;

@@ -75,12 +75,14 @@ impl Candidate {
         self.kind == CandidateKind::Plant
     }
 
-    /// The group of effects of which a model holds at most one (`band`), if any.
-    pub fn exclusive_group(&self) -> Option<&'static str> {
-        match self.kind {
+    /// Whether this and `other` belong to one group of effects of which a model holds at
+    /// most one (the `band`: `backlash` and `backlash_deadzone`).
+    pub fn shares_group(&self, other: &Candidate) -> bool {
+        let group = |c: &Candidate| match c.kind {
             CandidateKind::Effect(k) => k.def().exclusive_group(),
             CandidateKind::Plant => None,
-        }
+        };
+        group(self).is_some() && group(self) == group(other)
     }
 
     /// Why these parameter values are not plausible for the physical effect, if one is not
@@ -804,8 +806,9 @@ pub struct FittedSet {
     /// to rest at, with steps), the likelihood-ratio statistic of its neutral value: the
     /// weighted cost with that parameter alone at neutral (the rest held), less the fit's,
     /// over the residual variance. NaN where not computed: only the exchange step, where
-    /// one form of the band is tried in place of the other already in the model, computes
-    /// it ([`Search::with_neutral_profile`]). In member order.
+    /// one form of the band is tried in place of the other already in the model
+    /// ([`Start::BandInPlace`]), computes it ([`Search::with_neutral_profile`]). In member
+    /// order.
     pub neutral_lr: Vec<f64>,
 }
 
@@ -881,6 +884,13 @@ enum Start {
     Grid,
     /// The member's values (a joint refit of members fitted before).
     Values,
+    /// The member's values, the member being one form of the band tried in place of the
+    /// other (the exchange step): a scanned parameter's coarse scan is followed by a fine
+    /// scan at the ends of its plateau ([`fine_scan_points`]) instead of a line search.
+    /// Only there, where a band is in the model on its own evidence and the question is
+    /// its form: in the rounds a flat edge is no evidence of a band at all, and the rounds'
+    /// fits stay as they were.
+    BandInPlace,
 }
 
 struct Search<'a, 'b> {
@@ -891,10 +901,6 @@ struct Search<'a, 'b> {
     /// of every evaluation on its path (grid, scans, line searches, LM, polish), for the
     /// blocked cross-validation.
     path: std::cell::RefCell<Option<FitPath>>,
-    /// While one form of the band is fitted in place of the other ([`Search::fit_band_in_place`]):
-    /// a scanned parameter's coarse scan is followed by a fine scan at the ends of its
-    /// plateau ([`fine_scan_points`]) instead of a line search.
-    fine_staircase: std::cell::Cell<bool>,
 }
 
 /// The members of a fitted set: candidate indices and their parameter values.
@@ -1475,7 +1481,7 @@ impl Search<'_, '_> {
                         .collect();
                 }
             }
-            Start::Values => grid = vec![members[last].1.clone()],
+            Start::Values | Start::BandInPlace => grid = vec![members[last].1.clone()],
         }
         let mut best: Option<(f64, Vec<f64>, Evaluation)> = None;
         for g in grid {
@@ -1533,7 +1539,7 @@ impl Search<'_, '_> {
                     a = v - 0.5 * (v - a);
                     b = v + 0.5 * (b - v);
                 }
-                if pass == 0 && !coarse.is_empty() && self.fine_staircase.get() {
+                if pass == 0 && !coarse.is_empty() && start == Start::BandInPlace {
                     let fine = fine_scan_points(&coarse, e0.rss, self.n_resid, ps, (a, b));
                     self.scan(&mut members, &mut e0, last, j, &fine)?;
                 } else {
@@ -1670,18 +1676,6 @@ impl Search<'_, '_> {
             half_width,
             neutral_lr,
         })
-    }
-
-    /// The members `m`, whose last is one form of the band in place of the other, fitted
-    /// jointly from their values (warm-started from `warm`), the band's deadzone edge with a
-    /// fine scan at its plateau's ends, and its neutral profile. Only here, where a band is
-    /// in the model on its own evidence and the question is its form: in the rounds a flat
-    /// edge is no evidence of a band at all, and the rounds' fits stay as they were.
-    fn fit_band_in_place(&self, m: Members, warm: &[WindowFit]) -> Result<FittedSet> {
-        self.fine_staircase.set(true);
-        let fitted = self.fit(m, warm, true, Start::Values);
-        self.fine_staircase.set(false);
-        self.with_neutral_profile(fitted?)
     }
 
     /// `fs` with [`FittedSet::neutral_lr`] filled in: each parameter of the last member
@@ -1971,7 +1965,6 @@ pub fn fit_validated(
         cands,
         n_resid,
         path: std::cell::RefCell::new(None),
-        fine_staircase: std::cell::Cell::new(false),
     };
     let mut base_bic = search.score(&[], &base)?;
     let before = ev.metrics(&base.r);
@@ -2683,10 +2676,8 @@ pub fn fit_validated(
         // model the true band is 1,590 of BIC ahead of the play.
         if !adds_terms && !search.cands[best_c].is_plant() {
             let gain = best.bic - current.bic;
-            let group = search.cands[best_c].exclusive_group();
             let sibling_passes = |i: usize| {
-                group.is_some()
-                    && search.cands[round[i].0].exclusive_group() == group
+                search.cands[round[i].0].shares_group(&search.cands[best_c])
                     && round[i].1.bic - current.bic <= -opts.min_delta_bic
                     && cv_delta[i] < 0.0
             };
@@ -3008,12 +2999,11 @@ pub fn fit_validated(
                     // the rounds: there a flat edge is no evidence of a band at all, and
                     // a wide deadzone stands in for the ball's stiction (on a log with dry
                     // ball friction, a saturation and an offset, a2 0.044 rad was taken).
-                    let same_group = search.cands[e_ci].exclusive_group().is_some()
-                        && search.cands[e_ci].exclusive_group()
-                            == search.cands[r.ci].exclusive_group();
                     let fitted = ev.on_tracks_of(&specs, &restore, || {
-                        if same_group {
-                            search.fit_band_in_place(m, &current.eval.inner)
+                        if search.cands[e_ci].shares_group(&search.cands[r.ci]) {
+                            search
+                                .fit(m, &current.eval.inner, true, Start::BandInPlace)
+                                .and_then(|fs| search.with_neutral_profile(fs))
                         } else {
                             search.fit(m, &current.eval.inner, true, Start::Values)
                         }
