@@ -253,6 +253,29 @@ impl FitParam {
     }
 }
 
+impl FitParam {
+    /// Why `v`, at an end of the range searched that is not the neutral value, is no fitted
+    /// value of the effect, if it is there (within 0.1 % of the range): the optimum lies
+    /// beyond what the effect can be, so the effect is standing in for something else (a
+    /// loop that lost the ball, an effect outside the catalogue).
+    pub fn at_bound(&self, v: f64) -> Option<String> {
+        let tol = 1e-3 * (self.hi - self.lo);
+        let end = if (v - self.lo).abs() <= tol && self.lo != self.neutral {
+            "lower"
+        } else if (self.hi - v).abs() <= tol && self.hi != self.neutral {
+            "upper"
+        } else {
+            return None;
+        };
+        Some(format!(
+            "{} = {v:.4} is at the {end} end of the range searched ({} to {}): the data ask for more than the effect can give",
+            self.name,
+            crate::error::num(self.lo),
+            crate::error::num(self.hi)
+        ))
+    }
+}
+
 /// `n` log-spaced values from `a` to `b`.
 pub fn logspace(a: f64, b: f64, n: usize) -> Vec<f64> {
     (0..n)
@@ -797,4 +820,22 @@ pub fn resolve_effects(plant: &PlantModel, list: &[EffectSpec]) -> crate::Result
 /// The error text of an effect that does not apply to a plant family.
 pub(crate) fn not_for(kind: &str, family: &str, why: &str) -> String {
     format!("\"{kind}\" does not apply to plant model \"{family}\" ({why})")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FitParam;
+
+    #[test]
+    fn a_value_at_an_end_of_the_range_is_flagged_unless_that_end_is_neutral() {
+        let p = FitParam::new("tau", 0.0, 1.0, 0.01, vec![0.01], 0.0);
+        let why = p.at_bound(1.0).expect("at the upper end");
+        assert!(why.contains("tau = 1.0000 is at the upper end"), "{why}");
+        assert!(p.at_bound(0.9995).is_some());
+        assert!(p.at_bound(0.99).is_none());
+        // The lower end is the neutral value: an effect fitted there does nothing.
+        assert!(p.at_bound(0.0).is_none());
+        let s = FitParam::new("scale", 0.5, 2.0, 0.01, vec![1.0], 1.0);
+        assert!(s.at_bound(0.5).unwrap().contains("lower end"));
+    }
 }

@@ -1342,6 +1342,41 @@ impl Search<'_, '_> {
 
     /// The 95 % intervals of the last member of `fs` (candidate `ci`), unclipped, and
     /// whether one of them excludes its parameter's neutral value.
+    /// With member `i` of `current` replaced by the last member of `fs` (the rest refitted
+    /// jointly), the earlier effects' parameters that moved beyond their 95 % intervals in
+    /// `current`, described ("backlash_deadzone a1 moved from 0.00114 to 0.00298 (+- 0.0002)"),
+    /// or `None` if none did. Plant parameters and parameters without a finite interval are
+    /// not counted.
+    fn earlier_moved(&self, current: &FittedSet, i: usize, fs: &FittedSet) -> Option<String> {
+        let mut out = Vec::new();
+        let mut offset = 0;
+        for (j, (ci, p)) in current.members.iter().enumerate() {
+            let cand = &self.cands[*ci];
+            if j != i && !cand.is_plant() {
+                let q = &fs.members[if j < i { j } else { j - 1 }].1;
+                for (k, ps) in cand.params.iter().enumerate() {
+                    let hw = current
+                        .half_width
+                        .get(offset + k)
+                        .copied()
+                        .unwrap_or(f64::NAN);
+                    if hw.is_finite() && hw > 0.0 && (q[k] - p[k]).abs() > hw {
+                        out.push(format!(
+                            "{} {} moved from {:.5} to {:.5} (+- {:.2e})",
+                            cand.name(),
+                            ps.name,
+                            p[k],
+                            q[k],
+                            hw
+                        ));
+                    }
+                }
+            }
+            offset += p.len();
+        }
+        (!out.is_empty()).then(|| out.join(", "))
+    }
+
     fn last_interval(&self, ci: usize, fs: &FittedSet) -> (Intervals, bool) {
         let cand = &self.cands[ci];
         let offset: usize = fs.members[..fs.members.len() - 1]
@@ -2763,6 +2798,7 @@ pub fn fit_validated(
         }
         // Beam tracks are computed with the accepted effects; when the set has a band, it is
         // evaluated again on the track it now implies.
+        let (best_bic_in_round, sig_of_pick) = (best.bic, signatures[best_c]);
         let mut best = best;
         let changed = ev.set_track_effects(&search.specs(&best.members));
         let rig = ev.rig_with(&search.plant(&best.members)?, &search.specs(&best.members))?;
@@ -2783,6 +2819,38 @@ pub fn fit_validated(
         } else {
             best.clone()
         };
+        // On the beam track the model with it implies (a band in the model), and refitted
+        // jointly, the pick must still bring the margin: an input-path effect (a saturation,
+        // say) changes the track, and its gain on the old one may be gone. Then it is not
+        // added, and not tried again.
+        if !adds_terms && joint.bic - current.bic > -opts.min_delta_bic {
+            ev.set_track_effects(&search.specs(&current.members));
+            let cand = &search.cands[best_c];
+            let d = joint.bic - current.bic;
+            progress.say(&format!(
+                "not added: {} {}  (on the beam track it implies, refitted jointly, delta BIC {d:+.1})",
+                cand.name(),
+                fmt_params(cand, &joint.members.last().expect("member").1)
+            ));
+            rejected.push(Rejected {
+                in_place_of: None,
+                ci95: neutral_ok[pick].0.clone(),
+                cv_delta: round2(pick_cv, 2),
+                delta_bic: round2(d, 1),
+                excludes_neutral: neutral_ok[pick].1,
+                kind: cand.name().into(),
+                params: params_of(cand, &joint.members.last().expect("member").1),
+                reason: format!(
+                    "it lowered BIC by {:.1} in round {round_no}, but on the beam track the model with it implies, refitted jointly, it changes BIC by {d:+.1} (an effect must lower it by {})",
+                    current.bic - best_bic_in_round,
+                    opts.min_delta_bic
+                ),
+                signature_r: round2(sig_of_pick, 3),
+            });
+            rivals.remove(&best_c);
+            gone.push(best_c);
+            continue;
+        }
         let cand = &search.cands[best_c];
         let sig = signatures[best_c];
         chosen = joint.members.clone();
@@ -2971,12 +3039,18 @@ pub fn fit_validated(
             let effect_members: Vec<usize> = (0..current.members.len())
                 .filter(|&i| !search.cands[current.members[i].0].is_plant())
                 .collect();
+            // The newest effect's rivals are tried too, once an earlier effect is in the
+            // model: in its round they were fitted beside the earlier effects held. One is
+            // taken in its place only if, refitted jointly with it, an earlier effect moves
+            // beyond its 95 % interval: the round's ranking was made at earlier values the
+            // rival does not share. Without such a move the round's ranking stands (a gain
+            // would be only a better optimum of the same model).
             let newest = effect_members.last().copied();
-            let mut best_x: Option<(usize, usize, FittedSet, f64)> = None;
+            let mut best_x: Option<(usize, usize, FittedSet, f64, Option<String>)> = None;
             let mut dropped: Vec<(usize, usize)> = Vec::new();
             for &i in &effect_members {
                 let e_ci = current.members[i].0;
-                if Some(i) == newest {
+                if Some(i) == newest && effect_members.len() < 2 {
                     continue;
                 }
                 let Some(rs) = rivals.get(&e_ci) else {
@@ -3033,9 +3107,23 @@ pub fn fit_validated(
                         search.cands[r.ci].name(),
                         fmt_params(&search.cands[r.ci], &rp)
                     ));
-                    if d <= -opts.min_delta_bic && cv < 0.0 && excludes && plausible {
-                        if best_x.as_ref().is_none_or(|(_, _, b, _)| fs.bic < b.bic) {
-                            best_x = Some((i, k, fs, cv));
+                    let passes = d <= -opts.min_delta_bic && cv < 0.0 && excludes && plausible;
+                    let moved = if Some(i) == newest {
+                        search.earlier_moved(&current, i, &fs)
+                    } else {
+                        None
+                    };
+                    if passes && Some(i) == newest {
+                        progress.say(&format!(
+                            "    {}",
+                            moved.as_deref().unwrap_or(
+                                "no earlier effect moved beyond its interval: not taken"
+                            )
+                        ));
+                    }
+                    if passes && (Some(i) != newest || moved.is_some()) {
+                        if best_x.as_ref().is_none_or(|(_, _, b, _, _)| fs.bic < b.bic) {
+                            best_x = Some((i, k, fs, cv, moved));
                         }
                     } else if d > r.gap.max(0.0) + opts.min_delta_bic {
                         dropped.push((e_ci, k));
@@ -3043,7 +3131,7 @@ pub fn fit_validated(
                 }
             }
             let exchanged = best_x.is_some();
-            if let Some((i, k, fs, cv)) = best_x {
+            if let Some((i, k, fs, cv, moved)) = best_x {
                 let (e_ci, e_p) = current.members[i].clone();
                 let r = &rivals[&e_ci][k];
                 let (e_name, r_name) = (search.cands[e_ci].name(), search.cands[r.ci].name());
@@ -3058,11 +3146,14 @@ pub fn fit_validated(
                     fmt_params(&search.cands[e_ci], &e_p),
                     fmt_params(&search.cands[r.ci], &fs.members.last().expect("member").1)
                 ));
+                let context = match &moved {
+                    Some(m) => format!("refitted jointly with it, {m}"),
+                    None => format!("with {} in the model", later.join(", ")),
+                };
                 let why = format!(
-                    "{r_name} was {:.1} of BIC behind {e_name} in round {}; with {} in the model, {r_name} in its place lowers BIC by {:.1} and the blocked cross-validated cost by {:.1}",
+                    "{r_name} was {:.1} of BIC behind {e_name} in round {}; {context}, {r_name} in its place lowers BIC by {:.1} and the blocked cross-validated cost by {:.1}",
                     r.gap,
                     r.round,
-                    later.join(", "),
                     -d,
                     -cv
                 );
@@ -3180,7 +3271,7 @@ pub fn fit_validated(
                 .params
                 .iter()
                 .enumerate()
-                .filter_map(|(j, ps)| ps.implausible(p[j]))
+                .filter_map(|(j, ps)| ps.implausible(p[j]).or_else(|| ps.at_bound(p[j])))
                 .collect();
             if !why.is_empty() {
                 let line = format!(
