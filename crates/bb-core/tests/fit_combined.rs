@@ -58,7 +58,7 @@ fn study_options(effects: &[Injected]) -> SearchOptions {
     opts
 }
 
-fn combined(effects: &[Injected], seed: u64) {
+fn combined(effects: &[Injected], seed: u64) -> Value {
     let label: Vec<&str> = effects.iter().map(|e| e.kind).collect();
     let label = label.join("+");
     let toml: String = effects
@@ -158,6 +158,7 @@ fn combined(effects: &[Injected], seed: u64) {
         }
     }
     check(&report, effects, &label);
+    report
 }
 
 fn check(report: &Value, effects: &[Injected], label: &str) {
@@ -335,6 +336,30 @@ fn combined_coulomb_ball_bowed_track() {
             },
         ],
         107,
+    );
+}
+
+// Dry ball friction on a sagging track (restoring, x = -0.2649 N/m; session 22): round 1
+// takes the friction at 0.029, and of round 2's groups of terms, fitted beside it held,
+// x_ad2 won; refitted jointly, x wins by 6,046 and the friction goes back to its truth.
+
+#[test]
+#[ignore = "a study: minutes of CPU per case (see the module's documentation)"]
+fn combined_coulomb_ball_sagging_track() {
+    combined(
+        &[
+            Injected {
+                kind: "coulomb_ball",
+                toml: "f = 0.02",
+                truth: &[("f", 0.02)],
+            },
+            Injected {
+                kind: "force_terms",
+                toml: "x = -0.2649",
+                truth: &[("x", -0.2649)],
+            },
+        ],
+        39,
     );
 }
 
@@ -521,6 +546,51 @@ fn test_a_deadzone_band_takes_the_plays_place_once_the_delay_is_found() {
             },
         ],
         902,
+    );
+}
+
+/// The newest effect's rivals in the exchange (session 22). Round 2 takes the band with a1
+/// 0.00145 (without the ball's damping, the better play), round 3 a dry ball friction of
+/// 0.003 for the damping (-1,915.0 against -1,020.7, the band held). Refitted jointly with
+/// the damping in the friction's place, the band's a1 moves to 0.00307 (beyond its interval,
+/// +- 0.00006) and BIC falls by 2,207.7, so the damping takes the friction's place right
+/// after round 3. Before, the friction stayed until a spurious rolling inertia (1.11) was
+/// added in round 4, and the exchange and backward step then put it right in five rounds
+/// (97 s against 60 s). The log the rule was made on (seed 908).
+#[test]
+fn test_the_newest_effects_rival_takes_its_place_once_an_earlier_effect_moves() {
+    let report = combined(
+        &[
+            Injected {
+                kind: "backlash_deadzone",
+                toml: "a1 = 0.003\na2 = 0.006\ndalpha = 1e-4\ndalphadot = 0.002",
+                truth: &[("a1", 0.003), ("a2", 0.006)],
+            },
+            Injected {
+                kind: "input_delay",
+                toml: "delay = 0.03",
+                truth: &[("delay", 0.03)],
+            },
+            Injected {
+                kind: "viscous_ball",
+                toml: "c = 0.1",
+                truth: &[("c", 0.1)],
+            },
+        ],
+        908,
+    );
+    // Only the friction was taken out (for the damping); no rolling inertia came and went.
+    let removed: Vec<&str> = report["removed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(removed, ["coulomb_ball"], "{:#}", report["removed"]);
+    let reason = report["removed"][0]["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("exchanged for viscous_ball") && reason.contains("a1 moved from"),
+        "{reason}"
     );
 }
 

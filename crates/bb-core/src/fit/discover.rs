@@ -1080,13 +1080,28 @@ pub(super) fn propose(
     // 5. Back into the model: one candidate per stable group (with the model's terms, when
     // it has some), its linear estimate alone starting the refit; the round's fits judge
     // them beside the catalogue's effects, one physical effect against another.
+    // The model's terms start at their values, their ranges centred there (as wide as
+    // before, and at least 10 times the value either side): a coefficient proposed small
+    // beside a stand-in (a play, say) may grow once the stand-in goes, and a range fixed at
+    // its first proposal would hold it at an end (seen: x at -0.126 on a sagging track of
+    // -0.265 N/m with dry ball friction).
     let existing_params: Vec<FitParam> =
         terms_member(search, &members).map_or_else(Vec::new, |(ps, p)| {
             ps.iter()
                 .zip(p)
-                .map(|(q, v)| FitParam {
-                    grid: vec![*v],
-                    ..q.clone()
+                .map(|(q, v)| {
+                    let (lo, hi) = if q.neutral == 0.0 {
+                        let half = (0.5 * (q.hi - q.lo)).max(10.0 * v.abs());
+                        (v - half, v + half)
+                    } else {
+                        (q.lo, q.hi)
+                    };
+                    FitParam {
+                        lo,
+                        hi,
+                        grid: vec![*v],
+                        ..q.clone()
+                    }
                 })
                 .collect()
         });

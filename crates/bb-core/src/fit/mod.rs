@@ -2652,45 +2652,81 @@ pub fn fit_validated(
             .members
             .iter()
             .any(|(c, _)| !search.cands[*c].is_plant());
-        if let (true, Some(ic), true) = (
-            is_terms(&search.cands[round[pick].0]),
-            best_cat_i,
-            has_earlier,
-        ) {
+        if is_terms(&search.cands[round[pick].0]) && has_earlier {
             if progress.inner.cancelled() {
                 return Err(Error::Interrupted);
             }
-            let jc = search.fit(
-                round[ic].1.members.clone(),
-                &round[ic].1.eval.inner,
-                true,
-                Start::Values,
-            )?;
-            let jt = search.fit(
+            let mut jt = search.fit(
                 round[pick].1.members.clone(),
                 &round[pick].1.eval.inner,
                 true,
                 Start::Values,
             )?;
-            let kind = search.cands[round[ic].0].name();
-            progress.say(&format!(
-                "  refitted jointly: force_terms delta BIC {:+.1}, {kind} {:+.1}",
-                jt.bic - current.bic,
-                jc.bic - current.bic
-            ));
-            if jt.bic > jc.bic - opts.min_delta_bic {
-                terms_reason = Some(format!(
-                    "refitted jointly with the earlier effects, the terms (delta BIC {:+.1}) do not beat {kind} ({:+.1}) by {}",
-                    jt.bic - current.bic,
-                    jc.bic - current.bic,
-                    opts.min_delta_bic
-                ));
-                if jc.bic <= round[ic].1.bic {
-                    round[ic].1 = jc;
+            // The round's other groups of terms that pass are refitted jointly too, and the
+            // best of them goes on: fitted beside the earlier effects held, a group can win by
+            // standing in for their misfit (x_ad2 beside a dry ball friction of 0.029, where
+            // the sagging track's x with the friction refitted to 0.020 is the model).
+            for i in 0..round.len() {
+                if i == pick || !is_terms(&search.cands[round[i].0]) || !passes_own(i) {
+                    continue;
                 }
-                pick = ic;
-            } else if jt.bic <= round[pick].1.bic {
-                round[pick].1 = jt;
+                if progress.inner.cancelled() {
+                    return Err(Error::Interrupted);
+                }
+                let ji = search.fit(
+                    round[i].1.members.clone(),
+                    &round[i].1.eval.inner,
+                    true,
+                    Start::Values,
+                )?;
+                progress.say(&format!(
+                    "  refitted jointly: force_terms {} delta BIC {:+.1} (the pick's {:+.1})",
+                    fmt_params(
+                        &search.cands[round[i].0],
+                        &ji.members.last().expect("member").1
+                    ),
+                    ji.bic - current.bic,
+                    jt.bic - current.bic
+                ));
+                if ji.bic < jt.bic - opts.min_delta_bic {
+                    jt = ji;
+                    pick = i;
+                }
+            }
+            match best_cat_i {
+                Some(ic) => {
+                    let jc = search.fit(
+                        round[ic].1.members.clone(),
+                        &round[ic].1.eval.inner,
+                        true,
+                        Start::Values,
+                    )?;
+                    let kind = search.cands[round[ic].0].name();
+                    progress.say(&format!(
+                        "  refitted jointly: force_terms delta BIC {:+.1}, {kind} {:+.1}",
+                        jt.bic - current.bic,
+                        jc.bic - current.bic
+                    ));
+                    if jt.bic > jc.bic - opts.min_delta_bic {
+                        terms_reason = Some(format!(
+                            "refitted jointly with the earlier effects, the terms (delta BIC {:+.1}) do not beat {kind} ({:+.1}) by {}",
+                            jt.bic - current.bic,
+                            jc.bic - current.bic,
+                            opts.min_delta_bic
+                        ));
+                        if jc.bic <= round[ic].1.bic {
+                            round[ic].1 = jc;
+                        }
+                        pick = ic;
+                    } else if jt.bic <= round[pick].1.bic {
+                        round[pick].1 = jt;
+                    }
+                }
+                None => {
+                    if jt.bic <= round[pick].1.bic {
+                        round[pick].1 = jt;
+                    }
+                }
             }
         }
         let (best_c, best) = round[pick].clone();
@@ -2818,6 +2854,24 @@ pub fn fit_validated(
             }
         } else {
             best.clone()
+        };
+        // Terms refitted jointly are pruned again as in their round: a coefficient that took
+        // up what the earlier effects' refit now gives loses its interval (seen: beside dry
+        // ball friction, x_ad2 and xd_abs_xd kept once x had grown to the sagging track's
+        // -0.263, both intervals containing 0).
+        let joint = if adds_terms && best.members.len() > 1 {
+            let warm = joint.eval.inner.clone();
+            let mut say = |line: &str| progress.say(&format!("  {line}"));
+            discover::prune(
+                &mut search,
+                best_c,
+                joint,
+                &warm,
+                opts.min_delta_bic,
+                &mut say,
+            )?
+        } else {
+            joint
         };
         // On the beam track the model with it implies (a band in the model), and refitted
         // jointly, the pick must still bring the margin: an input-path effect (a saturation,
