@@ -550,10 +550,10 @@ fn test_a_deadzone_band_takes_the_plays_place_once_the_delay_is_found() {
 }
 
 /// The newest effect's rivals in the exchange (session 22). Round 2 takes the band with a1
-/// 0.00145 (without the ball's damping, the better play), round 3 a dry ball friction of
-/// 0.003 for the damping (-1,915.0 against -1,020.7, the band held). Refitted jointly with
-/// the damping in the friction's place, the band's a1 moves to 0.00307 (beyond its interval,
-/// +- 0.00006) and BIC falls by 2,207.7, so the damping takes the friction's place right
+/// 0.00114 (without the ball's damping, the better play), round 3 a dry ball friction of
+/// 0.003 for the damping (-1,922.6 against -981.6, the band held; a1 0.00145 after the
+/// joint refit). Refitted jointly with the damping in the friction's place, the band's a1
+/// moves to 0.00307 (beyond its interval, +- 0.00006) and BIC falls by 2,207.7, so the damping takes the friction's place right
 /// after round 3. Before, the friction stayed until a spurious rolling inertia (1.11) was
 /// added in round 4, and the exchange and backward step then put it right in five rounds
 /// (97 s against 60 s). The log the rule was made on (seed 908).
