@@ -191,58 +191,43 @@ class Rig:
                 self.ball = int(math.copysign(1, F))
         return y
 
+    def _friction_event(self, body, v, limit, drive):
+        """The event of dry friction on `body` ("ball" or "beam": the mode attribute), whose
+        velocity is y[v], with friction `limit` and net force or torque without it
+        `drive(y)`, and the mode change it makes."""
+        mode = getattr(self, body)
+        if mode == 0:
+            def ev(t, y):
+                # Just past the friction (a relative 1e-9), so that the body, once released,
+                # accelerates away instead of chattering at the threshold.
+                return abs(drive(y)) - limit * (1.0 + 1e-9)
+
+            def on(y):
+                setattr(self, body, int(math.copysign(1, drive(y))))
+                return y
+            ev.direction = 1
+        else:
+            def ev(t, y):
+                # The body stops (a velocity of 1e-12 the other way, so that a restart at
+                # rest is not taken for a stop).
+                return mode * y[v] + 1e-12
+
+            def on(y):
+                # It sticks unless the drive beats the friction.
+                y[v] = 0.0
+                d = drive(y)
+                setattr(self, body, 0 if abs(d) <= limit else int(math.copysign(1, d)))
+                return y
+            ev.direction = -1
+        return ev, on
+
     def events(self, u):
         """Terminal events of the current modes, each with the mode change it makes."""
         evs = []
         if self.tc > 0.0:
-            if self.beam == 0:
-                def ev(t, y):
-                    # Just past the friction (a relative 1e-9), so that the body, once
-                    # released, accelerates away instead of chattering at the threshold.
-                    return abs(self.beam_drive(y, u)) - self.tc * (1.0 + 1e-9)
-
-                def on(y):
-                    self.beam = int(math.copysign(1, self.beam_drive(y, u)))
-                    return y
-                ev.direction = 1
-            else:
-                s = self.beam
-
-                def ev(t, y, s=s):
-                    # The beam stops (a velocity of 1e-12 rad/s the other way, so that a
-                    # restart at rest is not taken for a stop).
-                    return s * y[3] + 1e-12
-
-                def on(y):
-                    # The beam stops: it sticks unless the drive beats the friction.
-                    y[3] = 0.0
-                    T = self.beam_drive(y, u)
-                    self.beam = 0 if abs(T) <= self.tc else int(math.copysign(1, T))
-                    return y
-                ev.direction = -1
-            evs.append((ev, on))
+            evs.append(self._friction_event("beam", 3, self.tc, lambda y: self.beam_drive(y, u)))
         if self.f > 0.0:
-            if self.ball == 0:
-                def ev(t, y):
-                    return abs(self.ball_drive(y)) - self.f * (1.0 + 1e-9)
-
-                def on(y):
-                    self.ball = int(math.copysign(1, self.ball_drive(y)))
-                    return y
-                ev.direction = 1
-            else:
-                s = self.ball
-
-                def ev(t, y, s=s):
-                    return s * y[1] + 1e-12
-
-                def on(y):
-                    y[1] = 0.0
-                    F = self.ball_drive(y)
-                    self.ball = 0 if abs(F) <= self.f else int(math.copysign(1, F))
-                    return y
-                ev.direction = -1
-            evs.append((ev, on))
+            evs.append(self._friction_event("ball", 1, self.f, self.ball_drive))
         if self.a1 > 0.0:
             if self.play == 0:
                 h, a1 = self.held, self.a1
