@@ -251,9 +251,7 @@ impl FitParam {
             )
         })
     }
-}
 
-impl FitParam {
     /// Why `v`, at an end of the range searched that is not the neutral value, is no fitted
     /// value of the effect, if it is there (within 0.1 % of the range): the optimum lies
     /// beyond what the effect can be, so the effect is standing in for something else (a

@@ -1487,6 +1487,12 @@ impl Search<'_, '_> {
         Ok(bic(eval.rss, self.n_resid, k_global + k_inner))
     }
 
+    /// `fs` refitted jointly, every member from its values (the same effort for every side of
+    /// a comparison).
+    fn refit_jointly(&self, fs: &FittedSet) -> Result<FittedSet> {
+        self.fit(fs.members.clone(), &fs.eval.inner, true, Start::Values)
+    }
+
     /// Fit the parameters of the last member and then, when `joint`, all members jointly.
     /// With [`Start::Grid`] the last member starts from the best point of its grid; with
     /// [`Start::Values`] (a joint refit of members fitted before) from its values.
@@ -2656,12 +2662,7 @@ pub fn fit_validated(
             if progress.inner.cancelled() {
                 return Err(Error::Interrupted);
             }
-            let mut jt = search.fit(
-                round[pick].1.members.clone(),
-                &round[pick].1.eval.inner,
-                true,
-                Start::Values,
-            )?;
+            let mut jt = search.refit_jointly(&round[pick].1)?;
             // The round's other groups of terms that pass are refitted jointly too, and the
             // best of them goes on: fitted beside the earlier effects held, a group can win by
             // standing in for their misfit (x_ad2 beside a dry ball friction of 0.029, where
@@ -2673,12 +2674,7 @@ pub fn fit_validated(
                 if progress.inner.cancelled() {
                     return Err(Error::Interrupted);
                 }
-                let ji = search.fit(
-                    round[i].1.members.clone(),
-                    &round[i].1.eval.inner,
-                    true,
-                    Start::Values,
-                )?;
+                let ji = search.refit_jointly(&round[i].1)?;
                 progress.say(&format!(
                     "  refitted jointly: force_terms {} delta BIC {:+.1} (the pick's {:+.1})",
                     fmt_params(
@@ -2695,12 +2691,7 @@ pub fn fit_validated(
             }
             match best_cat_i {
                 Some(ic) => {
-                    let jc = search.fit(
-                        round[ic].1.members.clone(),
-                        &round[ic].1.eval.inner,
-                        true,
-                        Start::Values,
-                    )?;
+                    let jc = search.refit_jointly(&round[ic].1)?;
                     let kind = search.cands[round[ic].0].name();
                     progress.say(&format!(
                         "  refitted jointly: force_terms delta BIC {:+.1}, {kind} {:+.1}",
@@ -2834,7 +2825,6 @@ pub fn fit_validated(
         }
         // Beam tracks are computed with the accepted effects; when the set has a band, it is
         // evaluated again on the track it now implies.
-        let (best_bic_in_round, sig_of_pick) = (best.bic, signatures[best_c]);
         let mut best = best;
         let changed = ev.set_track_effects(&search.specs(&best.members));
         let rig = ev.rig_with(&search.plant(&best.members)?, &search.specs(&best.members))?;
@@ -2846,7 +2836,7 @@ pub fn fit_validated(
         }
         // Joint refit of every added parameter.
         let joint = if best.members.len() > 1 {
-            let j = search.fit(best.members.clone(), &best.eval.inner, true, Start::Values)?;
+            let j = search.refit_jointly(&best)?;
             if j.bic <= best.bic {
                 j
             } else {
@@ -2896,10 +2886,10 @@ pub fn fit_validated(
                 params: params_of(cand, &joint.members.last().expect("member").1),
                 reason: format!(
                     "it lowered BIC by {:.1} in round {round_no}, but on the beam track the model with it implies, refitted jointly, it changes BIC by {d:+.1} (an effect must lower it by {})",
-                    current.bic - best_bic_in_round,
+                    current.bic - round[pick].1.bic,
                     opts.min_delta_bic
                 ),
-                signature_r: round2(sig_of_pick, 3),
+                signature_r: round2(signatures[best_c], 3),
             });
             rivals.remove(&best_c);
             gone.push(best_c);
