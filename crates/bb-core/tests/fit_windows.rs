@@ -10,7 +10,11 @@ use bb_core::measured::MeasuredData;
 
 /// A self-made 40 s log with one effect `kind` (its values in TOML lines), noise seed `seed`.
 fn log(kind: &str, values: &str, seed: u64) -> MeasuredData {
-    let dir = std::env::temp_dir().join(format!("bbsim-windows-{kind}-{}", std::process::id()));
+    // One directory per log: the tests run side by side.
+    let dir = std::env::temp_dir().join(format!(
+        "bbsim-windows-{kind}-{seed}-{}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     let effect = format!("[[effect]]\nkind = \"{kind}\"\n{values}");
     let manifest = common::make_log(&dir, &effect, seed, 40.0);
@@ -119,4 +123,43 @@ fn test_every_band_start_is_warm_started_from_its_own_fit() {
         cold.rss,
         again.rss
     );
+}
+
+/// The windows of an evaluation are handed out longest first by how long each took the last
+/// time (`predict::WindowTimes`); only the order of the work depends on that, so the same
+/// model gives the same bits whatever the order. On a band log, the model's cold evaluation
+/// in an evaluator that has timed its windows on other evaluations (the declared model's,
+/// the model's own from the declared windows) equals, residual for residual, its evaluation
+/// in a fresh one (windows in order). (Another band's play first would not do: a beam track
+/// is warm-started from the track of the nearest play computed before it.)
+#[test]
+fn test_the_order_the_windows_are_fitted_in_changes_no_bit() {
+    let data = log(
+        "backlash_deadzone",
+        "a1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
+        31,
+    );
+    let cands = candidates(&data, &data.rig.plant);
+    let band = cands
+        .iter()
+        .find(|c| c.name() == "backlash_deadzone")
+        .unwrap();
+    let truth = vec![band.spec(&[0.006, 0.004]).unwrap()];
+    let fresh = Evaluator::new(&data, data.horizon_s)
+        .evaluate(&truth, None)
+        .unwrap();
+    let timed = Evaluator::new(&data, data.horizon_s);
+    let declared = timed.evaluate(&[], None).unwrap();
+    timed.evaluate(&truth, Some(&declared.inner)).unwrap();
+    let reordered = timed.evaluate(&truth, None).unwrap();
+    let bits = |e: &bb_core::fit::Evaluation| e.r.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(fresh.rss.to_bits(), reordered.rss.to_bits());
+    assert_eq!(bits(&fresh), bits(&reordered));
+    let p = |e: &bb_core::fit::Evaluation| -> Vec<u64> {
+        e.inner
+            .iter()
+            .flat_map(|f| f.p.iter().map(|v| v.to_bits()))
+            .collect()
+    };
+    assert_eq!(p(&fresh), p(&reordered));
 }

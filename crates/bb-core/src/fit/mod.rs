@@ -372,6 +372,8 @@ pub struct Evaluator<'a> {
     /// search's best point, a polish of a model just polished), and an evaluation is a
     /// pure function of its model, beam track and warm start.
     memo: Mutex<std::collections::VecDeque<MemoEntry>>,
+    /// How long each window took last (the order in which the windows are handed out).
+    times: Arc<predict::WindowTimes>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -391,6 +393,7 @@ impl<'a> Evaluator<'a> {
             tracks: Mutex::new(Vec::new()),
             track_effects: Mutex::new(Vec::new()),
             memo: Mutex::new(std::collections::VecDeque::new()),
+            times: predict::WindowTimes::new(data.window_starts(horizon_s).len()),
         }
     }
 
@@ -409,6 +412,7 @@ impl<'a> Evaluator<'a> {
             tracks: Mutex::new(Vec::new()),
             track_effects: Mutex::new(Vec::new()),
             memo: Mutex::new(std::collections::VecDeque::new()),
+            times: predict::WindowTimes::new(data.window_starts(horizon_s).len()),
         }
     }
 
@@ -456,7 +460,8 @@ impl<'a> Evaluator<'a> {
     ) -> Result<Evaluation> {
         let rig = self.rig_with(&self.plant_spec, added)?;
         let track = self.track(&self.plant_spec, &rig)?;
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
+            .timed(&self.times);
         let per = wm.map_windows(|w, k0| {
             let mut f = wm.fit_window(k0, None);
             if let Some(from) = also_from.and_then(|a| a.get(w)) {
@@ -496,7 +501,8 @@ impl<'a> Evaluator<'a> {
         if let Some(e) = self.remembered(plant_spec, added, &track, warm) {
             return Ok(e);
         }
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
+            .timed(&self.times);
         let per = wm.map_windows(|w, k0| wm.fit_window(k0, warm.and_then(|c| c.get(w))));
         Ok(self.remember(plant_spec, added, track, warm, per, wm.n_resid()))
     }
@@ -518,7 +524,8 @@ impl<'a> Evaluator<'a> {
         if let Some(e) = self.remembered(plant_spec, added, &track, warm) {
             return Ok(Some(e));
         }
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
+            .timed(&self.times);
         let nw = wm.starts.len();
         let mut fits: Vec<Option<WindowFit>> = (0..nw).map(|_| None).collect();
         let mut costs: Vec<Option<f64>> = vec![None; nw];
@@ -617,12 +624,10 @@ impl<'a> Evaluator<'a> {
     ) -> Result<WindowModel<'a>> {
         let rig = self.rig_with(plant_spec, added)?;
         let track = self.track(plant_spec, &rig)?;
-        Ok(WindowModel::with_track(
-            self.data,
-            rig,
-            self.horizon_s,
-            track.as_deref(),
-        ))
+        Ok(
+            WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
+                .timed(&self.times),
+        )
     }
 
     /// The beam track behind a band's memory (see [`BeamTrack`]). It is
@@ -729,7 +734,8 @@ impl<'a> Evaluator<'a> {
     ) -> Result<usize> {
         let rig = self.rig_with(plant_spec, added)?;
         let track = self.track(plant_spec, &rig)?;
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref());
+        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
+            .timed(&self.times);
         Ok(wm.n_inner() * wm.starts.len() + wm.n_choices())
     }
 

@@ -18,6 +18,8 @@ use crate::rig::Rig;
 use crate::sim::{run_interval, IntervalState};
 use nalgebra::{DMatrix, DVector};
 use std::collections::VecDeque;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// Residual put in place of a prediction that failed (non-finite state): large, finite, so
 /// the optimiser backs away instead of stopping.
@@ -45,6 +47,26 @@ pub struct WindowModel<'a> {
     /// or cannot exclude). A window whose start memory differs in one of them is fitted
     /// from each, and keeps the best.
     memory_alt: Vec<Vec<f64>>,
+    /// How long each window took the last time, shared by the window models of a search
+    /// (see [`WindowTimes`]); `None`: the windows are handed out in their order.
+    times: Option<Arc<WindowTimes>>,
+}
+
+/// How long each window's last piece of work took (ns), shared by the window models of one
+/// search. The cost of a window is much the same from one model to the next (its band
+/// contacts, its stick-slip), and the longest ones, ten times the average, decide when a
+/// map over the windows ends: [`WindowModel::map_windows_at`] hands the windows out longest
+/// first, so that no core waits alone on a long window at the end (on a band log, 4.6 s of
+/// a 60 s fit on 2 cores went that way). Only the order of the work depends on it: each
+/// window's result is its own, and the results come back in window order.
+#[derive(Debug, Default)]
+pub struct WindowTimes(Vec<AtomicU64>);
+
+impl WindowTimes {
+    /// For `n` windows, none timed yet.
+    pub fn new(n: usize) -> Arc<WindowTimes> {
+        Arc::new(WindowTimes((0..n).map(|_| AtomicU64::new(0)).collect()))
+    }
 }
 
 /// The band memory along the log from the observed band input itself: the measured beam
@@ -321,7 +343,17 @@ impl<'a> WindowModel<'a> {
             lag,
             memory,
             memory_alt,
+            times: None,
         }
+    }
+
+    /// The same model, handing its windows out longest first by `times` (see
+    /// [`WindowTimes`]); ignored unless it has one entry per window.
+    pub fn timed(mut self, times: &Arc<WindowTimes>) -> Self {
+        if times.0.len() == self.starts.len() {
+            self.times = Some(times.clone());
+        }
+        self
     }
 
     /// `f(w, k0)` for every window `w` starting at sample `k0`, in window order; on rayon
@@ -340,7 +372,41 @@ impl<'a> WindowModel<'a> {
         #[cfg(feature = "parallel")]
         {
             use rayon::prelude::*;
-            ws.par_iter().map(|&w| f(w, self.starts[w])).collect()
+            let Some(times) = self.times.as_ref().filter(|_| ws.len() > 1) else {
+                return ws.par_iter().map(|&w| f(w, self.starts[w])).collect();
+            };
+            // Longest first (ties, and windows never timed, in order), taken one at a time
+            // by each thread.
+            let mut order: Vec<usize> = (0..ws.len()).collect();
+            order.sort_by_key(|&i| std::cmp::Reverse(times.0[ws[i]].load(Ordering::Relaxed)));
+            let slots: Vec<Mutex<Option<T>>> = ws.iter().map(|_| Mutex::new(None)).collect();
+            let next = AtomicUsize::new(0);
+            let work = || loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&i) = order.get(k) else {
+                    break;
+                };
+                let w = ws[i];
+                let t0 = std::time::Instant::now();
+                let v = f(w, self.starts[w]);
+                let ns = u64::try_from(t0.elapsed().as_nanos()).unwrap_or(u64::MAX);
+                times.0[w].store(ns, Ordering::Relaxed);
+                *slots[i].lock().expect("window slot") = Some(v);
+            };
+            rayon::scope(|s| {
+                for _ in 1..rayon::current_num_threads().min(ws.len()) {
+                    s.spawn(|_| work());
+                }
+                work();
+            });
+            slots
+                .into_iter()
+                .map(|m| {
+                    m.into_inner()
+                        .expect("window slot")
+                        .expect("every window done")
+                })
+                .collect()
         }
         #[cfg(not(feature = "parallel"))]
         {
