@@ -23,6 +23,22 @@ fn log(kind: &str, values: &str, seed: u64) -> MeasuredData {
     data
 }
 
+/// A self-made log with a backlash-deadzone band (a1 0.006, a2 0.004), and that true band.
+fn band_log(seed: u64) -> (MeasuredData, Vec<bb_core::effects::EffectSpec>) {
+    let data = log(
+        "backlash_deadzone",
+        "a1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
+        seed,
+    );
+    let cands = candidates(&data, &data.rig.plant);
+    let band = cands
+        .iter()
+        .find(|c| c.name() == "backlash_deadzone")
+        .unwrap();
+    let truth = vec![band.spec(&[0.006, 0.004]).unwrap()];
+    (data, truth)
+}
+
 /// On a stick-slip log: the true model evaluated from a far model's windows (the declared
 /// model's, and friction 40 % too high) reaches its cold-start cost, and evaluating it again
 /// from its own windows gains nothing (a converged fit is a fixed point).
@@ -71,18 +87,8 @@ fn test_window_fits_from_a_far_model_converge_to_a_fixed_point() {
 /// windows with a second start moved (42.71809 -> 42.72081).
 #[test]
 fn test_every_band_start_is_warm_started_from_its_own_fit() {
-    let data = log(
-        "backlash_deadzone",
-        "a1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
-        29,
-    );
+    let (data, truth) = band_log(29);
     let ev = Evaluator::new(&data, data.horizon_s);
-    let cands = candidates(&data, &data.rig.plant);
-    let band = cands
-        .iter()
-        .find(|c| c.name() == "backlash_deadzone")
-        .unwrap();
-    let truth = vec![band.spec(&[0.006, 0.004]).unwrap()];
     let cold = ev.evaluate(&truth, None).unwrap();
     let again = ev.evaluate(&truth, Some(&cold.inner)).unwrap();
     let cost = |f: &bb_core::fit::predict::WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
@@ -134,17 +140,7 @@ fn test_every_band_start_is_warm_started_from_its_own_fit() {
 /// is warm-started from the track of the nearest play computed before it.)
 #[test]
 fn test_the_order_the_windows_are_fitted_in_changes_no_bit() {
-    let data = log(
-        "backlash_deadzone",
-        "a1 = 0.006\na2 = 0.004\ndalpha = 1e-4\ndalphadot = 0.002\n",
-        31,
-    );
-    let cands = candidates(&data, &data.rig.plant);
-    let band = cands
-        .iter()
-        .find(|c| c.name() == "backlash_deadzone")
-        .unwrap();
-    let truth = vec![band.spec(&[0.006, 0.004]).unwrap()];
+    let (data, truth) = band_log(31);
     let fresh = Evaluator::new(&data, data.horizon_s)
         .evaluate(&truth, None)
         .unwrap();
