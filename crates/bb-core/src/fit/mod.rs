@@ -458,10 +458,7 @@ impl<'a> Evaluator<'a> {
         also_from: Option<&[WindowFit]>,
         tick: &(dyn Fn() + Sync),
     ) -> Result<Evaluation> {
-        let rig = self.rig_with(&self.plant_spec, added)?;
-        let track = self.track(&self.plant_spec, &rig)?;
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
-            .timed(&self.times);
+        let wm = self.window_model(&self.plant_spec, added)?;
         let per = wm.map_windows(|w, k0| {
             let mut f = wm.fit_window(k0, None);
             if let Some(from) = also_from.and_then(|a| a.get(w)) {
@@ -501,8 +498,7 @@ impl<'a> Evaluator<'a> {
         if let Some(e) = self.remembered(plant_spec, added, &track, warm) {
             return Ok(e);
         }
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
-            .timed(&self.times);
+        let wm = self.model_on(rig, &track);
         let per = wm.map_windows(|w, k0| wm.fit_window(k0, warm.and_then(|c| c.get(w))));
         Ok(self.remember(plant_spec, added, track, warm, per, wm.n_resid()))
     }
@@ -524,8 +520,7 @@ impl<'a> Evaluator<'a> {
         if let Some(e) = self.remembered(plant_spec, added, &track, warm) {
             return Ok(Some(e));
         }
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
-            .timed(&self.times);
+        let wm = self.model_on(rig, &track);
         let nw = wm.starts.len();
         let mut fits: Vec<Option<WindowFit>> = (0..nw).map(|_| None).collect();
         let mut costs: Vec<Option<f64>> = vec![None; nw];
@@ -624,10 +619,13 @@ impl<'a> Evaluator<'a> {
     ) -> Result<WindowModel<'a>> {
         let rig = self.rig_with(plant_spec, added)?;
         let track = self.track(plant_spec, &rig)?;
-        Ok(
-            WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
-                .timed(&self.times),
-        )
+        Ok(self.model_on(rig, &track))
+    }
+
+    /// The window model of `rig` on `track`, its windows handed out by this search's
+    /// timings (see [`predict::WindowTimes`]).
+    fn model_on(&self, rig: Rig, track: &Option<Arc<BeamTrack>>) -> WindowModel<'a> {
+        WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref()).timed(&self.times)
     }
 
     /// The beam track behind a band's memory (see [`BeamTrack`]). It is
@@ -732,10 +730,7 @@ impl<'a> Evaluator<'a> {
         plant_spec: &PlantSpec,
         added: &[EffectSpec],
     ) -> Result<usize> {
-        let rig = self.rig_with(plant_spec, added)?;
-        let track = self.track(plant_spec, &rig)?;
-        let wm = WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref())
-            .timed(&self.times);
+        let wm = self.window_model(plant_spec, added)?;
         Ok(wm.n_inner() * wm.starts.len() + wm.n_choices())
     }
 

@@ -59,7 +59,7 @@ pub struct WindowModel<'a> {
 /// first, so that no core waits alone on a long window at the end (on a band log, 4.6 s of
 /// a 60 s fit on 2 cores went that way). Only the order of the work depends on it: each
 /// window's result is its own, and the results come back in window order.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct WindowTimes(Vec<AtomicU64>);
 
 impl WindowTimes {
