@@ -54,3 +54,22 @@ def test_stick_slip_and_play_in_a_log_of_other_code_are_found(tmp_path):
     for kind, params in truth.items():
         for key, value in params.items():
             assert found[kind][key] == pytest.approx(value, rel=0.1), (kind, key, found)
+
+
+def test_dry_friction_on_a_sagging_track_of_other_code_is_found_beyond_the_catalogue(tmp_path):
+    # Dry ball friction on a track sagging in the middle (slope 0.1 rad per metre of travel,
+    # outside the catalogue), with steps. Round 1's best catalogue effect is a deadzone band
+    # 0.019 rad wide (a plausible value), ahead of the friction; the friction completed by
+    # the terms its residual proposes (the sag's slope) beats the band completed by its own,
+    # and the fit ends with both effects at their truth (session 23's code ended with the
+    # band, three terms, a small friction and an angle offset).
+    manifest = gen.write(
+        tmp_path, {"coulomb_ball": {"f": 0.02}, "bowed_track": {"kappa": 0.1}}, 39, 120.0, "steps"
+    )
+    rep = bbcore.fit(manifest, discover=True)
+    found = {f["kind"]: f["params"] for f in rep["effects"]}
+    assert set(found) == {"coulomb_ball", "force_terms"}, rep["effects"]
+    assert found["coulomb_ball"]["f"] == pytest.approx(0.02, rel=0.1), found
+    # A slope of -kappa per metre is a force of -kappa m g per metre on the ball.
+    assert found["force_terms"] == pytest.approx({"x": -0.1 * 0.27 * 9.81}, rel=0.1), found
+    assert "in place of backlash_deadzone" in rep["effects"][0]["evidence"], rep["effects"][0]

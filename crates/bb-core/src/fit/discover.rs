@@ -1321,8 +1321,9 @@ fn prune_intervals(
 pub(super) const LOOKAHEAD: usize = 3;
 
 /// `fs` (a round's fit of one candidate beside the model) completed by the best group of
-/// terms that its own residual proposes, fitted with it and pruned like a round's terms; `None`
-/// when nothing is proposed. A stand-in at an implausible value and a plausible effect are
+/// terms that its own residual proposes: each group fitted beside it and pruned like a
+/// round's terms, the candidate then fitted again from its grid beside them, and the best
+/// refitted jointly; `None` when nothing is proposed. A stand-in at an implausible value and a plausible effect are
 /// compared one step ahead this way: the catalogue lacks what the stand-in covers, and the
 /// plausible effect completed by the terms it leaves may explain more than the stand-in
 /// completed by its own.
@@ -1339,6 +1340,13 @@ pub(super) fn completed_by_terms(
         &mut quiet,
     )?;
     let is_terms = |c: &Candidate| c.kind == CandidateKind::Effect(EffectKind::ForceTerms);
+    // The effect the round fitted (the last member): fitted without the terms, it can be far
+    // from where it is beside them (dry ball friction fitted at 0.034 alone on a sagging
+    // track is 0.02 beside the slope its residual proposes; held at 0.034, the slope lost to
+    // a quadratic drag, 13,986 against 13,109 of BIC). So each group of terms, once fitted
+    // with the effect held, has the effect fitted again from its own grid with the terms
+    // held; the best completion is refitted jointly.
+    let own = fs.members.last().map(|(c, _)| *c);
     let mut best: Option<FittedSet> = None;
     for cand in prop.candidates {
         let start: Vec<f64> = cand.params.iter().map(|p| p.neutral).collect();
@@ -1352,9 +1360,28 @@ pub(super) fn completed_by_terms(
             Err(crate::error::Error::Scenario(_)) => continue,
             Err(e) => return Err(e),
         };
+        let g = match own.and_then(|o| g.members.iter().position(|(c, _)| *c == o)) {
+            Some(pos) if !search.cands[g.members[pos].0].is_plant() => {
+                let mut m = g.members.clone();
+                let moved = m.remove(pos);
+                m.push(moved);
+                match search.fit(m, &g.eval.inner, false, Start::Grid) {
+                    Ok(a) if a.bic < g.bic => a,
+                    Ok(_) | Err(crate::error::Error::Scenario(_)) => g,
+                    Err(e) => return Err(e),
+                }
+            }
+            _ => g,
+        };
         if best.as_ref().is_none_or(|b| g.bic < b.bic) {
             best = Some(g);
         }
     }
-    Ok(best)
+    match best {
+        Some(g) if g.members.len() > 1 => {
+            let j = search.refit_jointly(&g)?;
+            Ok(Some(if j.bic < g.bic { j } else { g }))
+        }
+        other => Ok(other),
+    }
 }

@@ -2461,65 +2461,170 @@ pub fn fit_validated(
         // best catalogue effects at plausible values that pass too: each completed by the
         // terms its own residual proposes. A plausible effect whose completion beats the
         // stand-in's by the margin is added instead; its terms come in the next round.
+        // With the search beyond the catalogue asked for, a plausible pick is compared so too
+        // with its rivals (plausible catalogue effects that pass and explained at least
+        // half as much), while the model has no terms: a plausible value does not make an
+        // effect the explanation. On a log of dry ball friction on a sagging track, a
+        // deadzone band 0.019 rad wide took round 1 (delta BIC -15,186 against -13,031 for the
+        // friction) and terms fitted in its place, without the friction, could not win.
         let implausible: Vec<Option<String>> = round
             .iter()
             .map(|(ci, fs)| search.cands[*ci].implausible(&fs.members.last().expect("member").1))
             .collect();
         let mut lookahead_note: Option<String> = None;
         let passed: Vec<bool> = (0..round.len()).map(passes).collect();
+        let close_rival = |s: usize, i: usize| {
+            let gain_s = round[s].1.bic - current.bic;
+            gain_s < 0.0 && round[i].1.bic - current.bic <= RIVAL_SHARE * gain_s
+        };
         let pick = match pick {
             Some(s)
                 if opts.discover != discover::DiscoverMode::Off
                     && terms_room
                     && !is_terms(&search.cands[round[s].0])
-                    && implausible[s].is_some() =>
+                    && (implausible[s].is_some()
+                        || (opts.discover == discover::DiscoverMode::On && !has_terms)) =>
             {
-                let others: Vec<usize> = (0..round.len())
+                let mut others: Vec<usize> = (0..round.len())
                     .filter(|&i| {
                         i != s
                             && passes(i)
                             && !is_terms(&search.cands[round[i].0])
+                            && !in_place.contains_key(&round[i].0)
                             && implausible[i].is_none()
+                            && (implausible[s].is_some() || close_rival(s, i))
                     })
                     .take(discover::LOOKAHEAD)
                     .collect();
+                // Beside a stand-in, the round's terms that pass on their own are alternatives
+                // too: they are what the catalogue lacks. Fitted beside the earlier effects
+                // held, their order in the round says little (beside dry ball friction fitted
+                // alone, a quadratic drag led a sagging track's slope, -1,816 against -939;
+                // refitted jointly, -2,064 against -10,700).
+                if implausible[s].is_some() {
+                    others.extend(
+                        (0..round.len())
+                            .filter(|&i| {
+                                is_terms(&search.cands[round[i].0])
+                                    && !in_place.contains_key(&round[i].0)
+                                    && passes_own(i)
+                            })
+                            .take(discover::LOOKAHEAD),
+                    );
+                }
                 if others.is_empty() {
                     Some(s)
                 } else {
                     if progress.inner.cancelled() {
                         return Err(Error::Interrupted);
                     }
+                    // One step ahead: a catalogue effect completed by the terms its residual
+                    // proposes; terms refitted jointly with the earlier effects (the step
+                    // they take when added). A stand-in that its completion still holds at a
+                    // value its effect cannot have is no explanation, however well it fits.
                     let ahead = |search: &mut Search, i: usize| -> Result<f64> {
-                        let fs = &round[i].1;
-                        Ok(
-                            discover::completed_by_terms(search, fs, opts.min_delta_bic)?
-                                .map_or(fs.bic, |g| g.bic.min(fs.bic)),
-                        )
+                        let (ci, fs) = &round[i];
+                        if is_terms(&search.cands[*ci]) {
+                            let j = search.refit_jointly(fs)?;
+                            let warm = j.eval.inner.clone();
+                            let mut quiet = |_: &str| {};
+                            let j = discover::prune(
+                                search,
+                                *ci,
+                                j,
+                                &warm,
+                                opts.min_delta_bic,
+                                &mut quiet,
+                            )?;
+                            return Ok(j.bic.min(fs.bic));
+                        }
+                        let done = discover::completed_by_terms(search, fs, opts.min_delta_bic)?;
+                        let still_implausible = |members: &[(usize, Vec<f64>)]| {
+                            members
+                                .iter()
+                                .find(|(c, _)| c == ci)
+                                .is_some_and(|(c, p)| search.cands[*c].implausible(p).is_some())
+                        };
+                        Ok(match done {
+                            Some(g) if g.bic < fs.bic => {
+                                if still_implausible(&g.members) {
+                                    f64::INFINITY
+                                } else {
+                                    g.bic
+                                }
+                            }
+                            _ if still_implausible(&fs.members) => f64::INFINITY,
+                            _ => fs.bic,
+                        })
                     };
                     let s_ahead = ahead(&mut search, s)?;
-                    let mut best_other: Option<(usize, f64)> = None;
+                    let s_name = search.cands[round[s].0].name();
+                    let s_said = if s_ahead.is_finite() {
+                        format!("{:+.1} for {s_name} with its own", s_ahead - current.bic)
+                    } else {
+                        format!("{s_name}, which its own hold at an implausible value")
+                    };
+                    let mut aheads: Vec<(usize, f64)> = Vec::with_capacity(others.len());
                     for &i in &others {
                         let v = ahead(&mut search, i)?;
+                        let with = if is_terms(&search.cands[round[i].0]) {
+                            "refitted jointly"
+                        } else {
+                            "with its terms"
+                        };
                         progress.say(&format!(
-                            "  one step ahead: {} with its terms delta BIC {:+.1}, against {:+.1} for {} with its own",
+                            "  one step ahead: {} {with} delta BIC {:+.1}, against {s_said}",
                             search.cands[round[i].0].name(),
                             v - current.bic,
-                            s_ahead - current.bic,
-                            search.cands[round[s].0].name()
                         ));
-                        if best_other.is_none_or(|(_, b)| v < b) {
-                            best_other = Some((i, v));
-                        }
+                        aheads.push((i, v));
                     }
                     signatures.resize(search.cands.len(), f64::NAN);
+                    // A stand-in gives way to a plausible alternative that does at least as
+                    // well one step ahead (the effect it names cannot be what the data show):
+                    // beside dry friction on a sagging track, a rolling inertia of 8.6
+                    // completed by its terms reached -10,690.7, the sag's slope refitted
+                    // jointly -10,699.9. A plausible pick has evidence of its own: it gives way
+                    // to a rival only if the rival's completion beats its own by the margin and
+                    // by as much as the pick led the rival alone (on a log of an actuator lag
+                    // and a cubic sensor error, dry beam friction completed by its terms beat
+                    // the sensor gain completed by its own by 56, having trailed it by 1,252;
+                    // the deadzone band of the sagging track led the friction by 2,155, whose
+                    // completion then led by 8,023).
+                    let bar = |i: usize| {
+                        if implausible[s].is_some() {
+                            s_ahead
+                        } else {
+                            s_ahead - opts.min_delta_bic - (round[i].1.bic - round[s].1.bic)
+                        }
+                    };
+                    // The alternative that clears its bar by the most.
+                    let best_other = aheads
+                        .into_iter()
+                        .filter(|&(i, v)| v < bar(i))
+                        .min_by(|a, b| (a.1 - bar(a.0)).total_cmp(&(b.1 - bar(b.0))));
                     match best_other {
-                        Some((i, v)) if v < s_ahead - opts.min_delta_bic => {
+                        Some((i, v)) => {
+                            let why = match &implausible[s] {
+                                Some(r) => format!("{r}; the stand-in"),
+                                None => format!(
+                                    "which lowered BIC by {:.1} more on its own; it",
+                                    round[i].1.bic - round[s].1.bic
+                                ),
+                            };
+                            let reach = if s_ahead.is_finite() {
+                                format!("reaches {:+.1}", s_ahead - current.bic)
+                            } else {
+                                "still holds it at an implausible value".into()
+                            };
+                            let how = if is_terms(&search.cands[round[i].0]) {
+                                "refitted jointly with the earlier effects"
+                            } else {
+                                "completed by the terms its residual proposes"
+                            };
                             let note = format!(
-                                "added in place of {} ({}): completed by the terms its residual proposes, it reaches delta BIC {:+.1}, against {:+.1} for the stand-in completed by its own",
-                                search.cands[round[s].0].name(),
-                                implausible[s].clone().unwrap_or_default(),
+                                "added in place of {s_name} ({why} completed by its own terms {reach}): {how}, it reaches delta BIC {:+.1}",
                                 v - current.bic,
-                                s_ahead - current.bic
                             );
                             progress.say(&format!("  {note}"));
                             lookahead_note = Some(note);
@@ -2573,8 +2678,12 @@ pub fn fit_validated(
                         ci,
                         search.cands[ci].params.iter().map(|p| p.neutral).collect(),
                     ));
+                    // Refitted jointly, as the catalogue effect's completion is.
                     let t_ahead = match search.fit(m, &round[s].1.eval.inner, false, Start::Grid) {
-                        Ok(f) => f.bic.min(round[s].1.bic),
+                        Ok(f) => {
+                            let j = search.refit_jointly(&f)?;
+                            f.bic.min(j.bic).min(round[s].1.bic)
+                        }
                         Err(Error::Scenario(_)) => round[s].1.bic,
                         Err(e) => return Err(e),
                     };
