@@ -2598,11 +2598,19 @@ pub fn fit_validated(
                             s_ahead - opts.min_delta_bic - (round[i].1.bic - round[s].1.bic)
                         }
                     };
-                    // The alternative that clears its bar by the most.
+                    // The alternative that clears its bar by the most (the best one step
+                    // ahead, when the stand-in's own completion is no explanation).
+                    let clearance = |(i, v): (usize, f64)| {
+                        if bar(i).is_finite() {
+                            v - bar(i)
+                        } else {
+                            v
+                        }
+                    };
                     let best_other = aheads
                         .into_iter()
                         .filter(|&(i, v)| v < bar(i))
-                        .min_by(|a, b| (a.1 - bar(a.0)).total_cmp(&(b.1 - bar(b.0))));
+                        .min_by(|&a, &b| clearance(a).total_cmp(&clearance(b)));
                     match best_other {
                         Some((i, v)) => {
                             let why = match &implausible[s] {
