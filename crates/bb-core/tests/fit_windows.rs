@@ -159,3 +159,52 @@ fn test_the_order_the_windows_are_fitted_in_changes_no_bit() {
     };
     assert_eq!(p(&fresh), p(&reordered));
 }
+
+/// A window's residuals given up at a bound ([`WindowModel::residuals_below`], what the
+/// window fits' trial steps use) are given up only when their sum of squares is at least
+/// the bound, and are otherwise the residuals to the bit: on a band log, every window and
+/// band start, at a perturbed initial state and bounds around its cost.
+#[test]
+fn test_residuals_given_up_at_a_bound_decide_as_the_whole_residuals() {
+    let (data, truth) = band_log(31);
+    let ev = Evaluator::new(&data, data.horizon_s);
+    let wm = ev.window_model(&ev.plant_spec, &truth).unwrap();
+    let sumsq = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let bits = |r: &[f64]| r.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    let (mut given_up, mut kept) = (0, 0);
+    for &k0 in &wm.starts {
+        let fit = wm.fit_window(k0, None);
+        let mut starts = vec![fit.start];
+        starts.extend(fit.others.iter().map(|o| o.start));
+        for start in starts.into_iter().filter(|s| wm.has_start(*s)) {
+            for shift in [0.0, 1e-3, -2e-2] {
+                let p: Vec<f64> = fit.p.iter().map(|v| v + shift).collect();
+                let whole = wm.residuals_from(k0, &p, start);
+                let cost = sumsq(&whole);
+                for bound in [
+                    0.5 * cost,
+                    cost,
+                    cost * (1.0 + 1e-12),
+                    2.0 * cost,
+                    f64::INFINITY,
+                ] {
+                    match wm.residuals_below(k0, &p, start, bound) {
+                        None => {
+                            assert!(
+                                cost >= bound,
+                                "window {k0}: given up at {bound} with cost {cost}"
+                            );
+                            given_up += 1;
+                        }
+                        Some(r) => {
+                            assert_eq!(bits(&r), bits(&whole), "window {k0}: other residuals");
+                            kept += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{given_up} given up, {kept} kept");
+    assert!(given_up > 0 && kept > 0);
+}

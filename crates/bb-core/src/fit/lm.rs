@@ -93,6 +93,47 @@ pub fn levenberg_marquardt<F: FnMut(&[f64]) -> Vec<f64>>(
     levenberg_marquardt_points(|q, _| f(q), p0, lo, hi, scale, opts)
 }
 
+/// What is already known at the start point of [`levenberg_marquardt_from`]: the residuals
+/// there and, optionally, the Jacobian there as [`jacobian`] computes it with the run's
+/// `fd_rel`.
+#[derive(Debug, Clone)]
+pub struct Known {
+    /// Residuals at the start point.
+    pub r: Vec<f64>,
+    /// Forward-difference Jacobian at the start point.
+    pub jac: Option<DMatrix<f64>>,
+}
+
+/// [`levenberg_marquardt`] from a start point at which the residuals (and the Jacobian)
+/// are already known (ignored unless `p0` lies within the bounds), with residuals that may
+/// be given up: `f(p, bound)` returns `None` only when the sum of the squares of `p`'s
+/// residuals is at least `bound` (for trial steps, `bound` is the current cost: such a
+/// step is rejected whatever its residuals; elsewhere it is infinite). The run is the same
+/// to the bit as [`levenberg_marquardt`]'s from `p0`, with `1 + n` fewer evaluations when
+/// the Jacobian is known and with the rejected trials' evaluations cut short.
+pub fn levenberg_marquardt_from<F: FnMut(&[f64], f64) -> Option<Vec<f64>>>(
+    mut f: F,
+    p0: &[f64],
+    known: Option<Known>,
+    lo: &[f64],
+    hi: &[f64],
+    scale: &[f64],
+    opts: LmOptions,
+) -> LmResult {
+    lm_core(
+        |q, role, bound| match role {
+            Point::Trial { .. } => f(q, bound),
+            _ => Some(f(q, f64::INFINITY).expect("an evaluation without a bound")),
+        },
+        p0,
+        known,
+        lo,
+        hi,
+        scale,
+        opts,
+    )
+}
+
 /// What a point [`levenberg_marquardt_points`] evaluates is for.
 #[derive(Debug, Clone, Copy)]
 pub enum Point<'a> {
@@ -115,8 +156,24 @@ pub enum Point<'a> {
 /// function with state (warm starts of inner solves) can then evaluate a Jacobian's points
 /// as it evaluated their base, so that the differences are consistent.
 pub fn levenberg_marquardt_points<F: FnMut(&[f64], Point) -> Vec<f64>>(
+    f: F,
+    p0: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    scale: &[f64],
+    opts: LmOptions,
+) -> LmResult {
+    let mut f = f;
+    lm_core(|q, role, _| Some(f(q, role)), p0, None, lo, hi, scale, opts)
+}
+
+/// The solver: `f(p, role, bound)` gives `p`'s residuals, or `None` for a trial step whose
+/// cost is at least `bound` (see [`levenberg_marquardt_from`]).
+#[allow(clippy::too_many_arguments)]
+fn lm_core<F: FnMut(&[f64], Point, f64) -> Option<Vec<f64>>>(
     mut f: F,
     p0: &[f64],
+    known: Option<Known>,
     lo: &[f64],
     hi: &[f64],
     scale: &[f64],
@@ -130,7 +187,14 @@ pub fn levenberg_marquardt_points<F: FnMut(&[f64], Point) -> Vec<f64>>(
     };
     let mut p = p0.to_vec();
     clamp(&mut p);
-    let mut r = f(&p, Point::Start);
+    let known = known.filter(|k| p == p0 && k.jac.as_ref().is_none_or(|j| j.ncols() == n));
+    // The Jacobian at `p`, computed when an iteration needs it (or at the end, if asked).
+    // Only trial steps are given a finite bound: every other point's residuals are used.
+    const ALL: &str = "residuals evaluated without a bound";
+    let (mut r, mut jac) = match known {
+        Some(k) => (k.r, k.jac),
+        None => (f(&p, Point::Start, f64::INFINITY).expect(ALL), None),
+    };
     let mut cost = sumsq(&r);
     if n == 0 {
         return LmResult {
@@ -145,12 +209,11 @@ pub fn levenberg_marquardt_points<F: FnMut(&[f64], Point) -> Vec<f64>>(
     let mut lambda = 1e-3;
     let mut converged = false;
     let mut iterations = 0;
-    // The Jacobian at `p`, computed when an iteration needs it (or at the end, if asked).
-    let mut jac: Option<DMatrix<f64>> = None;
     'outer: for it in 0..opts.max_iter {
         iterations = it + 1;
         let j = jac.get_or_insert_with(|| {
-            let mut fd = |x: &[f64]| f(x, Point::Difference { base: &p });
+            let mut fd =
+                |x: &[f64]| f(x, Point::Difference { base: &p }, f64::INFINITY).expect(ALL);
             jacobian(&mut fd, &p, &r, hi, scale, opts.fd_rel)
         });
         let jtj = j.transpose() * &*j;
@@ -169,7 +232,11 @@ pub fn levenberg_marquardt_points<F: FnMut(&[f64], Point) -> Vec<f64>>(
             };
             let mut q: Vec<f64> = (0..n).map(|i| p[i] + step[i]).collect();
             clamp(&mut q);
-            let rq = f(&q, Point::Trial { from: &p });
+            // Given up: its cost is at least the current one, and it is rejected.
+            let Some(rq) = f(&q, Point::Trial { from: &p }, cost) else {
+                lambda *= 10.0;
+                continue;
+            };
             let cq = sumsq(&rq);
             if cq.is_finite() && cq < cost {
                 let rel_drop = (cost - cq) / cost.max(1e-300);
@@ -196,7 +263,7 @@ pub fn levenberg_marquardt_points<F: FnMut(&[f64], Point) -> Vec<f64>>(
         }
     }
     if opts.final_jacobian && jac.is_none() {
-        let mut fd = |x: &[f64]| f(x, Point::Difference { base: &p });
+        let mut fd = |x: &[f64]| f(x, Point::Difference { base: &p }, f64::INFINITY).expect(ALL);
         jac = Some(jacobian(&mut fd, &p, &r, hi, scale, opts.fd_rel));
     }
     LmResult {
@@ -326,6 +393,85 @@ mod tests {
         assert!(with.jacobian.is_some() && without.jacobian.is_none());
         // The last Jacobian's two difference points are not evaluated.
         assert_eq!(log_without.len() + 2, log.len());
+    }
+
+    #[test]
+    fn test_a_start_with_known_residuals_and_jacobian_is_the_same_run_with_fewer_evaluations() {
+        let rosen = |p: &[f64]| vec![10.0 * (p[1] - p[0] * p[0]), 1.0 - p[0]];
+        let (lo, hi, scale) = ([-5.0, -5.0], [5.0, 5.0], [1.0, 1.0]);
+        let opts = LmOptions::default();
+        let p0 = [-1.2, 1.0];
+        let run = |known: Option<Known>, p0: &[f64]| {
+            let mut n = 0;
+            let res = levenberg_marquardt_from(
+                |p, _| {
+                    n += 1;
+                    Some(rosen(p))
+                },
+                p0,
+                known,
+                &lo,
+                &hi,
+                &scale,
+                opts,
+            );
+            (res, n)
+        };
+        let (plain, n_plain) = run(None, &p0);
+        let r0 = rosen(&p0);
+        let mut f = rosen;
+        let j0 = jacobian(&mut f, &p0, &r0, &hi, &scale, opts.fd_rel);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // Residuals known: one evaluation fewer; the Jacobian too: 1 + n fewer.
+        for (jac, saved) in [(None, 1), (Some(j0.clone()), 3)] {
+            let (res, n) = run(Some(Known { r: r0.clone(), jac }), &p0);
+            assert_eq!(bits(&res.p), bits(&plain.p));
+            assert_eq!(res.cost.to_bits(), plain.cost.to_bits());
+            assert_eq!(res.iterations, plain.iterations);
+            assert_eq!(n + saved, n_plain);
+        }
+        // A start outside the bounds is clamped: what was known there does not hold, and is
+        // not used (a wrong residual vector would otherwise steer the run).
+        let outside = [-6.0, 1.0];
+        let (want, n_want) = run(None, &outside);
+        let wrong = Known {
+            r: vec![0.0, 0.0],
+            jac: Some(j0),
+        };
+        let (got, n_got) = run(Some(wrong), &outside);
+        assert_eq!(bits(&got.p), bits(&want.p));
+        assert_eq!(n_got, n_want);
+        // The same run as the plain entry point.
+        let direct = levenberg_marquardt(rosen, &p0, &lo, &hi, &scale, opts);
+        assert_eq!(bits(&direct.p), bits(&plain.p));
+        // Trials given up at their bound (every rejected one): the same run again; only
+        // trial steps get a finite bound, and the rejected ones are told apart.
+        let (mut given_up, mut bounded) = (0, 0);
+        let cut = levenberg_marquardt_from(
+            |p, bound| {
+                let r = rosen(p);
+                if bound.is_finite() {
+                    bounded += 1;
+                }
+                if sumsq(&r) >= bound {
+                    given_up += 1;
+                    return None;
+                }
+                Some(r)
+            },
+            &p0,
+            None,
+            &lo,
+            &hi,
+            &scale,
+            opts,
+        );
+        assert_eq!(bits(&cut.p), bits(&plain.p));
+        assert_eq!(cut.cost.to_bits(), plain.cost.to_bits());
+        assert!(
+            given_up > 0 && bounded > given_up,
+            "{given_up} of {bounded}"
+        );
     }
 
     #[test]

@@ -17,7 +17,7 @@ pub mod predict;
 pub mod report;
 pub mod residual;
 
-use crate::effects::{resolve_effects, EffectKind, EffectSpec, FitContext};
+use crate::effects::{resolve_effects, Band, EffectKind, EffectSpec, FitContext};
 use crate::error::{Error, Result};
 use crate::measured::MeasuredData;
 use crate::plant::PlantModel;
@@ -25,7 +25,7 @@ use crate::rig::Rig;
 use crate::scenario::file::PlantSpec;
 use lm::{brent, levenberg_marquardt_points, LmOptions, Point};
 use nalgebra::DMatrix;
-use predict::{BeamTrack, WindowFit, WindowModel};
+use predict::{BandMemories, BeamTrack, WindowFit, WindowModel};
 pub use report::{
     Bic, FitReport, FoundEffect, Intervals, Model, Params, PlantParameters, Rejected, Removed,
     ResidualTests, Tried, Validation, ValidationStep,
@@ -374,6 +374,32 @@ pub struct Evaluator<'a> {
     memo: Mutex<std::collections::VecDeque<MemoEntry>>,
     /// How long each window took last (the order in which the windows are handed out).
     times: Arc<predict::WindowTimes>,
+    /// The band memories of the last few beam tracks and bands (see
+    /// [`Evaluator::band_memories`]), keyed by the track and the band's parameters' bits.
+    memories: Mutex<Vec<(Arc<BeamTrack>, [u64; 5], BandMemories)>>,
+}
+
+/// Band memories kept by an [`Evaluator`]: a search's models share a few bands at a time.
+const MEMORIES_KEPT: usize = 8;
+
+/// The bits of a band's kind and parameters (a key that tells apart what `==` on floats
+/// would not).
+fn band_bits(band: Band) -> [u64; 5] {
+    match band {
+        Band::Backlash { a1 } => [0, a1.to_bits(), 0, 0, 0],
+        Band::BacklashDeadzone {
+            a1,
+            a2,
+            dalpha,
+            dalphadot,
+        } => [
+            1,
+            a1.to_bits(),
+            a2.to_bits(),
+            dalpha.to_bits(),
+            dalphadot.to_bits(),
+        ],
+    }
 }
 
 impl<'a> Evaluator<'a> {
@@ -394,6 +420,7 @@ impl<'a> Evaluator<'a> {
             track_effects: Mutex::new(Vec::new()),
             memo: Mutex::new(std::collections::VecDeque::new()),
             times: predict::WindowTimes::new(data.window_starts(horizon_s).len()),
+            memories: Mutex::new(Vec::new()),
         }
     }
 
@@ -413,6 +440,7 @@ impl<'a> Evaluator<'a> {
             track_effects: Mutex::new(Vec::new()),
             memo: Mutex::new(std::collections::VecDeque::new()),
             times: predict::WindowTimes::new(data.window_starts(horizon_s).len()),
+            memories: Mutex::new(Vec::new()),
         }
     }
 
@@ -480,10 +508,12 @@ impl<'a> Evaluator<'a> {
         Ok(Evaluation { r, inner: per, rss })
     }
 
-    /// Drop the cached beam tracks and their window fits (a prediction evaluates each model
-    /// once: keeping them would hold two window fits per sample of a long log).
+    /// Drop the cached beam tracks, their window fits and band memories (a prediction
+    /// evaluates each model once: keeping them would hold two window fits per sample of a
+    /// long log).
     pub fn forget_tracks(&self) {
         self.tracks.lock().expect("track cache").clear();
+        self.memories.lock().expect("memory cache").clear();
     }
 
     /// [`Evaluator::evaluate`] with another plant.
@@ -625,7 +655,34 @@ impl<'a> Evaluator<'a> {
     /// The window model of `rig` on `track`, its windows handed out by this search's
     /// timings (see [`predict::WindowTimes`]).
     fn model_on(&self, rig: Rig, track: &Option<Arc<BeamTrack>>) -> WindowModel<'a> {
-        WindowModel::with_track(self.data, rig, self.horizon_s, track.as_deref()).timed(&self.times)
+        let memories = match (track, rig.effects.band) {
+            (Some(t), Some(band)) => self.band_memories(t, band),
+            _ => BandMemories::of(self.data, rig.effects.band, track.as_deref()),
+        };
+        WindowModel::with_memories(self.data, rig, self.horizon_s, memories).timed(&self.times)
+    }
+
+    /// The band memories of `band` along `track` ([`BandMemories::of`]), remembered for
+    /// the last few pairs: the models of a line search over another effect's parameter
+    /// share them.
+    fn band_memories(&self, track: &Arc<BeamTrack>, band: Band) -> BandMemories {
+        let key = band_bits(band);
+        if let Some((_, _, m)) = self
+            .memories
+            .lock()
+            .expect("memory cache")
+            .iter()
+            .find(|(t, k, _)| Arc::ptr_eq(t, track) && *k == key)
+        {
+            return m.clone();
+        }
+        let m = BandMemories::of(self.data, Some(band), Some(track));
+        let mut cache = self.memories.lock().expect("memory cache");
+        if cache.len() >= MEMORIES_KEPT {
+            cache.remove(0);
+        }
+        cache.push((track.clone(), key, m.clone()));
+        m
     }
 
     /// The beam track behind a band's memory (see [`BeamTrack`]). It is

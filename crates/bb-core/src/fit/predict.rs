@@ -9,7 +9,7 @@
 //! from the band's rules run over the beam's history ([`BeamTrack`]); only a band whose input
 //! is not observed gets a free memory.
 
-use super::lm::{jacobian, levenberg_marquardt, LmOptions};
+use super::lm::{jacobian, levenberg_marquardt_from, Known, LmOptions};
 use crate::effects::band::{deadzone, rate_reversed, Band, BandMode, SampledPlay};
 use crate::integrate::{Dopri5, IntegratorModel, State, StepStats, Workspace};
 use crate::measured::MeasuredData;
@@ -289,6 +289,45 @@ impl BeamTrack {
     }
 }
 
+/// The band memories of a window model along a beam track: the history's (He Zhen's rules
+/// along the track) and the alternatives the track's rate uncertainty cannot rule out
+/// (Omega's rate bound moved down and up by twice it). They depend only on the track, the
+/// band and the sample time, so a search that evaluates many models with one band and
+/// track computes them once (each is a serial pass over the log at 16 sub-samples a sample:
+/// 1.3 % of a band fit's CPU time before, on one core while the others waited).
+#[derive(Debug, Clone, Default)]
+pub struct BandMemories {
+    /// The band memory at every sample; `None`: taken from the observed band input.
+    memory: Option<Vec<f64>>,
+    /// The alternative histories.
+    alt: Vec<Vec<f64>>,
+}
+
+impl BandMemories {
+    /// The memories of `band` along `track` (none without a band or a track of the log's
+    /// length: the window model then takes them from the observed band input).
+    pub fn of(data: &MeasuredData, band: Option<Band>, track: Option<&BeamTrack>) -> BandMemories {
+        match (track, band) {
+            (Some(t), Some(band)) if t.alpha.len() == data.t.len() => {
+                let d = 2.0 * t.ad_sigma;
+                let alt = if d > 0.0 && matches!(band, Band::BacklashDeadzone { .. }) {
+                    vec![
+                        t.band_memory_with(band, data.ts, -d),
+                        t.band_memory_with(band, data.ts, d),
+                    ]
+                } else {
+                    vec![]
+                };
+                BandMemories {
+                    memory: Some(t.band_memory(band, data.ts)),
+                    alt,
+                }
+            }
+            _ => BandMemories::default(),
+        }
+    }
+}
+
 impl<'a> WindowModel<'a> {
     /// Model `rig` on `data` with windows of `horizon_s`.
     pub fn new(data: &'a MeasuredData, rig: Rig, horizon_s: f64) -> Self {
@@ -300,13 +339,24 @@ impl<'a> WindowModel<'a> {
     /// of computing one; `None` takes the memory from the observed band input itself.
     pub fn with_track(
         data: &'a MeasuredData,
-        mut rig: Rig,
+        rig: Rig,
         horizon_s: f64,
         track: Option<&BeamTrack>,
     ) -> Self {
+        let memories = BandMemories::of(data, rig.effects.band, track);
+        Self::with_memories(data, rig, horizon_s, memories)
+    }
+
+    /// [`WindowModel::with_track`] with the band memories along the track already
+    /// computed ([`BandMemories::of`] for this rig's band and the track).
+    pub fn with_memories(
+        data: &'a MeasuredData,
+        mut rig: Rig,
+        horizon_s: f64,
+        memories: BandMemories,
+    ) -> Self {
         rig.plant = rig.plant.without_x_limit();
         let per = data.window_len(horizon_s);
-        let n = data.t.len();
         let starts = data.window_starts(horizon_s);
         // Adaptive steps: an actuator lag or a delay can make the window stiff for a fixed
         // step. The tolerance follows from the data (see `window_rtol`): the solver's error
@@ -319,21 +369,8 @@ impl<'a> WindowModel<'a> {
             ..Dopri5::default()
         });
         let lag = crate::effects::input::lag_history(&rig.effects, &data.u, data.ts);
-        let (memory, memory_alt) = match (track, rig.effects.band) {
-            (Some(t), Some(band)) if t.alpha.len() == n => {
-                let d = 2.0 * t.ad_sigma;
-                let alt = if d > 0.0 && matches!(band, Band::BacklashDeadzone { .. }) {
-                    vec![
-                        t.band_memory_with(band, data.ts, -d),
-                        t.band_memory_with(band, data.ts, d),
-                    ]
-                } else {
-                    vec![]
-                };
-                (Some(t.band_memory(band, data.ts)), alt)
-            }
-            _ => (band_memory_from_log(data, &rig, lag.as_deref()), vec![]),
-        };
+        let BandMemories { memory, alt } = memories;
+        let memory = memory.or_else(|| band_memory_from_log(data, &rig, lag.as_deref()));
         WindowModel {
             data,
             rig,
@@ -342,7 +379,7 @@ impl<'a> WindowModel<'a> {
             integ,
             lag,
             memory,
-            memory_alt,
+            memory_alt: alt,
             times: None,
         }
     }
@@ -508,6 +545,7 @@ impl<'a> WindowModel<'a> {
             for o in 0..no {
                 out.push(self.state_to_measured(o, x));
             }
+            true
         })?;
         Some(out)
     }
@@ -515,18 +553,23 @@ impl<'a> WindowModel<'a> {
     /// The model state at every sample of window `k0` from initial parameters `p`.
     pub fn states_from(&self, k0: usize, p: &[f64], start: BandStart) -> Option<Vec<State>> {
         let mut out = Vec::with_capacity(self.per);
-        self.simulate_window(k0, p, start, &mut |x| out.push(*x))?;
+        self.simulate_window(k0, p, start, &mut |x| {
+            out.push(*x);
+            true
+        })?;
         Some(out)
     }
 
-    /// Simulate window `k0` from `p`, calling `at_sample` with the state at every sample.
+    /// Simulate window `k0` from `p`, calling `at_sample` with the state at every sample;
+    /// `Some(false)` when `at_sample` stopped it (by returning `false`), `None` when the
+    /// prediction failed.
     fn simulate_window(
         &self,
         k0: usize,
         p: &[f64],
         start: BandStart,
-        at_sample: &mut dyn FnMut(&State),
-    ) -> Option<()> {
+        at_sample: &mut dyn FnMut(&State) -> bool,
+    ) -> Option<bool> {
         let rig = &self.rig;
         let ts = self.data.ts;
         let nxp = rig.plant.nx();
@@ -587,7 +630,9 @@ impl<'a> WindowModel<'a> {
         let mut stats = StepStats::default();
         for i in 0..self.per {
             let k = k0 + i;
-            at_sample(&x);
+            if !at_sample(&x) {
+                return Some(false);
+            }
             if i + 1 == self.per {
                 break;
             }
@@ -615,12 +660,51 @@ impl<'a> WindowModel<'a> {
                 return None;
             }
         }
-        Some(())
+        Some(true)
     }
 
     /// Weighted residuals `(y - yhat) / sigma` of window `k0`.
     pub fn residuals(&self, k0: usize, p: &[f64]) -> Vec<f64> {
         self.residuals_from(k0, p, BandStart::History)
+    }
+
+    /// [`WindowModel::residuals_from`], given up (`None`) once the sum of their squares is
+    /// known to be at least `bound`: a trial step of a window fit is kept only if it lowers
+    /// the cost, so a trial that has spent that much by mid-window is rejected there. The
+    /// sum runs in the order of `residuals_from`'s vector, whose sum of squares is at least
+    /// any of its prefixes', so the decision is the one the whole vector gives. It is given
+    /// up early only when a failed prediction (whose residuals are [`FAILED`]) would be
+    /// rejected too: the window might fail after the point where it is given up.
+    pub fn residuals_below(
+        &self,
+        k0: usize,
+        p: &[f64],
+        start: BandStart,
+        bound: f64,
+    ) -> Option<Vec<f64>> {
+        let no = self.data.outputs.len();
+        let n = self.per * no;
+        let failed_cost: f64 = std::iter::repeat_n(FAILED * FAILED, n).sum();
+        if !(failed_cost >= bound) {
+            return Some(self.residuals_from(k0, p, start));
+        }
+        let mut r = Vec::with_capacity(n);
+        let mut sum = 0.0;
+        let mut i = 0;
+        let done = self.simulate_window(k0, p, start, &mut |x| {
+            for (o, out) in self.data.outputs.iter().enumerate() {
+                let v = (out.values[k0 + i] - self.state_to_measured(o, x)) / out.sigma;
+                r.push(v);
+                sum += v * v;
+            }
+            i += 1;
+            sum < bound
+        });
+        match done {
+            Some(true) => Some(r),
+            Some(false) => None,
+            None => Some(vec![FAILED; n]),
+        }
     }
 
     /// [`WindowModel::residuals`] with an explicit band start.
@@ -739,8 +823,10 @@ impl<'a> WindowModel<'a> {
     ) -> WindowFit {
         let (p0, lo, hi, scale) = self.inner_start(k0);
         let n = p0.len();
-        // Where the frozen steps stopped short: the fallback starts there.
-        let mut stopped: Option<Vec<f64>> = None;
+        // Where the frozen steps stopped short: the fallback starts there, from what is
+        // known at that point (its residuals, and the fresh Jacobian when the frozen steps
+        // with it did not move): the solver would evaluate the same again.
+        let mut stopped: Option<(Vec<f64>, Known)> = None;
         if let Some((p, Some(j))) = warm {
             if p.len() == n && j.ncols() == n && j.nrows() == self.n_resid() {
                 match self.frozen_gauss_newton(k0, p, None, j, &lo, &hi, start_mode) {
@@ -766,21 +852,26 @@ impl<'a> WindowModel<'a> {
                             start_mode,
                         ) {
                             Ok(f) => return f,
-                            Err((q2, _)) => stopped = Some(q2),
+                            Err((q2, r2)) => {
+                                let unmoved =
+                                    q2.iter().zip(&q).all(|(a, b)| a.to_bits() == b.to_bits());
+                                let jac = unmoved.then_some(fresh);
+                                stopped = Some((q2, Known { r: r2, jac }));
+                            }
                         }
                     }
                 }
             }
         }
-        let start = match (stopped, warm) {
-            (Some(q), _) => q,
-            (None, Some((w, _))) if w.len() == n => w.to_vec(),
+        let (start, known) = match (stopped, warm) {
+            (Some((q, k)), _) => (q, Some(k)),
+            (None, Some((w, _))) if w.len() == n => (w.to_vec(), None),
             (None, Some((w, _))) if w.len() + 1 == n => {
                 let mut q = w.to_vec();
                 q.push(0.0);
-                q
+                (q, None)
             }
-            _ => p0,
+            _ => (p0, None),
         };
         let opts = LmOptions {
             max_iter: 30,
@@ -789,9 +880,10 @@ impl<'a> WindowModel<'a> {
             fd_rel: WINDOW_FD_REL,
             final_jacobian: true,
         };
-        let res = levenberg_marquardt(
-            |p| self.residuals_from(k0, p, start_mode),
+        let res = levenberg_marquardt_from(
+            |p, bound| self.residuals_below(k0, p, start_mode, bound),
             &start,
+            known,
             &lo,
             &hi,
             &scale,
@@ -848,7 +940,10 @@ impl<'a> WindowModel<'a> {
                 let q: Vec<f64> = (0..n)
                     .map(|i| (p[i] + frac * step[i]).clamp(lo[i], hi[i]))
                     .collect();
-                let rq = self.residuals_from(k0, &q, start);
+                // Rejected (at least `cost`) wherever it is given up.
+                let Some(rq) = self.residuals_below(k0, &q, start, cost) else {
+                    continue;
+                };
                 let cq: f64 = rq.iter().map(|v| v * v).sum();
                 if cq < cost {
                     let drop = (cost - cq) / cost.max(1e-300);
