@@ -382,6 +382,11 @@ pub struct Evaluator<'a> {
 /// Band memories kept by an [`Evaluator`]: a search's models share a few bands at a time.
 const MEMORIES_KEPT: usize = 8;
 
+/// Whether two parameter vectors are the same to the bit.
+fn bits_equal(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 /// The bits of a band's kind and parameters (a key that tells apart what `==` on floats
 /// would not).
 fn band_bits(band: Band) -> [u64; 5] {
@@ -1685,6 +1690,9 @@ impl Search<'_, '_> {
         // initial states held, and LM stops short.)
         let points = std::cell::RefCell::new(LmPoints::new(&p0, &e0));
         let err_cell = std::cell::RefCell::new(None);
+        // The optimiser's current point and its evaluation.
+        let held: std::cell::RefCell<Option<(Vec<f64>, Arc<Evaluation>)>> =
+            std::cell::RefCell::new(None);
         let base_members = members.clone();
         let eval_at = |q: &[f64], role: Point| -> Vec<f64> {
             let mut m = base_members.clone();
@@ -1692,14 +1700,39 @@ impl Search<'_, '_> {
                 m[i].1[j] = q[k];
             }
             let warm = points.borrow().warm(role);
-            match self.evaluate(&m, Some(&warm.inner)) {
-                Ok(e) => {
+            // A trial step is taken only if it costs less than the point it steps from (the
+            // optimiser's current point, `held`, followed here by the optimiser's own rule):
+            // it is given up, with an infinite cost, once its windows prove that it cannot,
+            // nor (while the path is kept) be chosen there. It is rejected either way.
+            let bar = match (role, &*held.borrow()) {
+                (Point::Trial { from }, Some((x, e))) if bits_equal(x, from) => Some(e.clone()),
+                _ => None,
+            };
+            let got = match &bar {
+                Some(b) => self.evaluate_unless_worse(&m, Some(&warm.inner), b),
+                None => self.evaluate(&m, Some(&warm.inner)).map(Some),
+            };
+            match got {
+                Ok(Some(e)) => {
                     let r = e.r.clone();
+                    let taken = match role {
+                        Point::Start => true,
+                        // The optimiser's test: finite and below the current cost.
+                        Point::Trial { .. } => {
+                            let c = held.borrow().as_ref().map_or(f64::INFINITY, |h| h.1.rss);
+                            e.rss.is_finite() && e.rss < c
+                        }
+                        Point::Difference { .. } => false,
+                    };
+                    if taken {
+                        *held.borrow_mut() = Some((q.to_vec(), Arc::new(e.clone())));
+                    }
                     if !matches!(role, Point::Difference { .. }) {
                         points.borrow_mut().push(q, warm, e);
                     }
                     r
                 }
+                Ok(None) => vec![f64::INFINITY; self.n_resid],
                 Err(err) => {
                     *err_cell.borrow_mut() = Some(err);
                     vec![1e3; self.n_resid]
