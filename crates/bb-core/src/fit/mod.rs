@@ -969,10 +969,16 @@ struct Search<'a, 'b> {
 /// The members of a fitted set: candidate indices and their parameter values.
 type Members = Vec<(usize, Vec<f64>)>;
 
-/// A candidate fit's path: its parameters and the per-window costs at every evaluation.
-/// The points a candidate's fit evaluated: parameters, per-window costs, and per-window
-/// costs from the band's history ([`WindowFit::history_cost`]).
-type FitPath = Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>;
+/// The points a candidate's fit evaluated: its members (every effect's parameters),
+/// per-window costs, and per-window costs from the band's history
+/// ([`WindowFit::history_cost`]).
+type FitPath = Vec<(Members, Vec<f64>, Vec<f64>)>;
+
+/// A held-out window whose cost from the band's history, at the point chosen for its
+/// block, exceeds the earlier model's there by more than this (the BIC margin an effect
+/// needs by default) is fitted again from that start before it is scored (see
+/// [`blocked_cv`]).
+const CV_REFIT_MARGIN: f64 = 10.0;
 
 /// Contiguous blocks of windows of the blocked cross-validation.
 const CV_BLOCKS: usize = 5;
@@ -1030,7 +1036,8 @@ fn cv_blocks(nw: usize) -> impl Iterator<Item = (usize, usize)> {
 /// cost (`earlier`, the model the candidate is added to or exchanged in), scored the same
 /// way: its held-out windows from the band's history too. Below 0 when the candidate
 /// predicts held-out blocks better.
-fn cv_delta_of(path: &FitPath, earlier: &Evaluation) -> f64 {
+/// `refit` fits held-out windows again from the band's history (see [`blocked_cv`]).
+fn cv_delta_of(path: &FitPath, earlier: &Evaluation, refit: &Refit) -> Result<f64> {
     let costs = window_costs(earlier);
     let history = history_costs(earlier);
     let earlier_cv: f64 = if history == costs {
@@ -1038,8 +1045,13 @@ fn cv_delta_of(path: &FitPath, earlier: &Evaluation) -> f64 {
     } else {
         history.iter().sum()
     };
-    blocked_cv(path, &costs, &history) - earlier_cv
+    let (cv, earlier_gain) = blocked_cv(path, &costs, &history, refit)?;
+    Ok(cv - (earlier_cv + earlier_gain))
 }
+
+/// Fits held-out windows again from the band's history: for each (path point, window)
+/// pair, the least history cost found at the point's model and at the earlier model's.
+type Refit<'r> = dyn Fn(&[(usize, usize)]) -> Result<Vec<(f64, f64)>> + 'r;
 
 /// Blocked cross-validated cost of a candidate from its fit's path: for each of
 /// `CV_BLOCKS` contiguous blocks of windows, the parameters are those of the path's point
@@ -1051,9 +1063,29 @@ fn cv_delta_of(path: &FitPath, earlier: &Evaluation) -> f64 {
 /// window is scored from the band's history (`earlier_history`, the path's third column),
 /// not from the band start that fits it best: that choice would be made on the data it is
 /// scored on.
-fn blocked_cv(path: &FitPath, earlier: &[f64], earlier_history: &[f64]) -> f64 {
+///
+/// That fit was warm-started along the path, from another start than the one that fits
+/// the window best, and it can stop far from where it should. On the seed-908 band log
+/// (with the window solver's damping rule changed, which moved the search's path), one
+/// window's history cost at `viscous_ball`'s point was 4,805 above the earlier model's
+/// while its best start's was 0.8 below, and that one window turned the true effect's
+/// cross-validated gain (-2,231 on the usual path) into +2,805: it was not tried again,
+/// and the loop ended with the wrong model. So a held-out window whose history cost
+/// exceeds the earlier model's there by more than [`CV_REFIT_MARGIN`] is fitted again from
+/// the band's history (`refit`, given the (point, window) pairs), at the point's model and
+/// at the earlier model's alike (each from the window's cold start and from the other's
+/// fit), and each is scored at the least cost found. Returns the candidate's cost and the
+/// change this made to the earlier model's (at most 0).
+fn blocked_cv(
+    path: &FitPath,
+    earlier: &[f64],
+    earlier_history: &[f64],
+    refit: &Refit,
+) -> Result<(f64, f64)> {
     let nw = earlier.len();
-    let mut total = 0.0;
+    let (mut total, mut earlier_gain) = (0.0, 0.0);
+    // Each block's point (`None`: the earlier model), then the windows to fit again.
+    let mut chosen: Vec<(usize, usize, Option<usize>)> = Vec::new();
     for (lo, hi) in cv_blocks(nw) {
         let outside = |c: &[f64]| -> f64 {
             c.iter()
@@ -1062,20 +1094,52 @@ fn blocked_cv(path: &FitPath, earlier: &[f64], earlier_history: &[f64]) -> f64 {
                 .map(|(_, v)| v)
                 .sum()
         };
-        let inside = |c: &[f64]| -> f64 { c[lo..hi].iter().sum() };
-        let mut best = (outside(earlier), inside(earlier_history));
-        for (_, c, h) in path
-            .iter()
-            .filter(|(_, c, h)| c.len() == nw && h.len() == nw)
-        {
+        let mut best = (outside(earlier), None);
+        for (k, (_, c, h)) in path.iter().enumerate() {
+            if c.len() != nw || h.len() != nw {
+                continue;
+            }
             let o = outside(c);
             if o < best.0 {
-                best = (o, inside(h));
+                best = (o, Some(k));
             }
         }
-        total += best.1;
+        chosen.push((lo, hi, best.1));
     }
-    total
+    let suspect: Vec<(usize, usize)> = chosen
+        .iter()
+        .filter_map(|&(lo, hi, k)| k.map(|k| (lo, hi, k)))
+        .flat_map(|(lo, hi, k)| {
+            let h = &path[k].2;
+            (lo..hi)
+                .filter(move |&w| h[w] > earlier_history[w] + CV_REFIT_MARGIN)
+                .map(move |w| (k, w))
+        })
+        .collect();
+    let refitted = if suspect.is_empty() {
+        vec![]
+    } else {
+        refit(&suspect)?
+    };
+    for (lo, hi, k) in chosen {
+        match k {
+            None => total += earlier_history[lo..hi].iter().sum::<f64>(),
+            Some(k) => {
+                for w in lo..hi {
+                    let h = path[k].2[w];
+                    total += match suspect.iter().position(|&s| s == (k, w)) {
+                        Some(i) => {
+                            let (at_point, at_earlier) = refitted[i];
+                            earlier_gain += (at_earlier - earlier_history[w]).min(0.0);
+                            h.min(at_point)
+                        }
+                        None => h,
+                    };
+                }
+            }
+        }
+    }
+    Ok((total, earlier_gain))
 }
 
 /// Evaluations a [`Neighbours`] or [`LmPoints`] keeps besides its first (each holds every
@@ -1232,7 +1296,7 @@ impl Search<'_, '_> {
         let mut path = self.path.borrow_mut().take().unwrap_or_default();
         if let Ok(fs) = fitted {
             path.push((
-                fs.members.last().expect("member").1.clone(),
+                fs.members.clone(),
                 window_costs(&fs.eval),
                 history_costs(&fs.eval),
             ));
@@ -1240,11 +1304,43 @@ impl Search<'_, '_> {
         path
     }
 
+    /// The blocked cross-validated cost of a candidate's fit `path` minus the earlier
+    /// model's (`earlier`, [`cv_delta_of`]), the suspect held-out windows fitted again at
+    /// their points' models and at the earlier model's (in parallel; each fit is the same
+    /// whatever the thread).
+    fn cv_delta(&self, path: &FitPath, earlier: &FittedSet) -> Result<f64> {
+        let refit = |pairs: &[(usize, usize)]| -> Result<Vec<(f64, f64)>> {
+            let model = |m: &[(usize, Vec<f64>)]| -> Result<WindowModel> {
+                self.ev.window_model(&self.plant(m)?, &self.specs(m))
+            };
+            let before = model(&earlier.members)?;
+            let mut models: BTreeMap<usize, WindowModel> = BTreeMap::new();
+            for &(k, _) in pairs {
+                if let std::collections::btree_map::Entry::Vacant(v) = models.entry(k) {
+                    v.insert(model(&path[k].0)?);
+                }
+            }
+            use rayon::prelude::*;
+            Ok(pairs
+                .par_iter()
+                .map(|&(k, w)| {
+                    // Each model from the window's cold start and from the other's fit.
+                    let wm = &models[&k];
+                    let (at_point, fit) =
+                        wm.history_refit(wm.starts[w], Some(&earlier.eval.inner[w]));
+                    let (at_earlier, _) = before.history_refit(before.starts[w], Some(&fit));
+                    (at_point, at_earlier)
+                })
+                .collect())
+        };
+        cv_delta_of(path, &earlier.eval, &refit)
+    }
+
     /// Add an evaluation of `members` to the candidate's path, while it is kept.
     fn record(&self, members: &[(usize, Vec<f64>)], e: &Evaluation) {
         if let Some(path) = self.path.borrow_mut().as_mut() {
-            if let Some((_, p)) = members.last() {
-                path.push((p.clone(), window_costs(e), history_costs(e)));
+            if !members.is_empty() {
+                path.push((members.to_vec(), window_costs(e), history_costs(e)));
             }
         }
     }
@@ -2466,9 +2562,9 @@ pub fn fit_validated(
             .map(|(ci, _)| {
                 paths
                     .get(ci)
-                    .map_or(f64::NAN, |p| cv_delta_of(p, &current.eval))
+                    .map_or(Ok(f64::NAN), |p| search.cv_delta(p, &current))
             })
-            .collect();
+            .collect::<Result<_>>()?;
         for (i, (ci, fs)) in round.iter().enumerate().take(5) {
             progress.say(&format!(
                 "  best {}: {:<18} delta BIC {:+.1}, cross-validated {:+.1}, 95 % interval {} neutral",
@@ -3349,7 +3445,7 @@ pub fn fit_validated(
                         Err(e) => return Err(e),
                     };
                     let rp = fs.members.last().expect("member").1.clone();
-                    let cv = cv_delta_of(&path, &current.eval);
+                    let cv = search.cv_delta(&path, &current)?;
                     let d = fs.bic - current.bic;
                     let excludes = search.last_interval(r.ci, &fs).1;
                     let plausible = search.cands[r.ci].implausible(&rp).is_none();
@@ -3813,6 +3909,51 @@ fn predict_inner(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn test_a_held_out_history_fit_far_above_the_earlier_models_is_fitted_again_at_both() {
+        // Ten windows in five blocks of two; one path point, better than the earlier model
+        // everywhere (so chosen for every block), whose window 3 was left stuck from the
+        // band's history (5,000 against 10) and window 6 only a little above (19.9, within
+        // the margin).
+        let earlier = vec![10.0; 10];
+        let mut history = vec![9.0; 10];
+        history[3] = 5000.0;
+        history[6] = 10.0 + CV_REFIT_MARGIN - 0.1;
+        let path: FitPath = vec![(vec![(0, vec![1.0])], vec![9.0; 10], history)];
+        let asked = std::cell::RefCell::new(Vec::new());
+        let refit = |answer: (f64, f64)| {
+            move |pairs: &[(usize, usize)]| -> Result<Vec<(f64, f64)>> {
+                Ok(pairs.iter().map(|_| answer).collect())
+            }
+        };
+        // Only the stuck window is fitted again; it is scored at the least cost found.
+        let spy = |pairs: &[(usize, usize)]| -> Result<Vec<(f64, f64)>> {
+            asked.borrow_mut().extend_from_slice(pairs);
+            refit((8.0, 10.0))(pairs)
+        };
+        let (cv, gain) = blocked_cv(&path, &earlier, &earlier, &spy).unwrap();
+        assert_eq!(*asked.borrow(), vec![(0, 3)]);
+        assert_eq!(cv, 8.0 * 9.0 + 8.0 + (10.0 + CV_REFIT_MARGIN - 0.1));
+        assert_eq!(gain, 0.0);
+        // A refit that finds nothing better keeps the path's cost.
+        let (cv, _) = blocked_cv(&path, &earlier, &earlier, &refit((6000.0, 10.0))).unwrap();
+        assert_eq!(cv, 8.0 * 9.0 + 5000.0 + (10.0 + CV_REFIT_MARGIN - 0.1));
+        // The earlier model's refit counts for it as well: the delta is taken between two
+        // models fitted the same way.
+        let (cv, gain) = blocked_cv(&path, &earlier, &earlier, &refit((8.0, 7.0))).unwrap();
+        assert_eq!(cv, 8.0 * 9.0 + 8.0 + (10.0 + CV_REFIT_MARGIN - 0.1));
+        assert_eq!(gain, 7.0 - 10.0);
+        // A block whose point is the earlier model (no path point better outside it) asks
+        // for nothing.
+        let worse: FitPath = vec![(vec![(0, vec![1.0])], vec![11.0; 10], vec![5000.0; 10])];
+        let none =
+            |_: &[(usize, usize)]| -> Result<Vec<(f64, f64)>> { panic!("nothing to fit again") };
+        assert_eq!(
+            blocked_cv(&worse, &earlier, &earlier, &none).unwrap(),
+            (100.0, 0.0)
+        );
+    }
 
     #[test]
     fn test_half_widths_from_the_information() {

@@ -776,6 +776,35 @@ impl<'a> WindowModel<'a> {
         best
     }
 
+    /// The best fit of window `k0` from the band's history (the start a held-out window
+    /// is scored from) from the window's cold start and, with `warm` (a fit of the window
+    /// by another model), from that fit's history start too; with its cost.
+    pub fn history_refit(&self, k0: usize, warm: Option<&WindowFit>) -> (f64, WindowFit) {
+        let from_warm = warm.and_then(|w| {
+            if w.start == BandStart::History {
+                Some((w.p.as_slice(), w.jac.as_ref()))
+            } else {
+                w.others
+                    .iter()
+                    .find(|o| o.start == BandStart::History)
+                    .map(|o| (o.p.as_slice(), o.jac.as_ref()))
+            }
+        });
+        let scored = |f: WindowFit| (f.r.iter().map(|v| v * v).sum::<f64>(), f);
+        let cold = scored(self.fit_window_from(k0, None, BandStart::History));
+        match from_warm {
+            Some(w) => {
+                let warm = scored(self.fit_window_from(k0, Some(w), BandStart::History));
+                if warm.0 < cold.0 {
+                    warm
+                } else {
+                    cold
+                }
+            }
+            None => cold,
+        }
+    }
+
     /// The band starts window `k0` is also fitted from, besides the history's: a capture
     /// that the beam track can neither confirm nor exclude is a discrete choice, so the
     /// alternative histories whose memory differs at this start are fitted too, and the best
