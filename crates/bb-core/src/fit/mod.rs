@@ -969,10 +969,13 @@ struct Search<'a, 'b> {
 /// The members of a fitted set: candidate indices and their parameter values.
 type Members = Vec<(usize, Vec<f64>)>;
 
-/// The points a candidate's fit evaluated: its members (every effect's parameters),
-/// per-window costs, and per-window costs from the band's history
-/// ([`WindowFit::history_cost`]).
-type FitPath = Vec<(Members, Vec<f64>, Vec<f64>)>;
+/// The points a candidate's fit evaluated: the model (plant and effects, as evaluated: a
+/// candidate's parameter list can be pruned after its fit), per-window costs, and
+/// per-window costs from the band's history ([`WindowFit::history_cost`]).
+type FitPath = Vec<(Option<PathModel>, Vec<f64>, Vec<f64>)>;
+
+/// A path point's model: its plant and effects.
+type PathModel = (PlantSpec, Vec<EffectSpec>);
 
 /// A held-out window whose cost from the band's history, at the point chosen for its
 /// block, exceeds the earlier model's there by more than this (the BIC margin an effect
@@ -1296,7 +1299,7 @@ impl Search<'_, '_> {
         let mut path = self.path.borrow_mut().take().unwrap_or_default();
         if let Ok(fs) = fitted {
             path.push((
-                fs.members.clone(),
+                self.path_model(&fs.members),
                 window_costs(&fs.eval),
                 history_costs(&fs.eval),
             ));
@@ -1310,22 +1313,27 @@ impl Search<'_, '_> {
     /// whatever the thread).
     fn cv_delta(&self, path: &FitPath, earlier: &FittedSet) -> Result<f64> {
         let refit = |pairs: &[(usize, usize)]| -> Result<Vec<(f64, f64)>> {
-            let model = |m: &[(usize, Vec<f64>)]| -> Result<WindowModel> {
-                self.ev.window_model(&self.plant(m)?, &self.specs(m))
-            };
-            let before = model(&earlier.members)?;
+            let before = self.ev.window_model(
+                &self.plant(&earlier.members)?,
+                &self.specs(&earlier.members),
+            )?;
             let mut models: BTreeMap<usize, WindowModel> = BTreeMap::new();
             for &(k, _) in pairs {
-                if let std::collections::btree_map::Entry::Vacant(v) = models.entry(k) {
-                    v.insert(model(&path[k].0)?);
+                if let (std::collections::btree_map::Entry::Vacant(v), Some((plant, specs))) =
+                    (models.entry(k), &path[k].0)
+                {
+                    v.insert(self.ev.window_model(plant, specs)?);
                 }
             }
             use rayon::prelude::*;
             Ok(pairs
                 .par_iter()
                 .map(|&(k, w)| {
-                    // Each model from the window's cold start and from the other's fit.
-                    let wm = &models[&k];
+                    // Each model from the window's cold start and from the other's fit (a
+                    // point without its model keeps its cost).
+                    let Some(wm) = models.get(&k) else {
+                        return (f64::INFINITY, f64::INFINITY);
+                    };
                     let (at_point, fit) =
                         wm.history_refit(wm.starts[w], Some(&earlier.eval.inner[w]));
                     let (at_earlier, _) = before.history_refit(before.starts[w], Some(&fit));
@@ -1336,11 +1344,16 @@ impl Search<'_, '_> {
         cv_delta_of(path, &earlier.eval, &refit)
     }
 
+    /// The model of `members` as a path keeps it.
+    fn path_model(&self, members: &[(usize, Vec<f64>)]) -> Option<PathModel> {
+        Some((self.plant(members).ok()?, self.specs(members)))
+    }
+
     /// Add an evaluation of `members` to the candidate's path, while it is kept.
     fn record(&self, members: &[(usize, Vec<f64>)], e: &Evaluation) {
         if let Some(path) = self.path.borrow_mut().as_mut() {
             if !members.is_empty() {
-                path.push((members.to_vec(), window_costs(e), history_costs(e)));
+                path.push((self.path_model(members), window_costs(e), history_costs(e)));
             }
         }
     }
@@ -3920,7 +3933,7 @@ mod tests {
         let mut history = vec![9.0; 10];
         history[3] = 5000.0;
         history[6] = 10.0 + CV_REFIT_MARGIN - 0.1;
-        let path: FitPath = vec![(vec![(0, vec![1.0])], vec![9.0; 10], history)];
+        let path: FitPath = vec![(None, vec![9.0; 10], history)];
         let asked = std::cell::RefCell::new(Vec::new());
         let refit = |answer: (f64, f64)| {
             move |pairs: &[(usize, usize)]| -> Result<Vec<(f64, f64)>> {
@@ -3946,7 +3959,7 @@ mod tests {
         assert_eq!(gain, 7.0 - 10.0);
         // A block whose point is the earlier model (no path point better outside it) asks
         // for nothing.
-        let worse: FitPath = vec![(vec![(0, vec![1.0])], vec![11.0; 10], vec![5000.0; 10])];
+        let worse: FitPath = vec![(None, vec![11.0; 10], vec![5000.0; 10])];
         let none =
             |_: &[(usize, usize)]| -> Result<Vec<(f64, f64)>> { panic!("nothing to fit again") };
         assert_eq!(
