@@ -155,11 +155,24 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
                     (Spans::new(), smallvec::smallvec![(0.0, 1.0)])
                 }
             }
-            _ => {
-                let (mut up, mut down) = (Spans::new(), Spans::new());
-                sign_sets(&p, ZERO_START, &mut up, &mut down);
-                (up, down)
-            }
+            _ => match leaves_zero(&p) {
+                // A part on zero at the start that leaves it for good: its sign sets are
+                // the start point and the whole step (what `sign_sets` finds, without
+                // isolating roots that are all rounding).
+                Some(sg) if sg > 0.0 => (
+                    smallvec::smallvec![(0.0, 1.0)],
+                    smallvec::smallvec![(0.0, 0.0)],
+                ),
+                Some(_) => (
+                    smallvec::smallvec![(0.0, 0.0)],
+                    smallvec::smallvec![(0.0, 1.0)],
+                ),
+                None => {
+                    let (mut up, mut down) = (Spans::new(), Spans::new());
+                    sign_sets(&p, ZERO_START, &mut up, &mut down);
+                    (up, down)
+                }
+            },
         };
         sets_up = if j == 0 { up } else { union(&sets_up, &up) };
         sets_down = intersection(&sets_down, &down);
@@ -203,6 +216,20 @@ fn affine_crossing(pc: &[State; 5], parts: &[(State, f64)], dir: i8) -> Option<(
         }
     }
     None
+}
+
+/// The side a part on zero at the start (within [`ZERO_START`]) takes on the whole step
+/// after it, when that is proven: `p(s) = p(0) + s q(s)` with the cubic `q` of one strict
+/// sign on `[0, 1]` (the Bernstein hull) and `p(0)` zero or of that sign. Then `p` has that
+/// sign on `(0, 1]`, in its floating-point values too (`q`'s margin is far above Horner's
+/// rounding, and the two terms add with one sign), so [`sign_sets`] finds no root there
+/// but ones it drops as rounding; `None` otherwise.
+fn leaves_zero(p: &Poly) -> Option<f64> {
+    if p[0].abs() > ZERO_START {
+        return None;
+    }
+    let sg = sign_on_unit(&[p[1], p[2], p[3], p[4], 0.0])?;
+    (p[0] == 0.0 || p[0].signum() == sg).then_some(sg)
 }
 
 /// The earliest extremum of an affine (or max-of-affine) guard inside the step that comes
@@ -297,38 +324,33 @@ pub(crate) fn find_event<S: OdeSystem>(
         }
     }
     let mut affine = [false; NG_MAX];
-    // Each affine guard's parts, read once for the crossing and the near-graze check.
-    let mut parts = [[(State::zeros(), 0.0); 4]; NG_MAX];
-    let mut nparts = [0usize; NG_MAX];
+    // Each affine guard's parts, read once for the crossing and the near-graze check (one
+    // guard at a time: an array of every guard's parts was a 2 KB fill per step).
+    let mut parts = [(State::zeros(), 0.0); 4];
+    // Each affine guard's earliest unresolved graze (with the step's error vector).
+    let mut grazes = [None; NG_MAX];
     let mut best: Option<(usize, f64, f64)> = None;
     let mut pc: Option<[State; 5]> = None;
     for (i, is_affine) in affine.iter_mut().enumerate().take(ng) {
-        let k = sys.guard_affine(i, &mut parts[i]);
+        let k = sys.guard_affine(i, &mut parts);
         if k == 0 {
             continue;
         }
         *is_affine = true;
-        nparts[i] = k;
         let pc = pc.get_or_insert_with(|| dense.power_coeffs());
-        if let Some((s, from)) = affine_crossing(pc, &parts[i][..k], sys.direction(i)) {
+        if let Some((s, from)) = affine_crossing(pc, &parts[..k], sys.direction(i)) {
             if best.is_none_or(|(_, sb, _)| s < sb) {
                 best = Some((i, s, from));
             }
         }
+        if let Some(e) = err {
+            grazes[i] = near_graze(pc, &parts[..k], e);
+        }
     }
-    if let (Some(e), Some(pc)) = (err, pc.as_ref()) {
-        let until = best.map_or(1.0, |b| b.1);
-        let mut first: Option<f64> = None;
-        for i in (0..ng).filter(|i| affine[*i]) {
-            if let Some(sc) = near_graze(pc, &parts[i][..nparts[i]], e) {
-                if sc < until && first.is_none_or(|f| sc < f) {
-                    first = Some(sc);
-                }
-            }
-        }
-        if first.is_some() {
-            return Search::Unresolved;
-        }
+    // A graze before the earliest crossing is unresolved.
+    let until = best.map_or(1.0, |b| b.1);
+    if grazes[..ng].iter().flatten().any(|&sc| sc < until) {
+        return Search::Unresolved;
     }
     let h = tb - ta;
     let exact = best.map(|(i, s, from)| {
@@ -787,4 +809,68 @@ fn subdivide<S: OdeSystem>(
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn sets(p: &Poly) -> (Spans, Spans) {
+        let (mut up, mut down) = (Spans::new(), Spans::new());
+        sign_sets(p, ZERO_START, &mut up, &mut down);
+        (up, down)
+    }
+
+    #[test]
+    fn test_a_part_leaving_zero_has_the_sign_sets_that_sign_sets_finds() {
+        // Parts of band guards at the start of a step after a contact (seen on a fit).
+        let rising = [2.6e-18, 7.077e-5, 1.689e-7, -1.018e-9, -6.2e-15];
+        let falling = [0.0, -1.341e-6, -1.35e-6, -4.263e-8, -3.743e-14];
+        assert_eq!(leaves_zero(&rising), Some(1.0));
+        assert_eq!(leaves_zero(&falling), Some(-1.0));
+        let (up, down) = sets(&rising);
+        assert_eq!(
+            (up.as_slice(), down.as_slice()),
+            (&[(0.0, 1.0)][..], &[(0.0, 0.0)][..])
+        );
+        let (up, down) = sets(&falling);
+        assert_eq!(
+            (up.as_slice(), down.as_slice()),
+            (&[(0.0, 0.0)][..], &[(0.0, 1.0)][..])
+        );
+        // Not proven: a start a hair on the other side (a root just after it), one that
+        // turns back inside the step, and one off zero.
+        assert_eq!(leaves_zero(&[-4.3e-18, 7.077e-5, 1.689e-7, 0.0, 0.0]), None);
+        assert_eq!(leaves_zero(&[0.0, -1.17e-5, 5.11e-5, -5.4e-9, 0.0]), None);
+        assert_eq!(leaves_zero(&[1e-9, 1.0, 0.0, 0.0, 0.0]), None);
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4000))]
+        #[test]
+        fn prop_leaves_zero_agrees_with_sign_sets(
+            p0 in prop_oneof![Just(0.0), Just(-0.0), -1e-13f64..1e-13],
+            c in proptest::array::uniform4(-1.0f64..1.0),
+            e in proptest::array::uniform4(-12i32..3),
+        ) {
+            let p: Poly = [
+                p0,
+                c[0] * 10f64.powi(e[0]),
+                c[1] * 10f64.powi(e[1]),
+                c[2] * 10f64.powi(e[2]),
+                c[3] * 10f64.powi(e[3]),
+            ];
+            if let Some(sg) = leaves_zero(&p) {
+                let (up, down) = sets(&p);
+                let (whole, start): (&[(f64, f64)], &[(f64, f64)]) =
+                    (&[(0.0, 1.0)], &[(0.0, 0.0)]);
+                if sg > 0.0 {
+                    prop_assert_eq!((up.as_slice(), down.as_slice()), (whole, start));
+                } else {
+                    prop_assert_eq!((up.as_slice(), down.as_slice()), (start, whole));
+                }
+            }
+        }
+    }
 }

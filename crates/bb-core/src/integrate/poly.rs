@@ -346,12 +346,22 @@ pub(crate) fn roots_into(c: &[f64], lo: f64, hi: f64, out: &mut [f64; MAX_ROOTS]
         for k in 1..=d {
             dc[k - 1] = k as f64 * c[k];
         }
-        let mut crit = [0.0; MAX_ROOTS];
-        let nc = roots_into(&dc[..d], lo, hi, &mut crit);
-        for &s in &crit[..nc] {
-            if s > lo && s < hi {
-                pts[np] = s;
-                np += 1;
+        // A derivative of one sign on [0, 1] by the Bernstein hull has no root there in its
+        // floating-point values either (the hull's margin is far above Horner's rounding):
+        // no critical points, found without isolating them.
+        let monotone = lo == 0.0 && hi == 1.0 && {
+            let mut q = [0.0; 5];
+            q[..d].copy_from_slice(&dc[..d]);
+            sign_on_unit(&q).is_some()
+        };
+        if !monotone {
+            let mut crit = [0.0; MAX_ROOTS];
+            let nc = roots_into(&dc[..d], lo, hi, &mut crit);
+            for &s in &crit[..nc] {
+                if s > lo && s < hi {
+                    pts[np] = s;
+                    np += 1;
+                }
             }
         }
     }
