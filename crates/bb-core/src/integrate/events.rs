@@ -288,8 +288,8 @@ pub(crate) enum Search {
 }
 
 /// Search the step `[ta, tb]` (dense output `dense`, end state `xb`) for the earliest guard
-/// crossing, given the guards `ga` at `ta`. On return without an event, `gb` holds the guards
-/// at `tb`.
+/// crossing, given the guards `ga` at `ta`. On return without an event (an unresolved graze
+/// included), `gb` holds the guards at `tb`.
 ///
 /// Guards that are affine in the state (or a max of affine parts: the band's edges and
 /// Omega, the friction stops, the beam's ends, the break-away terms of the linear
@@ -350,6 +350,8 @@ pub(crate) fn find_event<S: OdeSystem>(
     // A graze before the earliest crossing is unresolved.
     let until = best.map_or(1.0, |b| b.1);
     if grazes[..ng].iter().flatten().any(|&sc| sc < until) {
+        // The end guards all the same: at its shortest step the integrator takes the step.
+        sys.guards(tb, xb, gb);
         return Search::Unresolved;
     }
     let h = tb - ta;
@@ -394,6 +396,7 @@ pub(crate) fn find_event<S: OdeSystem>(
             (None, None) => f64::INFINITY,
         };
         if tn < t_event {
+            sys.guards(tb, xb, gb);
             return Search::Unresolved;
         }
     }
@@ -844,6 +847,65 @@ mod tests {
         assert_eq!(leaves_zero(&[-4.3e-18, 7.077e-5, 1.689e-7, 0.0, 0.0]), None);
         assert_eq!(leaves_zero(&[0.0, -1.17e-5, 5.11e-5, -5.4e-9, 0.0]), None);
         assert_eq!(leaves_zero(&[1e-9, 1.0, 0.0, 0.0, 0.0]), None);
+    }
+
+    /// One state; guard 0 is `x` (affine, rising), guard 1 is `x + 5` (sampled).
+    struct Graze;
+    impl OdeSystem for Graze {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, _t: f64, _x: &State) -> State {
+            State::zeros()
+        }
+        fn nguards(&self) -> usize {
+            2
+        }
+        fn guards(&self, _t: f64, x: &State, out: &mut Guards) {
+            out[0] = x[0];
+            out[1] = x[0] + 5.0;
+        }
+        fn direction(&self, _i: usize) -> i8 {
+            1
+        }
+        fn guard_affine(&self, i: usize, parts: &mut [(State, f64); 4]) -> usize {
+            if i != 0 {
+                return 0;
+            }
+            let mut w = State::zeros();
+            w[0] = 1.0;
+            parts[0] = (w, 0.0);
+            1
+        }
+    }
+
+    #[test]
+    fn test_an_unresolved_graze_leaves_the_guards_at_the_step_end() {
+        // A cubic from -1e-3 back to -1e-3 whose top, -1e-12 at mid-step, is within the
+        // step's error (1e-9) of zero: the sign there is not resolved.
+        let (y0, y1) = (State::from_element(-1e-3), State::from_element(-1e-3));
+        let slope = 4.0 * (1e-3 - 1e-12);
+        let (f0, f1) = (State::from_element(slope), State::from_element(-slope));
+        let dense = Dense::Hermite {
+            t0: 0.0,
+            h: 1.0,
+            y0,
+            y1,
+            f0,
+            f1,
+        };
+        let mut ga = [0.0; NG_MAX];
+        Graze.guards(0.0, &y0, &mut ga);
+        // What an earlier step left in the end guards.
+        let mut gb = [f64::NAN; NG_MAX];
+        let err = State::from_element(1e-9);
+        let found = find_event(&Graze, &dense, 0.0, 1.0, &y1, &ga, &mut gb, Some(&err));
+        assert!(matches!(found, Search::Unresolved));
+        // An integrator at its shortest step takes the step all the same, and its end
+        // guards start the next one.
+        let mut want = [0.0; NG_MAX];
+        Graze.guards(1.0, &y1, &mut want);
+        assert_eq!(gb[..2], want[..2]);
     }
 
     proptest! {
