@@ -218,23 +218,26 @@ impl Integrator for Dopri5 {
                     (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * hs,
                 ];
                 let dense = Dense::Dopri { t0: t, h: hs, r };
-                // PI step-size proposal for the next step.
-                // err^(0.2 - 0.75 beta) / err_old^beta with one ln and one exp (two powf
-                // calls were 7 % of a run).
-                let beta = 0.04;
-                let ln_err = err.max(1e-16).ln();
-                let mut fac = ((0.2 - beta * 0.75) * ln_err - beta * ln_err_old).exp();
-                fac = (fac / 0.9).clamp(1.0 / 10.0, 1.0 / 0.2);
-                let mut h_new = hs / fac;
-                if rejected_last {
-                    h_new = h_new.min(hs);
-                }
-                ln_err_old = ln_err.max(1e-4f64.ln());
-                rejected_last = false;
-                h_new = h_new.min(self.h_max);
+                // PI step-size proposal for the next step, and the ln of this step's error
+                // for the one after: err^(0.2 - 0.75 beta) / err_old^beta with one ln and
+                // one exp (two powf calls were 7 % of a run). Computed only where used: a
+                // segment's last step cut short to the segment's end keeps its natural step
+                // for the next segment.
+                let pi = |ln_err_old: f64| {
+                    let beta = 0.04;
+                    let ln_err = err.max(1e-16).ln();
+                    let mut fac = ((0.2 - beta * 0.75) * ln_err - beta * ln_err_old).exp();
+                    fac = (fac / 0.9).clamp(1.0 / 10.0, 1.0 / 0.2);
+                    let mut h_new = hs / fac;
+                    if rejected_last {
+                        h_new = h_new.min(hs);
+                    }
+                    (h_new.min(self.h_max), ln_err.max(1e-4f64.ln()))
+                };
                 match find_event(sys, &dense, t, tn, &y1, &ga, &mut gb, Some(&e)) {
                     Search::Event(ev) => {
                         observe(t, ev.t, &dense);
+                        let h_new = pi(ln_err_old).0;
                         ws.h = Some(if last { h.max(h_new) } else { h_new });
                         return Ok(Segment {
                             t: ev.t,
@@ -248,6 +251,7 @@ impl Integrator for Dopri5 {
                     Search::Unresolved if hs > GRAZE_H_MIN => {
                         stats.steps -= 1;
                         stats.rejected += 1;
+                        ln_err_old = pi(ln_err_old).1;
                         let cap = hs / 8.0;
                         refine = Some((t + hs, refine.map_or(cap, |(_, c)| c.min(cap))));
                         h = cap;
@@ -263,14 +267,15 @@ impl Integrator for Dopri5 {
                 ga = gb;
                 if last {
                     // Keep the natural step for the next segment, not the truncated one.
-                    ws.h = Some(if hs < h { h } else { h_new });
+                    ws.h = Some(if hs < h { h } else { pi(ln_err_old).0 });
                     return Ok(Segment {
                         t: t1,
                         x,
                         reason: StopReason::Reached,
                     });
                 }
-                h = h_new;
+                (h, ln_err_old) = pi(ln_err_old);
+                rejected_last = false;
             } else {
                 stats.rejected += 1;
                 let fac11 = err.powf(0.2 - 0.04 * 0.75);
