@@ -496,7 +496,7 @@ impl<'a> Evaluator<'a> {
             let mut f = wm.fit_window(k0, None);
             if let Some(from) = also_from.and_then(|a| a.get(w)) {
                 let g = wm.fit_window(k0, Some(from));
-                if window_cost(&g) < window_cost(&f) {
+                if g.cost() < f.cost() {
                     f = g;
                 }
             }
@@ -564,7 +564,7 @@ impl<'a> Evaluator<'a> {
             let chunk =
                 wm.map_windows_at(&ws, |w, k0| wm.fit_window(k0, warm.and_then(|a| a.get(w))));
             for (w, f) in ws.into_iter().zip(chunk) {
-                costs[w] = Some(window_cost(&f));
+                costs[w] = Some(f.cost());
                 fits[w] = Some(f);
             }
             if c + 1 < EVAL_CHUNKS.min(nw) && hopeless(&costs) {
@@ -986,14 +986,9 @@ const CV_REFIT_MARGIN: f64 = 10.0;
 /// Contiguous blocks of windows of the blocked cross-validation.
 const CV_BLOCKS: usize = 5;
 
-/// Cost of one window's fit.
-fn window_cost(f: &WindowFit) -> f64 {
-    f.r.iter().map(|v| v * v).sum()
-}
-
 /// Per-window costs of an evaluation.
 fn window_costs(e: &Evaluation) -> Vec<f64> {
-    e.inner.iter().map(window_cost).collect()
+    e.inner.iter().map(WindowFit::cost).collect()
 }
 
 /// Per-window costs of an evaluation with every window fitted from the band's history
@@ -1003,7 +998,7 @@ fn history_costs(e: &Evaluation) -> Vec<f64> {
         .iter()
         .map(|f| {
             if f.history_cost.is_nan() {
-                window_cost(f)
+                f.cost()
             } else {
                 f.history_cost
             }
@@ -1016,13 +1011,7 @@ fn best_of_windows(a: Vec<WindowFit>, b: Vec<WindowFit>) -> Evaluation {
     let inner: Vec<WindowFit> = a
         .into_iter()
         .zip(b)
-        .map(|(w, c)| {
-            if window_cost(&c) < window_cost(&w) {
-                c
-            } else {
-                w
-            }
-        })
+        .map(|(w, c)| if c.cost() < w.cost() { c } else { w })
         .collect();
     let r: Vec<f64> = inner.iter().flat_map(|f| f.r.iter().copied()).collect();
     let rss = r.iter().map(|v| v * v).sum();

@@ -740,25 +740,15 @@ impl<'a> WindowModel<'a> {
     /// solves of round 1's `backlash_deadzone` fit were such mismatched warm starts).
     pub fn fit_window(&self, k0: usize, warm: Option<&WindowFit>) -> WindowFit {
         let starts = self.other_band_starts(k0);
-        let warm_for = |st: BandStart| -> Option<(&[f64], Option<&DMatrix<f64>>)> {
-            let w = warm?;
-            if w.start == st {
-                return Some((&w.p, w.jac.as_ref()));
-            }
-            Some(
-                w.others
-                    .iter()
-                    .find(|o| o.start == st)
-                    .map_or((&w.p, w.jac.as_ref()), |o| (&o.p, o.jac.as_ref())),
-            )
-        };
+        // Each start from the warm fit's own fit from it, else from the warm fit.
+        let warm_for =
+            |st: BandStart| warm.map(|w| w.start_fit(st).unwrap_or((&w.p, w.jac.as_ref())));
         let mut best = self.fit_window_from(k0, warm_for(BandStart::History), BandStart::History);
-        let cost = |f: &WindowFit| f.r.iter().map(|v| v * v).sum::<f64>();
-        let from_history = cost(&best);
+        let from_history = best.cost();
         let mut others = Vec::with_capacity(starts.len());
         for st in starts {
             let mut f = self.fit_window_from(k0, warm_for(st), st);
-            if cost(&f) < cost(&best) {
+            if f.cost() < best.cost() {
                 std::mem::swap(&mut f, &mut best);
             }
             others.push(StartFit {
@@ -780,17 +770,8 @@ impl<'a> WindowModel<'a> {
     /// is scored from) from the window's cold start and, with `warm` (a fit of the window
     /// by another model), from that fit's history start too; with its cost.
     pub fn history_refit(&self, k0: usize, warm: Option<&WindowFit>) -> (f64, WindowFit) {
-        let from_warm = warm.and_then(|w| {
-            if w.start == BandStart::History {
-                Some((w.p.as_slice(), w.jac.as_ref()))
-            } else {
-                w.others
-                    .iter()
-                    .find(|o| o.start == BandStart::History)
-                    .map(|o| (o.p.as_slice(), o.jac.as_ref()))
-            }
-        });
-        let scored = |f: WindowFit| (f.r.iter().map(|v| v * v).sum::<f64>(), f);
+        let from_warm = warm.and_then(|w| w.start_fit(BandStart::History));
+        let scored = |f: WindowFit| (f.cost(), f);
         let cold = scored(self.fit_window_from(k0, None, BandStart::History));
         match from_warm {
             Some(w) => {
@@ -1106,6 +1087,26 @@ pub struct WindowFit {
     /// The fits from the other band starts tried, which a later fit of the same window
     /// warm-starts each start from.
     pub others: Vec<StartFit>,
+}
+
+impl WindowFit {
+    /// Sum of the squared (weighted) residuals.
+    pub fn cost(&self) -> f64 {
+        self.r.iter().map(|v| v * v).sum()
+    }
+
+    /// The fit from band start `st` as a warm start (initial state, Jacobian): this fit's
+    /// own when it was made from `st`, else the one kept in [`WindowFit::others`]; `None`
+    /// when the window was not fitted from `st`.
+    pub fn start_fit(&self, st: BandStart) -> Option<(&[f64], Option<&DMatrix<f64>>)> {
+        if self.start == st {
+            return Some((&self.p, self.jac.as_ref()));
+        }
+        self.others
+            .iter()
+            .find(|o| o.start == st)
+            .map(|o| (o.p.as_slice(), o.jac.as_ref()))
+    }
 }
 
 /// A window's fit from one band start, as a warm start: its initial state and Jacobian.
