@@ -1,0 +1,54 @@
+//! A fixed unit of the measured-data loop's work, for counting instructions rather than
+//! timing it (issue "A fit you can trust", item 4): the shared machines' speed drifts by
+//! more than the changes measured (one binary took 65.7 s and 99.0 s for the same fit an
+//! hour apart), while an instruction count is the same on every run.
+//!
+//! One cold and three warm evaluations (every 1 s window's initial state fitted) of the
+//! model of the criterion benchmark `benches/fit.rs`, a backlash-deadzone band, an input
+//! delay and ball damping, on the shared backlash log; the band 1 %, 2 % and 3 % wider for
+//! the warm ones. It prints the sum of the four costs, to compare changes meant to leave
+//! the numbers as they were to the bit:
+//!
+//! ```sh
+//! cargo build --release -p bb-core --example eval_work
+//! RAYON_NUM_THREADS=1 valgrind --tool=callgrind --callgrind-out-file=/tmp/cg.out \
+//!     target/release/examples/eval_work
+//! ```
+//!
+//! (`Collected :` is the count; `callgrind_annotate /tmp/cg.out` says where it goes.)
+
+use bb_core::effects::{EffectKind, EffectSpec};
+use bb_core::fit::Evaluator;
+use bb_core::measured::MeasuredData;
+use std::path::PathBuf;
+
+fn model(a1: f64) -> Vec<EffectSpec> {
+    vec![
+        EffectSpec::new(EffectKind::InputDelay, &[("delay", 0.03)]),
+        EffectSpec::new(
+            EffectKind::BacklashDeadzone,
+            &[
+                ("a1", a1),
+                ("a2", 0.006),
+                ("dalpha", 1e-4),
+                ("dalphadot", 0.002),
+            ],
+        ),
+        EffectSpec::new(EffectKind::ViscousBall, &[("c", 0.1)]),
+    ]
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/synthetic/backlash/fit.toml");
+    let data = MeasuredData::load(&p)?;
+    let ev = Evaluator::new(&data, data.horizon_s);
+    let cold = ev.evaluate(&model(0.00303), None)?;
+    let mut total = cold.rss;
+    for k in 1..4 {
+        let a1 = 0.003 * (1.0 + 0.01 * f64::from(k));
+        total += ev.evaluate(&model(a1), Some(&cold.inner))?.rss;
+    }
+    println!("sum of the four costs {total:.17e}");
+    Ok(())
+}
