@@ -8,28 +8,12 @@
 //! - `warm`: from the fits of the same model with the band 1 % wider (a line search's next
 //!   point).
 
-use bb_core::effects::{EffectKind, EffectSpec};
 use bb_core::fit::Evaluator;
 use bb_core::measured::MeasuredData;
+use bb_core::test_models::band_delay_damping as model;
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use std::path::PathBuf;
-
-fn model(a1: f64) -> Vec<EffectSpec> {
-    vec![
-        EffectSpec::new(EffectKind::InputDelay, &[("delay", 0.03)]),
-        EffectSpec::new(
-            EffectKind::BacklashDeadzone,
-            &[
-                ("a1", a1),
-                ("a2", 0.006),
-                ("dalpha", 1e-4),
-                ("dalphadot", 0.002),
-            ],
-        ),
-        EffectSpec::new(EffectKind::ViscousBall, &[("c", 0.1)]),
-    ]
-}
 
 fn bench_evaluation(c: &mut Criterion) {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -17,26 +17,10 @@
 //!
 //! (`Collected :` is the count; `callgrind_annotate /tmp/cg.out` says where it goes.)
 
-use bb_core::effects::{EffectKind, EffectSpec};
 use bb_core::fit::Evaluator;
 use bb_core::measured::MeasuredData;
+use bb_core::test_models::band_delay_damping as model;
 use std::path::PathBuf;
-
-fn model(a1: f64) -> Vec<EffectSpec> {
-    vec![
-        EffectSpec::new(EffectKind::InputDelay, &[("delay", 0.03)]),
-        EffectSpec::new(
-            EffectKind::BacklashDeadzone,
-            &[
-                ("a1", a1),
-                ("a2", 0.006),
-                ("dalpha", 1e-4),
-                ("dalphadot", 0.002),
-            ],
-        ),
-        EffectSpec::new(EffectKind::ViscousBall, &[("c", 0.1)]),
-    ]
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -1,6 +1,27 @@
-//! Problems with exact solutions, for integrator and event tests (and benches).
+//! Problems with exact solutions, for integrator and event tests (and benches), and the
+//! model of the fit's work benchmarks.
 
+use crate::effects::{EffectKind, EffectSpec};
 use crate::integrate::{Guards, OdeSystem, State};
+
+/// The model of the evaluation benchmark (`benches/fit.rs`) and of
+/// `examples/eval_work.rs`: an input delay of 0.03 s, a backlash-deadzone band of half-width
+/// `a1` (a2 0.006, Omega 1e-4 rad and 0.002 rad/s) and ball damping 0.1 N s/m.
+pub fn band_delay_damping(a1: f64) -> Vec<EffectSpec> {
+    vec![
+        EffectSpec::new(EffectKind::InputDelay, &[("delay", 0.03)]),
+        EffectSpec::new(
+            EffectKind::BacklashDeadzone,
+            &[
+                ("a1", a1),
+                ("a2", 0.006),
+                ("dalpha", 1e-4),
+                ("dalphadot", 0.002),
+            ],
+        ),
+        EffectSpec::new(EffectKind::ViscousBall, &[("c", 0.1)]),
+    ]
+}
 
 /// x'' = -w^2 x, state `[x, v]`; exact `x = cos(w t)` from `[1, 0]`.
 pub struct Harmonic {
