@@ -1,7 +1,7 @@
 //! A fixed unit of the measured-data loop's work, for counting instructions rather than
 //! timing it (issue "A fit you can trust", item 4): the shared machines' speed drifts by
-//! more than the changes measured (one binary took 65.7 s and 99.0 s for the same fit an
-//! hour apart), while an instruction count is the same on every run.
+//! more than the changes measured (one build's criterion evaluation benchmark moved by 19 %
+//! between two runs), while an instruction count is the same on every run.
 //!
 //! One cold and three warm evaluations (every 1 s window's initial state fitted) of the
 //! model of the criterion benchmark `benches/fit.rs`, a backlash-deadzone band, an input

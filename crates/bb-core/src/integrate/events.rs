@@ -915,14 +915,23 @@ mod tests {
             p0 in prop_oneof![Just(0.0), Just(-0.0), -1e-13f64..1e-13],
             c in proptest::array::uniform4(-1.0f64..1.0),
             e in proptest::array::uniform4(-12i32..3),
+            dominant in any::<bool>(),
         ) {
-            let p: Poly = [
+            let mut p: Poly = [
                 p0,
                 c[0] * 10f64.powi(e[0]),
                 c[1] * 10f64.powi(e[1]),
                 c[2] * 10f64.powi(e[2]),
                 c[3] * 10f64.powi(e[3]),
             ];
+            // Half the cases with a slope that outweighs the rest of the cubic after the
+            // start: one sign on the whole step, which the hull must prove.
+            if dominant {
+                let rest: f64 = p[2..].iter().map(|v| v.abs()).sum();
+                p[1] = if c[0] < 0.0 { -1.0 } else { 1.0 } * (2.0 * rest + 1e-9);
+                let agrees = p0 == 0.0 || p0.signum() == p[1].signum();
+                prop_assert_eq!(leaves_zero(&p).is_some(), agrees);
+            }
             if let Some(sg) = leaves_zero(&p) {
                 let (up, down) = sets(&p);
                 let (whole, start): (&[(f64, f64)], &[(f64, f64)]) =
