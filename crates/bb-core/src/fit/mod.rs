@@ -1576,7 +1576,9 @@ impl Search<'_, '_> {
         for (j, ps) in cand.params.iter().enumerate() {
             let hw = fs.half_width.get(offset + j).copied().unwrap_or(f64::NAN);
             // Within the measurements' resolution of the neutral value, no interval
-            // excludes it (a band narrower than one count of its beam angle).
+            // excludes it (a band narrower than one count of its beam angle), and a
+            // deadzone edge there, without local information, leaves the band's form
+            // undetermined whatever its profile: the play is the band the log shows.
             let unresolved = ps.unresolved(p[j]);
             if hw.is_nan() {
                 // No local information: its profile decides (see `FittedSet::neutral_lr`).
