@@ -195,7 +195,6 @@ fn scales(search: &Search, members: &Members) -> Result<Scales> {
         plant: &rig.plant,
         ts: data.ts,
         umax: data.u.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-12),
-        angle_quantum: super::angle_quantum(data, &rig.plant),
     };
     let (m, g) = ctx.ball_weight();
     let torque = crate::effects::friction::fit_beam_scales(&ctx).map(|(_, t)| t.max(1e-9));

@@ -202,20 +202,6 @@ fn par(
     ParamSpec::new(name, lo, hi, scale, grid, neutral)
 }
 
-/// The quantum of the measured beam angle a band acts on ([`FitContext::angle_quantum`]).
-pub(crate) fn angle_quantum(data: &MeasuredData, plant: &PlantModel) -> f64 {
-    let measured = plant.has_beam()
-        && data
-            .outputs
-            .iter()
-            .any(|o| o.role == Some(crate::plant::Role::Beam));
-    if measured {
-        data.sensors.alpha_quantum
-    } else {
-        0.0
-    }
-}
-
 /// Every effect (catalogue and registered) that applies to the data's plant family, that the
 /// fit can try there and that is not declared yet, with parameter ranges scaled to the rig
 /// (masses, inertias, the logged input, the sample time); `[fit] candidates` narrows the list.
@@ -226,7 +212,6 @@ pub fn candidates(data: &MeasuredData, plant: &PlantModel) -> Vec<Candidate> {
         plant,
         ts: data.ts,
         umax,
-        angle_quantum: angle_quantum(data, plant),
     };
     let declared_groups: Vec<&str> = declared
         .iter()
@@ -1575,16 +1560,11 @@ impl Search<'_, '_> {
         let mut undetermined = false;
         for (j, ps) in cand.params.iter().enumerate() {
             let hw = fs.half_width.get(offset + j).copied().unwrap_or(f64::NAN);
-            // Within the measurements' resolution of the neutral value, no interval
-            // excludes it (a band narrower than one count of its beam angle), and a
-            // deadzone edge there, without local information, leaves the band's form
-            // undetermined whatever its profile: the play is the band the log shows.
-            let unresolved = ps.unresolved(p[j]);
             if hw.is_nan() {
                 // No local information: its profile decides (see `FittedSet::neutral_lr`).
                 let lr = fs.neutral_lr.get(offset + j).copied().unwrap_or(f64::NAN);
                 out.insert(ps.name.into(), None);
-                if lr > CHI2_1_95 && !unresolved {
+                if lr > CHI2_1_95 {
                     excludes = true;
                 } else {
                     undetermined = true;
@@ -1594,7 +1574,7 @@ impl Search<'_, '_> {
             }
             if hw.is_finite() {
                 out.insert(ps.name.into(), Some([p[j] - hw, p[j] + hw]));
-                let ex = ps.excludes_neutral(p[j], hw);
+                let ex = (p[j] - ps.neutral).abs() > hw;
                 excludes |= ex;
                 if ps.name != "wavelength" {
                     all_exclude &= ex;

@@ -28,18 +28,6 @@ const FAILED: f64 = 1e3;
 /// Relative finite-difference step of the window fits' Jacobians.
 const WINDOW_FD_REL: f64 = 1e-6;
 
-/// A window fit has converged when a step lowers the window's weighted cost by less than
-/// this fraction of it (the Levenberg-Marquardt test, and the frozen Gauss-Newton steps'
-/// for a step taken and for the decrease their linear model predicts). The cost is only as
-/// exact as its simulation: with the integrator's tolerance at a thousandth of an output's
-/// noise ([`window_rtol`]), the predicted samples are off by up to about 1e-3 of the noise,
-/// which moves a window's cost of n unit residuals by about 2e-3 sqrt(n), some 1e-4 of it
-/// for n = 40. Gains far below that are not the model's. Until session 28 the tests were
-/// 1e-9 (LM) and 1e-8 (frozen steps): on a window whose cost has kinks (where a band's or a
-/// friction's mode changes move) the solver crawled along them with a rising damping, and
-/// a third of the fit's simulations went to such gains.
-const WINDOW_FTOL: f64 = 1e-5;
-
 /// Prediction of the log by one model, window by window.
 pub struct WindowModel<'a> {
     /// The data.
@@ -897,7 +885,7 @@ impl<'a> WindowModel<'a> {
         };
         let opts = LmOptions {
             max_iter: 30,
-            ftol: WINDOW_FTOL,
+            ftol: 1e-9,
             xtol: 1e-9,
             fd_rel: WINDOW_FD_REL,
             final_jacobian: true,
@@ -954,7 +942,7 @@ impl<'a> WindowModel<'a> {
             };
             // Decrease predicted by the linear model: converged when it is negligible.
             let predicted = -(g.dot(&step));
-            if predicted <= WINDOW_FTOL * cost.max(1e-300) {
+            if predicted <= 1e-8 * cost.max(1e-300) {
                 return done(p, r);
             }
             let mut accepted = false;
@@ -973,7 +961,7 @@ impl<'a> WindowModel<'a> {
                     r = rq;
                     cost = cq;
                     accepted = true;
-                    if drop < WINDOW_FTOL {
+                    if drop < 1e-8 {
                         return done(p, r);
                     }
                     break;
@@ -982,7 +970,7 @@ impl<'a> WindowModel<'a> {
             if !accepted {
                 // The frozen Jacobian no longer points downhill: fine if little was left to
                 // gain, otherwise the full solver takes over.
-                return if predicted <= WINDOW_FTOL * cost {
+                return if predicted <= 1e-5 * cost {
                     done(p, r)
                 } else {
                     Err((p, r))
