@@ -517,6 +517,33 @@ fn test_an_exchange_puts_the_lag_in_place_of_the_delay() {
     );
 }
 
+/// No band within one count, in CI: dry friction on both the ball and the beam (the
+/// `fit_speed` example's log, seed 310). A deadzone band of a1 7e-5 rad and a2 3.8e-4 rad,
+/// within one count of the quantised beam angle (4.9e-4 rad), gains 11 of BIC in round 3
+/// here with the window fits converged to 1e-5 of their cost (13 after its joint refit;
+/// session 27's code, converging to 1e-9, scored it 3.9 and every other perturbation of the
+/// search tried in session 28 added it): a lottery ticket on the knife edge of the margin.
+/// Such a band is no band the log can show, and its intervals now exclude nothing
+/// (`FitParam::resolution`); with the resolution at 0 the fit ends with it.
+#[test]
+fn test_no_band_within_one_count_beside_two_stick_slips() {
+    combined(
+        &[
+            Injected {
+                kind: "coulomb_ball",
+                toml: "f = 0.015",
+                truth: &[("f", 0.015)],
+            },
+            Injected {
+                kind: "coulomb_beam",
+                toml: "tc = 0.015",
+                truth: &[("tc", 0.015)],
+            },
+        ],
+        310,
+    );
+}
+
 /// One form of the band in place of the other, in CI: a deadzone wider than its play
 /// (a1 0.003, a2 0.005 rad) and an undeclared 20 ms input delay. In round 1, without the
 /// delay, the deadzone band ties with the plain play, but its edge is flat between the

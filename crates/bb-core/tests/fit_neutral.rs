@@ -91,3 +91,46 @@ fn test_every_candidate_at_neutral_reproduces_the_earlier_model() {
         bad.join("\n")
     );
 }
+
+#[test]
+fn test_a_band_within_one_count_of_its_beam_angle_excludes_no_neutral_value() {
+    // The shared logs measure the beam angle in counts of 4.9087e-4 rad: a band's widths
+    // are resolved to that, every other parameter to no limit.
+    let data = MeasuredData::load(&common::shared_synthetic().join("null/fit.toml")).unwrap();
+    let q = data.sensors.alpha_quantum;
+    assert!((q - 4.9087e-4).abs() < 1e-12, "{q}");
+    let cands = candidates(&data, &data.rig.plant);
+    let mut band_params = 0;
+    for c in &cands {
+        for p in &c.params {
+            let band = matches!(c.name(), "backlash" | "backlash_deadzone");
+            assert_eq!(
+                p.resolution,
+                if band { q } else { 0.0 },
+                "{} {}",
+                c.name(),
+                p.name
+            );
+            band_params += usize::from(band);
+        }
+    }
+    assert_eq!(band_params, 3);
+    let a1 = &cands
+        .iter()
+        .find(|c| c.name() == "backlash_deadzone")
+        .unwrap()
+        .params[0];
+    // A sub-count play with a tight interval (the spurious band of a two-stick-slip log,
+    // a1 7e-5 rad) excludes nothing; a play of six counts with the same interval does.
+    assert!(a1.unresolved(7e-5) && !a1.excludes_neutral(7e-5, 1e-5));
+    assert!(!a1.unresolved(3e-3) && a1.excludes_neutral(3e-3, 1e-5));
+    // Just beyond one count, an interval reaching into the count does not exclude it.
+    assert!(!a1.excludes_neutral(q + 1e-4, 2e-4) && a1.excludes_neutral(q + 3e-4, 2e-4));
+    // The DaISy rig's band acts on the commanded angle (`beam_angle`): no count limits it.
+    let daisy = MeasuredData::load(&common::shared_synthetic().join("../daisy/fit.toml")).unwrap();
+    for c in candidates(&daisy, &daisy.rig.plant) {
+        for p in &c.params {
+            assert_eq!(p.resolution, 0.0, "{} {}", c.name(), p.name);
+        }
+    }
+}

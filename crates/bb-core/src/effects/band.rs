@@ -465,7 +465,7 @@ impl EffectDef for Backlash {
     fn exclusive_group(&self) -> Option<&'static str> {
         Some("band")
     }
-    fn fit_ranges(&self, _ctx: &FitContext) -> Option<Vec<FitParam>> {
+    fn fit_ranges(&self, ctx: &FitContext) -> Option<Vec<FitParam>> {
         Some(vec![FitParam::new(
             "a1",
             1e-6,
@@ -473,7 +473,8 @@ impl EffectDef for Backlash {
             1e-3,
             logspace(2e-4, 0.02, 7),
             0.0,
-        )])
+        )
+        .resolved_to(ctx.angle_quantum)])
     }
     fn acts_through(&self) -> &'static str {
         "reversals of the beam angle"
@@ -526,14 +527,16 @@ impl EffectDef for BacklashDeadzone {
     fn exclusive_group(&self) -> Option<&'static str> {
         Some("band")
     }
-    fn fit_ranges(&self, _ctx: &FitContext) -> Option<Vec<FitParam>> {
+    fn fit_ranges(&self, ctx: &FitContext) -> Option<Vec<FitParam>> {
+        let q = ctx.angle_quantum;
         Some(vec![
-            FitParam::new("a1", 1e-6, 0.05, 1e-3, logspace(5e-4, 0.02, 5), 0.0),
+            FitParam::new("a1", 1e-6, 0.05, 1e-3, logspace(5e-4, 0.02, 5), 0.0).resolved_to(q),
             // The deadzone acts only where the beam comes to rest inside it: the cost in a2
             // is flat between the resting angles, with narrow steps, so it is scanned.
             FitParam {
                 scan: logspace(3e-4, 0.03, 28),
                 ..FitParam::new("a2", 0.0, 0.05, 1e-3, vec![0.001, 0.003, 0.006], 0.0)
+                    .resolved_to(q)
             },
         ])
     }

@@ -169,6 +169,10 @@ pub struct FitContext<'a> {
     pub ts: f64,
     /// Largest |input| in the log (input units, at least 1e-12).
     pub umax: f64,
+    /// Quantum of the beam angle a band acts on, where that angle is measured (rad): the
+    /// declared `alpha_quantum` for a family whose beam angle is a state and an output, 0
+    /// otherwise (`beam_angle`, whose band acts on the commanded angle; no quantum declared).
+    pub angle_quantum: f64,
 }
 
 impl FitContext<'_> {
@@ -207,6 +211,11 @@ pub struct FitParam {
     /// within the bounds). A fitted value outside them is reported as not plausible: the
     /// effect is then standing in for something the catalogue lacks.
     pub plausible: Option<(f64, f64, &'static str)>,
+    /// The smallest departure from the neutral value that the log's measurements resolve (0:
+    /// no limit). An effect is added only if a parameter's 95 % interval lies further from
+    /// its neutral value than this: a band's widths within one count of the beam angle it
+    /// acts on are no band the log can show (see [`FitContext::angle_quantum`]).
+    pub resolution: f64,
 }
 
 impl FitParam {
@@ -228,7 +237,13 @@ impl FitParam {
             neutral,
             scan: Vec::new(),
             plausible: None,
+            resolution: 0.0,
         }
+    }
+
+    /// The same parameter with a resolution (see [`FitParam::resolution`]).
+    pub fn resolved_to(self, resolution: f64) -> FitParam {
+        FitParam { resolution, ..self }
     }
 
     /// The same parameter with a plausible range (see [`FitParam::plausible`]).
@@ -237,6 +252,18 @@ impl FitParam {
             plausible: Some((lo, hi, why)),
             ..self
         }
+    }
+
+    /// Whether the value `v` lies within the measurements' resolution of the neutral value
+    /// (see [`FitParam::resolution`]): no interval about it then excludes the neutral value.
+    pub fn unresolved(&self, v: f64) -> bool {
+        (v - self.neutral).abs() <= self.resolution
+    }
+
+    /// Whether the 95 % interval `v +- half_width` lies further from the neutral value than
+    /// the resolution.
+    pub fn excludes_neutral(&self, v: f64, half_width: f64) -> bool {
+        (v - self.neutral).abs() > half_width + self.resolution
     }
 
     /// Why `v` is not plausible for this parameter, if it is not.

@@ -195,6 +195,7 @@ fn scales(search: &Search, members: &Members) -> Result<Scales> {
         plant: &rig.plant,
         ts: data.ts,
         umax: data.u.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-12),
+        angle_quantum: super::angle_quantum(data, &rig.plant),
     };
     let (m, g) = ctx.ball_weight();
     let torque = crate::effects::friction::fit_beam_scales(&ctx).map(|(_, t)| t.max(1e-9));
@@ -1345,7 +1346,7 @@ pub(super) fn completed_by_terms(
     // track is 0.02 beside the slope its residual proposes; held at 0.034, the slope lost to
     // a quadratic drag, 13,986 against 13,109 of BIC). So each group of terms, once fitted
     // with the effect held, has the effect fitted again from its own grid with the terms
-    // held; the best completion is refitted jointly.
+    // held; the best completion is refitted jointly until it stops gaining.
     let own = fs.members.last().map(|(c, _)| *c);
     let mut best: Option<FittedSet> = None;
     for cand in prop.candidates {
@@ -1379,8 +1380,7 @@ pub(super) fn completed_by_terms(
     }
     match best {
         Some(g) if g.members.len() > 1 => {
-            let j = search.refit_jointly(&g)?;
-            Ok(Some(if j.bic < g.bic { j } else { g }))
+            Ok(Some(search.refit_until_converged(&g, min_delta_bic)?))
         }
         other => Ok(other),
     }

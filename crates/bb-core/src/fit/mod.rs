@@ -25,7 +25,7 @@ use crate::rig::Rig;
 use crate::scenario::file::PlantSpec;
 use lm::{brent, levenberg_marquardt_points, LmOptions, Point};
 use nalgebra::DMatrix;
-use predict::{BandMemories, BeamTrack, WindowFit, WindowModel};
+use predict::{BandMemories, BeamTrack, WindowFit, WindowModel, WindowTol};
 pub use report::{
     Bic, FitReport, FoundEffect, Intervals, Model, Params, PlantParameters, Rejected, Removed,
     ResidualTests, Tried, Validation, ValidationStep,
@@ -202,6 +202,20 @@ fn par(
     ParamSpec::new(name, lo, hi, scale, grid, neutral)
 }
 
+/// The quantum of the measured beam angle a band acts on ([`FitContext::angle_quantum`]).
+pub(crate) fn angle_quantum(data: &MeasuredData, plant: &PlantModel) -> f64 {
+    let measured = plant.has_beam()
+        && data
+            .outputs
+            .iter()
+            .any(|o| o.role == Some(crate::plant::Role::Beam));
+    if measured {
+        data.sensors.alpha_quantum
+    } else {
+        0.0
+    }
+}
+
 /// Every effect (catalogue and registered) that applies to the data's plant family, that the
 /// fit can try there and that is not declared yet, with parameter ranges scaled to the rig
 /// (masses, inertias, the logged input, the sample time); `[fit] candidates` narrows the list.
@@ -212,6 +226,7 @@ pub fn candidates(data: &MeasuredData, plant: &PlantModel) -> Vec<Candidate> {
         plant,
         ts: data.ts,
         umax,
+        angle_quantum: angle_quantum(data, plant),
     };
     let declared_groups: Vec<&str> = declared
         .iter()
@@ -284,8 +299,14 @@ struct MemoEntry {
     track: Option<Arc<BeamTrack>>,
     /// The warm start's window fits (only their parameters and Jacobians are read).
     warm: Option<Vec<WindowFit>>,
+    /// How closely its window fits converged.
+    tol: WindowTol,
     eval: Evaluation,
 }
+
+/// Joint refits at most of a model compared one step ahead
+/// ([`Search::refit_until_converged`]).
+const LOOKAHEAD_REFITS: usize = 4;
 
 /// Evaluations remembered by [`Evaluator::evaluate_with`], at most...
 const MEMO_LEN: usize = 16;
@@ -377,6 +398,9 @@ pub struct Evaluator<'a> {
     /// The band memories of the last few beam tracks and bands (see
     /// [`Evaluator::band_memories`]), keyed by the track and the band's parameters' bits.
     memories: Mutex<Vec<(Arc<BeamTrack>, [u64; 5], BandMemories)>>,
+    /// How closely the window fits of the evaluations asked for now converge (see
+    /// [`Evaluator::with_tol`]).
+    tol: Mutex<WindowTol>,
 }
 
 /// Band memories kept by an [`Evaluator`]: a search's models share a few bands at a time.
@@ -426,6 +450,7 @@ impl<'a> Evaluator<'a> {
             memo: Mutex::new(std::collections::VecDeque::new()),
             times: predict::WindowTimes::new(data.window_starts(horizon_s).len()),
             memories: Mutex::new(Vec::new()),
+            tol: Mutex::new(WindowTol::Tight),
         }
     }
 
@@ -446,6 +471,7 @@ impl<'a> Evaluator<'a> {
             memo: Mutex::new(std::collections::VecDeque::new()),
             times: predict::WindowTimes::new(data.window_starts(horizon_s).len()),
             memories: Mutex::new(Vec::new()),
+            tol: Mutex::new(WindowTol::Tight),
         }
     }
 
@@ -511,6 +537,20 @@ impl<'a> Evaluator<'a> {
         }
         let rss = r.iter().map(|v| v * v).sum();
         Ok(Evaluation { r, inner: per, rss })
+    }
+
+    /// `f()` with the window fits of its evaluations converged to `tol` (the tolerance
+    /// before is restored after it).
+    pub fn with_tol<T>(&self, tol: WindowTol, f: impl FnOnce() -> T) -> T {
+        let before = std::mem::replace(&mut *self.tol.lock().expect("tolerance"), tol);
+        let out = f();
+        *self.tol.lock().expect("tolerance") = before;
+        out
+    }
+
+    /// The tolerance of the window fits asked for now.
+    fn tol(&self) -> WindowTol {
+        *self.tol.lock().expect("tolerance")
     }
 
     /// Drop the cached beam tracks, their window fits and band memories (a prediction
@@ -598,6 +638,7 @@ impl<'a> Evaluator<'a> {
             (Some(a), Some(b)) => Arc::ptr_eq(a, b),
             _ => false,
         };
+        let tol = self.tol();
         self.memo
             .lock()
             .expect("memo")
@@ -607,6 +648,7 @@ impl<'a> Evaluator<'a> {
                 m.plant == *plant_spec
                     && m.added == added
                     && same_track(&m.track)
+                    && m.tol == tol
                     && same_warm(m.warm.as_deref(), warm)
             })
             .map(|m| m.eval.clone())
@@ -633,6 +675,7 @@ impl<'a> Evaluator<'a> {
             added: added.to_vec(),
             track,
             warm: warm.map(<[WindowFit]>::to_vec),
+            tol: self.tol(),
             eval: eval.clone(),
         };
         let keep = (MEMO_FLOATS / entry.size().max(1)).min(MEMO_LEN);
@@ -664,7 +707,9 @@ impl<'a> Evaluator<'a> {
             (Some(t), Some(band)) => self.band_memories(t, band),
             _ => BandMemories::of(self.data, rig.effects.band, track.as_deref()),
         };
-        WindowModel::with_memories(self.data, rig, self.horizon_s, memories).timed(&self.times)
+        WindowModel::with_memories(self.data, rig, self.horizon_s, memories)
+            .timed(&self.times)
+            .with_tol(self.tol())
     }
 
     /// The band memories of `band` along `track` ([`BandMemories::of`]), remembered for
@@ -1402,6 +1447,19 @@ impl Search<'_, '_> {
         j: usize,
         pts: &[f64],
     ) -> Result<Vec<(f64, f64)>> {
+        self.ev
+            .with_tol(WindowTol::Loose, || self.scan_at(members, e0, i, j, pts))
+    }
+
+    /// [`Search::scan`] at the tolerance set.
+    fn scan_at(
+        &self,
+        members: &mut [(usize, Vec<f64>)],
+        e0: &mut Evaluation,
+        i: usize,
+        j: usize,
+        pts: &[f64],
+    ) -> Result<Vec<(f64, f64)>> {
         let mut near = Neighbours::new(members[i].1[j], e0);
         let mut best_x = members[i].1[j];
         let mut costs = Vec::with_capacity(pts.len());
@@ -1424,6 +1482,21 @@ impl Search<'_, '_> {
     /// bracket of about 0.3 % of `[a, b]` (what 12 golden-section steps reach) and at most
     /// 14 evaluations (what they take); the result is kept if it improves on `e0`.
     fn line_search(
+        &self,
+        members: &mut [(usize, Vec<f64>)],
+        e0: &mut Evaluation,
+        i: usize,
+        j: usize,
+        a: f64,
+        b: f64,
+    ) -> Result<()> {
+        self.ev.with_tol(WindowTol::Loose, || {
+            self.line_search_at(members, e0, i, j, a, b)
+        })
+    }
+
+    /// [`Search::line_search`] at the tolerance set.
+    fn line_search_at(
         &self,
         members: &mut [(usize, Vec<f64>)],
         e0: &mut Evaluation,
@@ -1560,11 +1633,16 @@ impl Search<'_, '_> {
         let mut undetermined = false;
         for (j, ps) in cand.params.iter().enumerate() {
             let hw = fs.half_width.get(offset + j).copied().unwrap_or(f64::NAN);
+            // Within the measurements' resolution of the neutral value, no interval
+            // excludes it (a band narrower than one count of its beam angle), and a
+            // deadzone edge there, without local information, leaves the band's form
+            // undetermined whatever its profile: the play is the band the log shows.
+            let unresolved = ps.unresolved(p[j]);
             if hw.is_nan() {
                 // No local information: its profile decides (see `FittedSet::neutral_lr`).
                 let lr = fs.neutral_lr.get(offset + j).copied().unwrap_or(f64::NAN);
                 out.insert(ps.name.into(), None);
-                if lr > CHI2_1_95 {
+                if lr > CHI2_1_95 && !unresolved {
                     excludes = true;
                 } else {
                     undetermined = true;
@@ -1574,7 +1652,7 @@ impl Search<'_, '_> {
             }
             if hw.is_finite() {
                 out.insert(ps.name.into(), Some([p[j] - hw, p[j] + hw]));
-                let ex = (p[j] - ps.neutral).abs() > hw;
+                let ex = ps.excludes_neutral(p[j], hw);
                 excludes |= ex;
                 if ps.name != "wavelength" {
                     all_exclude &= ex;
@@ -1654,6 +1732,32 @@ impl Search<'_, '_> {
         self.fit(fs.members.clone(), &fs.eval.inner, true, Start::Values)
     }
 
+    /// [`Search::refit_jointly`] again from its result while a refit lowers BIC by more
+    /// than `min_gain`, at most [`LOOKAHEAD_REFITS`] refits in all; the best fit is kept.
+    /// One joint refit moves an earlier effect's parameter by at most a quarter of its
+    /// value (its line search), so two models compared one step ahead are each refitted
+    /// until they stop gaining: otherwise the comparison tells which started nearer its
+    /// optimum (dry ball friction fitted at 0.034 alone on a sagging track, 0.020 beside the
+    /// slope).
+    fn refit_until_converged(&self, fs: &FittedSet, min_gain: f64) -> Result<FittedSet> {
+        let mut best = self.refit_jointly(fs)?;
+        let mut gain = fs.bic - best.bic;
+        if best.bic > fs.bic {
+            best = fs.clone();
+        }
+        for _ in 1..LOOKAHEAD_REFITS {
+            if gain <= min_gain {
+                break;
+            }
+            let next = self.refit_jointly(&best)?;
+            gain = best.bic - next.bic;
+            if next.bic < best.bic {
+                best = next;
+            }
+        }
+        Ok(best)
+    }
+
     /// Fit the parameters of the last member and then, when `joint`, all members jointly.
     /// With [`Start::Grid`] the last member starts from the best point of its grid; with
     /// [`Start::Values`] (a joint refit of members fitted before) from its values.
@@ -1689,10 +1793,10 @@ impl Search<'_, '_> {
         for g in grid {
             members[last].1 = g.clone();
             // After the first point, a point is given up once it cannot be the best.
-            let e = match &best {
-                None => Some(self.evaluate(&members, Some(warm))?),
-                Some((_, _, b)) => self.evaluate_unless_worse(&members, Some(warm), b)?,
-            };
+            let e = self.ev.with_tol(WindowTol::Loose, || match &best {
+                None => self.evaluate(&members, Some(warm)).map(Some),
+                Some((_, _, b)) => self.evaluate_unless_worse(&members, Some(warm), b),
+            })?;
             if let Some(e) = e {
                 if best.as_ref().is_none_or(|b| e.rss < b.0) {
                     best = Some((e.rss, g, e));
@@ -2713,7 +2817,7 @@ pub fn fit_validated(
                     let ahead = |search: &mut Search, i: usize| -> Result<f64> {
                         let (ci, fs) = &round[i];
                         if is_terms(&search.cands[*ci]) {
-                            let j = search.refit_jointly(fs)?;
+                            let j = search.refit_until_converged(fs, opts.min_delta_bic)?;
                             let warm = j.eval.inner.clone();
                             let mut quiet = |_: &str| {};
                             let j = discover::prune(
@@ -3549,6 +3653,18 @@ pub fn fit_validated(
             if !exchanged {
                 break;
             }
+        }
+    }
+    // The final model's windows fitted again from their own fits at the default tolerance,
+    // the better fit of each kept: a window whose fit stopped at a line search's looser
+    // tolerance ([`WindowTol::Loose`]) would leave the report's metrics up to 1e-5 of its
+    // cost from what `bb predict` computes for the same model.
+    if !current.members.is_empty() {
+        let e = search.evaluate(&current.members, Some(&current.eval.inner))?;
+        let merged = best_of_windows(current.eval.inner.clone(), e.inner);
+        if merged.rss < current.eval.rss {
+            current.bic = search.score(&current.members, &merged)?;
+            current.eval = merged;
         }
     }
     // Parameters and intervals of the final joint fit, in the order the effects were added.

@@ -28,6 +28,52 @@ const FAILED: f64 = 1e3;
 /// Relative finite-difference step of the window fits' Jacobians.
 const WINDOW_FD_REL: f64 = 1e-6;
 
+/// How closely a window fit converges: it stops when a step lowers the window's weighted
+/// cost by less than a fraction of it (the Levenberg-Marquardt test, and the frozen
+/// Gauss-Newton steps' for a step taken and for the decrease their linear model predicts).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WindowTol {
+    /// 1e-9 (LM) and 1e-8 (frozen steps): the default, and what a finite difference over a
+    /// model's parameter needs. The search's Levenberg-Marquardt differences the windows'
+    /// residuals at a relative step of 1e-4; a window stopped 1e-5 of its cost short of its
+    /// minimum is off by about 3e-3 of its residuals, which swamps such a difference (at
+    /// 1e-5, the joint refit of dry ball friction and a sagging track's slope stopped 600
+    /// in BIC short of where it reaches at this tolerance).
+    #[default]
+    Tight,
+    /// 1e-5: for the derivative-free steps of the search (grids, scans, Brent's line
+    /// searches), which compare costs and never difference them. The cost is only as exact
+    /// as its simulation: with the integrator's tolerance at a thousandth of an output's
+    /// noise ([`window_rtol`]), the predicted samples are off by up to about 1e-3 of the
+    /// noise, which moves a window's cost of n unit residuals by about 2e-3 sqrt(n), some
+    /// 1e-4 of it for n = 40: gains far below that are not the model's. On a window whose
+    /// cost has kinks (where a band's or a friction's mode changes move) the tight test
+    /// crawls along them with a rising damping.
+    Loose,
+}
+
+impl WindowTol {
+    /// The Levenberg-Marquardt test (relative decrease of the cost).
+    fn lm(self) -> f64 {
+        match self {
+            WindowTol::Tight => 1e-9,
+            WindowTol::Loose => 1e-5,
+        }
+    }
+
+    /// The frozen Gauss-Newton steps' test (a step taken, and the decrease predicted).
+    fn frozen(self) -> f64 {
+        match self {
+            WindowTol::Tight => 1e-8,
+            WindowTol::Loose => 1e-5,
+        }
+    }
+}
+
+/// Where frozen Gauss-Newton steps no longer descend, the fit stops if their linear model
+/// predicted less than this fraction of the cost (otherwise the full solver takes over).
+const FROZEN_GIVE_UP: f64 = 1e-5;
+
 /// Prediction of the log by one model, window by window.
 pub struct WindowModel<'a> {
     /// The data.
@@ -50,6 +96,8 @@ pub struct WindowModel<'a> {
     /// How long each window took the last time, shared by the window models of a search
     /// (see [`WindowTimes`]); `None`: the windows are handed out in their order.
     times: Option<Arc<WindowTimes>>,
+    /// How closely each window fit converges.
+    tol: WindowTol,
 }
 
 /// How long each window's last piece of work took (ns), shared by the window models of one
@@ -381,7 +429,14 @@ impl<'a> WindowModel<'a> {
             memory,
             memory_alt: alt,
             times: None,
+            tol: WindowTol::Tight,
         }
+    }
+
+    /// The same model, its window fits converged to `tol`.
+    pub fn with_tol(mut self, tol: WindowTol) -> Self {
+        self.tol = tol;
+        self
     }
 
     /// The same model, handing its windows out longest first by `times` (see
@@ -885,7 +940,7 @@ impl<'a> WindowModel<'a> {
         };
         let opts = LmOptions {
             max_iter: 30,
-            ftol: 1e-9,
+            ftol: self.tol.lm(),
             xtol: 1e-9,
             fd_rel: WINDOW_FD_REL,
             final_jacobian: true,
@@ -942,7 +997,7 @@ impl<'a> WindowModel<'a> {
             };
             // Decrease predicted by the linear model: converged when it is negligible.
             let predicted = -(g.dot(&step));
-            if predicted <= 1e-8 * cost.max(1e-300) {
+            if predicted <= self.tol.frozen() * cost.max(1e-300) {
                 return done(p, r);
             }
             let mut accepted = false;
@@ -961,7 +1016,7 @@ impl<'a> WindowModel<'a> {
                     r = rq;
                     cost = cq;
                     accepted = true;
-                    if drop < 1e-8 {
+                    if drop < self.tol.frozen() {
                         return done(p, r);
                     }
                     break;
@@ -970,7 +1025,7 @@ impl<'a> WindowModel<'a> {
             if !accepted {
                 // The frozen Jacobian no longer points downhill: fine if little was left to
                 // gain, otherwise the full solver takes over.
-                return if predicted <= 1e-5 * cost {
+                return if predicted <= FROZEN_GIVE_UP * cost {
                     done(p, r)
                 } else {
                     Err((p, r))
