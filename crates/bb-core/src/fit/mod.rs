@@ -1438,21 +1438,9 @@ impl Search<'_, '_> {
 
     /// Parameter `j` of member `i` over the points `pts`, the others held; the best point is
     /// kept if it improves on `e0`. Each point's windows are warm-started from the nearest
-    /// point evaluated before it ([`Neighbours`]). Returns every point's cost.
+    /// point evaluated before it ([`Neighbours`]), and fitted at the tolerance of a comparison
+    /// ([`WindowTol::Loose`]). Returns every point's cost.
     fn scan(
-        &self,
-        members: &mut [(usize, Vec<f64>)],
-        e0: &mut Evaluation,
-        i: usize,
-        j: usize,
-        pts: &[f64],
-    ) -> Result<Vec<(f64, f64)>> {
-        self.ev
-            .with_tol(WindowTol::Loose, || self.scan_at(members, e0, i, j, pts))
-    }
-
-    /// [`Search::scan`] at the tolerance set.
-    fn scan_at(
         &self,
         members: &mut [(usize, Vec<f64>)],
         e0: &mut Evaluation,
@@ -1465,7 +1453,9 @@ impl Search<'_, '_> {
         let mut costs = Vec::with_capacity(pts.len());
         for &x in pts {
             members[i].1[j] = x;
-            let e = self.evaluate(members, Some(near.nearest(x)))?;
+            let e = self.ev.with_tol(WindowTol::Loose, || {
+                self.evaluate(members, Some(near.nearest(x)))
+            })?;
             costs.push((x, e.rss));
             if e.rss < e0.rss {
                 *e0 = e.clone();
@@ -1481,22 +1471,8 @@ impl Search<'_, '_> {
     /// parameter `j` of member `i` over `[a, b]` (within its bounds), the others held, to a
     /// bracket of about 0.3 % of `[a, b]` (what 12 golden-section steps reach) and at most
     /// 14 evaluations (what they take); the result is kept if it improves on `e0`.
+    /// Its windows are fitted at the tolerance of a comparison ([`WindowTol::Loose`]).
     fn line_search(
-        &self,
-        members: &mut [(usize, Vec<f64>)],
-        e0: &mut Evaluation,
-        i: usize,
-        j: usize,
-        a: f64,
-        b: f64,
-    ) -> Result<()> {
-        self.ev.with_tol(WindowTol::Loose, || {
-            self.line_search_at(members, e0, i, j, a, b)
-        })
-    }
-
-    /// [`Search::line_search`] at the tolerance set.
-    fn line_search_at(
         &self,
         members: &mut [(usize, Vec<f64>)],
         e0: &mut Evaluation,
@@ -1516,7 +1492,10 @@ impl Search<'_, '_> {
         let (xb, _) = brent(
             |x| {
                 members[i].1[j] = x;
-                match self.evaluate(members, Some(near.nearest(x))) {
+                let got = self.ev.with_tol(WindowTol::Loose, || {
+                    self.evaluate(members, Some(near.nearest(x)))
+                });
+                match got {
                     Ok(e) => {
                         let rss = e.rss;
                         near.push(x, e);
