@@ -519,12 +519,16 @@ fn test_an_exchange_puts_the_lag_in_place_of_the_delay() {
 
 /// No band within one count, in CI: dry friction on both the ball and the beam (the
 /// `fit_speed` example's log, seed 310). A deadzone band of a1 7e-5 rad and a2 3.8e-4 rad,
-/// within one count of the quantised beam angle (4.9e-4 rad), gains 11 of BIC in round 3
-/// here with the window fits converged to 1e-5 of their cost (13 after its joint refit;
-/// session 27's code, converging to 1e-9, scored it 3.9 and every other perturbation of the
-/// search tried in session 28 added it): a lottery ticket on the knife edge of the margin.
-/// Such a band is no band the log can show, and its intervals now exclude nothing
-/// (`FitParam::resolution`); with the resolution at 0 the fit ends with it.
+/// within one count of the quantised beam angle (4.9e-4 rad), gained 11 of BIC in round 3
+/// here with every window fit converged to 1e-5 of its cost (13 after its joint refit;
+/// session 27's code scored it 3.9, and every other perturbation of the search tried in
+/// session 28 added it): a lottery ticket on the knife edge of the margin. Such a band is
+/// no band the log can show, and its intervals now exclude nothing
+/// (`FitParam::resolution`). With every window at 1e-5 and the resolution at 0 the fit
+/// ended with it; with the looser tolerance only where costs are compared (session 29) it
+/// ends with the two frictions with the resolution at 0 too, so the test that fails without
+/// the rule is fit_neutral's `test_a_band_within_one_count_of_its_beam_angle_excludes_no_neutral_value`,
+/// and this one checks the whole fit on the log where the band tipped.
 #[test]
 fn test_no_band_within_one_count_beside_two_stick_slips() {
     combined(
