@@ -3639,11 +3639,9 @@ pub fn fit_validated(
     // tolerance ([`WindowTol::Loose`]) would leave the report's metrics up to 1e-5 of its
     // cost from what `bb predict` computes for the same model.
     if !current.members.is_empty() {
-        let e = search.evaluate(&current.members, Some(&current.eval.inner))?;
-        let merged = best_of_windows(current.eval.inner.clone(), e.inner);
-        if merged.rss < current.eval.rss {
-            current.bic = search.score(&current.members, &merged)?;
-            current.eval = merged;
+        if let Some(e) = search.refine(&current.members, &current.eval, &current.eval.inner)? {
+            current.bic = search.score(&current.members, &e)?;
+            current.eval = e;
         }
     }
     // Parameters and intervals of the final joint fit, in the order the effects were added.
