@@ -548,6 +548,49 @@ fn test_no_band_within_one_count_beside_two_stick_slips() {
     );
 }
 
+/// The end of the search, in CI: a play (a1 0.004 rad) and an undeclared 30 ms input delay
+/// (seed 904, a band log of the README's session-29 measurements). The search adds the
+/// delay and then the play; the joint fit that added the play had stopped at a1 = 0.003917
+/// with a 95 % interval of [0.0039148, 0.0039196], the truth outside an interval 1e-5 wide,
+/// and nothing refitted the whole model after it. Before the search ends the model is now
+/// refitted jointly until it stops gaining: 25.5 lower in BIC, a1 0.003987 in
+/// [0.003963, 0.004011], and the last round runs again against it (the report says so in
+/// its warnings). Every injected value must lie inside its reported interval.
+#[test]
+fn test_the_model_is_refitted_jointly_before_the_search_ends() {
+    let effects = [
+        Injected {
+            kind: "backlash",
+            toml: "a1 = 0.004",
+            truth: &[("a1", 0.004)],
+        },
+        Injected {
+            kind: "input_delay",
+            toml: "delay = 0.03",
+            truth: &[("delay", 0.03)],
+        },
+    ];
+    let report = combined(&effects, 904);
+    for e in &effects {
+        let f = report["effects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["kind"] == e.kind)
+            .unwrap();
+        for (name, want) in e.truth {
+            let ci = &f["ci95"][*name];
+            let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+            assert!(
+                lo <= *want && *want <= hi,
+                "{} {name}: truth {want} outside the 95 % interval [{lo}, {hi}] (fitted {})",
+                e.kind,
+                f["params"][*name]
+            );
+        }
+    }
+}
+
 /// One form of the band in place of the other, in CI: a deadzone wider than its play
 /// (a1 0.003, a2 0.005 rad) and an undeclared 20 ms input delay. In round 1, without the
 /// delay, the deadzone band ties with the plain play, but its edge is flat between the

@@ -304,6 +304,10 @@ struct MemoEntry {
     eval: Evaluation,
 }
 
+/// Models refitted jointly at most when a round adds nothing, each until it stops gaining
+/// ([`Search::refit_until_converged`]).
+const MAX_END_REFITS: usize = 2;
+
 /// Joint refits at most of a model compared one step ahead
 /// ([`Search::refit_until_converged`]).
 const LOOKAHEAD_REFITS: usize = 4;
@@ -2403,6 +2407,10 @@ pub fn fit_validated(
     let mut rounds = 0usize;
     // Rounds that extended the terms (the round number counts them; `chosen` does not).
     let mut extended = 0usize;
+    // The models refitted jointly before the search would have ended (see below), and what
+    // each refit that gained changed (for the report's warnings).
+    let mut end_refits: Vec<Vec<(usize, Vec<f64>)>> = Vec::new();
+    let mut end_notes: Vec<String> = Vec::new();
     loop {
         rounds += 1;
         if chosen.len() >= opts.max_effects + n_plant
@@ -2998,6 +3006,47 @@ pub fn fit_validated(
             other => other,
         };
         let Some(pick) = pick else {
+            // Before the search ends, the model is refitted jointly until it stops gaining
+            // (every member from its values, scans and line searches included): an earlier
+            // step's joint fit can have left a parameter at a worse optimum, and neither the
+            // backward step nor a round refits the whole model (seen: on a log of a play and
+            // a delay, the joint fit that added the play stopped at a1 = 0.003917 with an
+            // interval 1e-5 wide that excluded the 0.004 injected; refitted, 0.003987). A refit that lowers BIC by the margin means the round
+            // was judged against the wrong model: it runs again against the refitted one.
+            // Once per model (a round of the terms alone that follows is judged against the
+            // same one), and not with terms, which are pruned after each of their refits.
+            let with_terms = current
+                .members
+                .iter()
+                .any(|(c, _)| is_terms(&search.cands[*c]));
+            if end_refits.len() < MAX_END_REFITS
+                && current.members.len() > n_plant
+                && !with_terms
+                && !end_refits.contains(&current.members)
+            {
+                end_refits.push(current.members.clone());
+                let refit = search.refit_until_converged(&current, opts.min_delta_bic)?;
+                let d = refit.bic - current.bic;
+                if d < -opts.min_delta_bic {
+                    let note = format!(
+                        "before the search ended, the model refitted jointly lowered BIC by {:.1} (from {} to {}): an earlier joint fit had stopped at a worse optimum; round {round_no} ran again against the refitted model",
+                        -d,
+                        fmt_params_all(&search, &current.members),
+                        fmt_params_all(&search, &refit.members)
+                    );
+                    progress.say(&format!(
+                        "refitted jointly: delta BIC {d:+.1}; round {round_no} again against it"
+                    ));
+                    end_notes.push(note);
+                    ev.set_track_effects(&search.specs(&refit.members));
+                    current = refit;
+                    chosen = current.members.clone();
+                    if let Some(last) = steps.last_mut() {
+                        last.1 = current.members.clone();
+                    }
+                    continue;
+                }
+            }
             for (i, (ci, fs)) in round.iter().enumerate() {
                 let d = fs.bic - current.bic;
                 rejected.push(Rejected {
@@ -3840,7 +3889,13 @@ pub fn fit_validated(
         model,
         validation,
         discovery,
-        warnings: data.warnings.iter().cloned().chain(implausible).collect(),
+        warnings: data
+            .warnings
+            .iter()
+            .cloned()
+            .chain(implausible)
+            .chain(end_notes)
+            .collect(),
     };
     Ok(FitOutcome { report, series })
 }
@@ -3894,6 +3949,18 @@ fn params_of(c: &Candidate, p: &[f64]) -> Params {
 
 /// How the report says each window's initial state is obtained.
 const INITIAL_STATE_METHOD: &str = "per window: all plant states fitted by least squares to the window's samples, starting from the measured positions and velocities of a local quadratic fit; band memory from the band's rules over the beam's history (a beam track from window fits of the model with the plain play when the beam angle is a state; alternative histories where a capture is uncertain, the best kept); actuator-lag state from the logged input";
+
+/// Every member's kind and parameters: `input_delay delay = 0.03, backlash a1 = 0.004`.
+fn fmt_params_all(search: &Search, members: &[(usize, Vec<f64>)]) -> String {
+    members
+        .iter()
+        .map(|(c, p)| {
+            let cand = &search.cands[*c];
+            format!("{} {}", cand.name(), fmt_params(cand, p))
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 fn fmt_params(c: &Candidate, p: &[f64]) -> String {
     c.params
