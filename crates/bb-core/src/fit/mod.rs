@@ -3011,10 +3011,13 @@ pub fn fit_validated(
             // step's joint fit can have left a parameter at a worse optimum, and neither the
             // backward step nor a round refits the whole model (seen: on a log of a play and
             // a delay, the joint fit that added the play stopped at a1 = 0.003917 with an
-            // interval 1e-5 wide that excluded the 0.004 injected; refitted, 0.003987). A refit that lowers BIC by the margin means the round
-            // was judged against the wrong model: it runs again against the refitted one.
-            // Once per model (a round of the terms alone that follows is judged against the
-            // same one), and not with terms, which are pruned after each of their refits.
+            // interval 1e-5 wide that excluded the 0.004 injected; refitted, 0.003987).
+            // Here, not after each step: every path of the search (an addition, a removal,
+            // an exchange) ends in this branch. A refit that lowers BIC by the margin means
+            // the round was judged against the wrong model: it runs again against the
+            // refitted one. Once per model (a round of the terms alone that follows is
+            // judged against the same one), and not with terms, which are pruned after each
+            // of their refits.
             let with_terms = current
                 .members
                 .iter()
