@@ -83,7 +83,7 @@ impl Real for f64 {
     /// The sine, remembered for the last argument on each thread: the ball's angle is
     /// constant while a band holds it (and zero inside Omega's deadzone), so on a band fit
     /// two thirds of the calls repeat the argument of the one before (4 % of a fit's time
-    /// saved). The value is `f64::sin`'s, to the bit.
+    /// saved). The value is [`small_angle::sin`]'s, to the bit.
     #[inline(always)]
     fn sin(self) -> f64 {
         LAST_SIN.with(|m| {
@@ -91,15 +91,16 @@ impl Real for f64 {
             if a == self.to_bits() {
                 v
             } else {
-                let v = f64::sin(self);
+                let v = small_angle::sin(self);
                 m.set((self.to_bits(), v));
                 v
             }
         })
     }
+    /// [`small_angle::cos`].
     #[inline(always)]
     fn cos(self) -> f64 {
-        f64::cos(self)
+        small_angle::cos(self)
     }
     #[inline(always)]
     fn tanh(self) -> f64 {
@@ -120,6 +121,70 @@ impl Real for f64 {
     #[inline(always)]
     fn opaque(x: &StateOf<f64>, f: impl FnOnce(&StateOf<f64>) -> f64) -> f64 {
         f(x)
+    }
+}
+
+/// Sine and cosine of the small angles a beam takes, by their Taylor series, within one
+/// unit in the last place of the platform's (glibc's take a table lookup and a correction
+/// for any argument above 2^-26: at |x| <= 1/4 its cosine took 12 ns a call against 7 ns
+/// for this one, and it was a tenth of a band fit's time); other arguments go to the
+/// platform's. The series are cut after the x^17 (sine) and x^16
+/// (cosine) terms: the first dropped is below 1e-22 of the value at 1/4, far below half a
+/// unit in the last place (1.1e-16). The enclosures' allowance for the platform's functions
+/// ([`LIBM`], four units) holds them too.
+pub mod small_angle {
+    /// Largest |x| the series are used at.
+    pub const REACH: f64 = 0.25;
+
+    /// sin(x): `x + x y (-1/3! + y (1/5! - ...))` with `y = x^2`, the leading `x` added last.
+    #[inline]
+    pub fn sin(x: f64) -> f64 {
+        if !(x.abs() <= REACH) {
+            return f64::sin(x);
+        }
+        if x == 0.0 {
+            // The sign of zero kept (-0 + 0 would be +0).
+            return x;
+        }
+        const S: [f64; 8] = [
+            -1.0 / 6.0,
+            1.0 / 120.0,
+            -1.0 / 5040.0,
+            1.0 / 362_880.0,
+            -1.0 / 39_916_800.0,
+            1.0 / 6_227_020_800.0,
+            -1.0 / 1_307_674_368_000.0,
+            1.0 / 355_687_428_096_000.0,
+        ];
+        let y = x * x;
+        let mut p = S[7];
+        for c in S[..7].iter().rev() {
+            p = p * y + c;
+        }
+        x + x * y * p
+    }
+
+    /// cos(x): `(1 - y / 2) + y^2 (1/4! - y (1/6! - ...))` with `y = x^2`.
+    #[inline]
+    pub fn cos(x: f64) -> f64 {
+        if !(x.abs() <= REACH) {
+            return f64::cos(x);
+        }
+        const C: [f64; 7] = [
+            1.0 / 24.0,
+            -1.0 / 720.0,
+            1.0 / 40_320.0,
+            -1.0 / 3_628_800.0,
+            1.0 / 479_001_600.0,
+            -1.0 / 87_178_291_200.0,
+            1.0 / 20_922_789_888_000.0,
+        ];
+        let y = x * x;
+        let mut p = C[6];
+        for c in C[..6].iter().rev() {
+            p = p * y + c;
+        }
+        (1.0 - 0.5 * y) + (y * y) * p
     }
 }
 
@@ -418,6 +483,62 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// Units in the last place between two doubles of one sign.
+    fn ulps(a: f64, b: f64) -> u64 {
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    #[test]
+    fn test_small_angle_sine_and_cosine_are_within_one_unit_of_the_platforms() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut differ = 0usize;
+        let n = 200_000;
+        for k in 0..n {
+            // Uniform on the reach, and log-uniform down to 1e-9.
+            let x = if k % 2 == 0 {
+                rng.gen_range(-small_angle::REACH..=small_angle::REACH)
+            } else {
+                let m = 10f64.powf(rng.gen_range(-9.0..(small_angle::REACH.log10())));
+                if rng.gen_bool(0.5) {
+                    m
+                } else {
+                    -m
+                }
+            };
+            let (s, c) = (small_angle::sin(x), small_angle::cos(x));
+            assert!(
+                ulps(s, x.sin()) <= 1,
+                "sin({x:e}) = {s:e}, libm {:e}",
+                x.sin()
+            );
+            assert!(
+                ulps(c, x.cos()) <= 1,
+                "cos({x:e}) = {c:e}, libm {:e}",
+                x.cos()
+            );
+            differ += usize::from(s != x.sin()) + usize::from(c != x.cos());
+        }
+        // Not the platform's functions under another name: they differ at some arguments.
+        assert!(differ > 0);
+        // The ends of the reach, zero and beyond: the platform's to the bit outside it.
+        for x in [0.0, -0.0, small_angle::REACH, -small_angle::REACH] {
+            assert!(ulps(small_angle::sin(x), x.sin()) <= 1);
+            assert!(ulps(small_angle::cos(x), x.cos()) <= 1);
+        }
+        for x in [
+            0.2500000000000001,
+            -0.3,
+            1.0,
+            3.0,
+            1e3,
+            f64::INFINITY,
+            f64::NAN,
+        ] {
+            assert_eq!(small_angle::sin(x).to_bits(), x.sin().to_bits(), "sin({x})");
+            assert_eq!(small_angle::cos(x).to_bits(), x.cos().to_bits(), "cos({x})");
+        }
+    }
 
     /// A random enclosure and a function it contains (its value at each `e`).
     fn random(rng: &mut ChaCha8Rng) -> (Enclosure, [f64; 3]) {
