@@ -128,10 +128,10 @@ impl Real for f64 {
 /// unit in the last place of the platform's (glibc's take a table lookup and a correction
 /// for any argument above 2^-26: at |x| <= 1/4 its cosine took 12 ns a call against 7 ns
 /// for this one, and it was a tenth of a band fit's time); other arguments go to the
-/// platform's. The series are cut after the x^17 (sine) and x^16
-/// (cosine) terms: the first dropped is below 1e-22 of the value at 1/4, far below half a
-/// unit in the last place (1.1e-16). The enclosures' allowance for the platform's functions
-/// ([`LIBM`], four units) holds them too.
+/// platform's. The series are cut after the x^17 (sine) and x^16 (cosine) terms: the first
+/// dropped is below 1e-22 of the value at 1/4, far below half a unit in the last place
+/// (1.1e-16). The enclosures' allowance for the platform's functions ([`LIBM`], four units)
+/// holds them too.
 pub mod small_angle {
     /// Largest |x| the series are used at.
     pub const REACH: f64 = 0.25;
