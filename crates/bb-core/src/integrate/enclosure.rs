@@ -83,7 +83,7 @@ impl Real for f64 {
     /// The sine, remembered for the last argument on each thread: the ball's angle is
     /// constant while a band holds it (and zero inside Omega's deadzone), so on a band fit
     /// two thirds of the calls repeat the argument of the one before (4 % of a fit's time
-    /// saved). The value is [`small_angle::sin`]'s, to the bit.
+    /// saved). The value is `f64::sin`'s, to the bit.
     #[inline(always)]
     fn sin(self) -> f64 {
         LAST_SIN.with(|m| {
@@ -91,7 +91,7 @@ impl Real for f64 {
             if a == self.to_bits() {
                 v
             } else {
-                let v = small_angle::sin(self);
+                let v = f64::sin(self);
                 m.set((self.to_bits(), v));
                 v
             }
@@ -124,45 +124,20 @@ impl Real for f64 {
     }
 }
 
-/// Sine and cosine of the small angles a beam takes, by their Taylor series, within one
-/// unit in the last place of the platform's (glibc's take a table lookup and a correction
-/// for any argument above 2^-26: at |x| <= 1/4 its cosine took 12 ns a call against 7 ns
-/// for this one, and it was a tenth of a band fit's time); other arguments go to the
-/// platform's. The series are cut after the x^17 (sine) and x^16 (cosine) terms: the first
-/// dropped is below 1e-22 of the value at 1/4, far below half a unit in the last place
-/// (1.1e-16). The enclosures' allowance for the platform's functions ([`LIBM`], four units)
-/// holds them too.
+/// The cosine of the small angles a beam takes, by its Taylor series, within one unit in
+/// the last place of the platform's (glibc's takes a table lookup and a correction for any
+/// argument above 2^-26: at |x| <= 1/4 it took 12 ns a call against 7 ns for this one with
+/// the calls independent, 29-32 ns against 25-28 ns with each call's argument depending on
+/// the last, and it was a tenth of a band fit's time); other arguments go to the
+/// platform's. The series is cut after the x^16 term: the first dropped is below 1e-22 of
+/// the value at 1/4, far below half a unit in the last place (1.1e-16). The enclosures'
+/// allowance for the platform's functions ([`LIBM`], four units) holds it too. The sine
+/// stays the platform's: for small arguments glibc's is a short polynomial already, and a
+/// series like this one was slower (28-34 ns against 18-23 ns a call, each call's argument
+/// depending on the last).
 pub mod small_angle {
-    /// Largest |x| the series are used at.
+    /// Largest |x| the series is used at.
     pub const REACH: f64 = 0.25;
-
-    /// sin(x): `x + x y (-1/3! + y (1/5! - ...))` with `y = x^2`, the leading `x` added last.
-    #[inline]
-    pub fn sin(x: f64) -> f64 {
-        if !(x.abs() <= REACH) {
-            return f64::sin(x);
-        }
-        if x == 0.0 {
-            // The sign of zero kept (-0 + 0 would be +0).
-            return x;
-        }
-        const S: [f64; 8] = [
-            -1.0 / 6.0,
-            1.0 / 120.0,
-            -1.0 / 5040.0,
-            1.0 / 362_880.0,
-            -1.0 / 39_916_800.0,
-            1.0 / 6_227_020_800.0,
-            -1.0 / 1_307_674_368_000.0,
-            1.0 / 355_687_428_096_000.0,
-        ];
-        let y = x * x;
-        let mut p = S[7];
-        for c in S[..7].iter().rev() {
-            p = p * y + c;
-        }
-        x + x * y * p
-    }
 
     /// cos(x): `(1 - y / 2) + y^2 (1/4! - y (1/6! - ...))` with `y = x^2`.
     #[inline]
@@ -490,7 +465,7 @@ mod tests {
     }
 
     #[test]
-    fn test_small_angle_sine_and_cosine_are_within_one_unit_of_the_platforms() {
+    fn test_small_angle_cosine_is_within_one_unit_of_the_platforms() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let mut differ = 0usize;
         let n = 200_000;
@@ -506,24 +481,18 @@ mod tests {
                     -m
                 }
             };
-            let (s, c) = (small_angle::sin(x), small_angle::cos(x));
-            assert!(
-                ulps(s, x.sin()) <= 1,
-                "sin({x:e}) = {s:e}, libm {:e}",
-                x.sin()
-            );
+            let c = small_angle::cos(x);
             assert!(
                 ulps(c, x.cos()) <= 1,
                 "cos({x:e}) = {c:e}, libm {:e}",
                 x.cos()
             );
-            differ += usize::from(s != x.sin()) + usize::from(c != x.cos());
+            differ += usize::from(c != x.cos());
         }
-        // Not the platform's functions under another name: they differ at some arguments.
+        // Not the platform's function under another name: they differ at some arguments.
         assert!(differ > 0);
-        // The ends of the reach, zero and beyond: the platform's to the bit outside it.
+        // The ends of the reach and zero; beyond it, the platform's to the bit.
         for x in [0.0, -0.0, small_angle::REACH, -small_angle::REACH] {
-            assert!(ulps(small_angle::sin(x), x.sin()) <= 1);
             assert!(ulps(small_angle::cos(x), x.cos()) <= 1);
         }
         for x in [
@@ -535,7 +504,6 @@ mod tests {
             f64::INFINITY,
             f64::NAN,
         ] {
-            assert_eq!(small_angle::sin(x).to_bits(), x.sin().to_bits(), "sin({x})");
             assert_eq!(small_angle::cos(x).to_bits(), x.cos().to_bits(), "cos({x})");
         }
     }
