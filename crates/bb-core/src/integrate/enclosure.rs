@@ -126,9 +126,9 @@ impl Real for f64 {
 
 /// The cosine of the small angles a beam takes, by its Taylor series, within one unit in
 /// the last place of the platform's (glibc's takes a table lookup and a correction for any
-/// argument above 2^-26: at |x| <= 1/4 it took 12 ns a call against 7 ns for this one with
-/// the calls independent, 29-32 ns against 25-28 ns with each call's argument depending on
-/// the last, and it was a tenth of a band fit's time); other arguments go to the
+/// argument above 2^-26: at |x| <= 1/4 it took 29-32 ns a call against 25-28 ns for this
+/// one, each call's argument depending on the last, and with the beam's torque around it
+/// 11.7 % of a band fit's time against 5.4 %); other arguments go to the
 /// platform's. The series is cut after the x^16 term: the first dropped is below 1e-22 of
 /// the value at 1/4, far below half a unit in the last place (1.1e-16). The enclosures'
 /// allowance for the platform's functions ([`LIBM`], four units) holds it too. The sine
