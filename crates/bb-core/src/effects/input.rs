@@ -104,8 +104,7 @@ impl EffectDef for ActuatorLag {
             0.1 * ts,
             super::logspace(0.05 * ts, 5.0 * ts, 6),
             0.0,
-        )
-        .smooth()])
+        )])
     }
     fn acts_through(&self) -> &'static str {
         "the input filtered"

@@ -216,12 +216,6 @@ pub struct FitParam {
     /// its neutral value than this: a band's widths within one count of the beam angle it
     /// acts on are no band the log can show (see [`FitContext::angle_quantum`]).
     pub resolution: f64,
-    /// Whether the cost is smooth in the parameter near its optimum, the others held (a
-    /// damping, an inertia, an offset, a gain, a lag's time constant): Levenberg-Marquardt,
-    /// which ends every fit, converges on it from the grid's best point, and the golden
-    /// section before it is skipped. Parameters whose cost has kinks or plateaus (a band's
-    /// widths, dry friction, a delay, a saturation limit) keep it: LM cannot move them.
-    pub smooth: bool,
 }
 
 impl FitParam {
@@ -244,15 +238,6 @@ impl FitParam {
             scan: Vec::new(),
             plausible: None,
             resolution: 0.0,
-            smooth: false,
-        }
-    }
-
-    /// The same parameter with a smooth cost (see [`FitParam::smooth`]).
-    pub fn smooth(self) -> FitParam {
-        FitParam {
-            smooth: true,
-            ..self
         }
     }
 

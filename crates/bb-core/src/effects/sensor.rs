@@ -126,14 +126,12 @@ impl EffectDef for BallSensor {
     }
     fn fit_ranges(&self, _ctx: &FitContext) -> Option<Vec<FitParam>> {
         Some(vec![
-            FitParam::new("offset", -0.1, 0.1, 1e-3, vec![-0.01, 0.0, 0.01], 0.0).smooth(),
-            FitParam::new("scale", 0.5, 2.0, 0.01, vec![0.9, 1.0, 1.1], 1.0)
-                .smooth()
-                .plausible(
-                    0.8,
-                    1.25,
-                    "a calibrated position sensor (a gain error of 20 % at most)",
-                ),
+            FitParam::new("offset", -0.1, 0.1, 1e-3, vec![-0.01, 0.0, 0.01], 0.0),
+            FitParam::new("scale", 0.5, 2.0, 0.01, vec![0.9, 1.0, 1.1], 1.0).plausible(
+                0.8,
+                1.25,
+                "a calibrated position sensor (a gain error of 20 % at most)",
+            ),
         ])
     }
     fn acts_through(&self) -> &'static str {
@@ -177,7 +175,6 @@ impl EffectDef for AngleSensor {
             vec![0.8, 0.9, 1.1, 1.25],
             1.0,
         )
-        .smooth()
         .plausible(
             0.8,
             1.25,

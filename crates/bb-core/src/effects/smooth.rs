@@ -54,8 +54,7 @@ impl EffectDef for ViscousBall {
             0.1 * m,
             super::logspace(1e-3 * m, 10.0 * m, 7),
             0.0,
-        )
-        .smooth()])
+        )])
     }
     fn acts_through(&self) -> &'static str {
         "the ball velocity xd"
@@ -97,8 +96,7 @@ impl EffectDef for ViscousBeam {
             0.1 * j,
             super::logspace(1e-3 * j, 10.0 * j, 7),
             0.0,
-        )
-        .smooth()])
+        )])
     }
     fn acts_through(&self) -> &'static str {
         "the beam rate ad"
@@ -136,8 +134,7 @@ impl EffectDef for AngleOffset {
             1e-3,
             vec![-0.02, -0.01, -0.005, -0.002, 0.002, 0.005, 0.01, 0.02],
             NEUTRAL_OFFSET,
-        )
-        .smooth()])
+        )])
     }
     fn acts_through(&self) -> &'static str {
         "a constant tilt of the track"
@@ -186,7 +183,6 @@ impl EffectDef for RollingInertia {
             vec![0.25, 0.5, 0.75, 1.5, 2.0, 3.0, 5.0],
             NEUTRAL_ROLLING_RATIO,
         )
-        .smooth()
         .plausible(
             0.5,
             5.0,

@@ -1790,12 +1790,9 @@ impl Search<'_, '_> {
         members[last].1 = g0.clone();
         // Line searches between the grid neighbours of each new parameter in turn, the
         // others held (Brent's: robust for the non-smooth costs of bands, delays and dry
-        // friction), then LM below. Two passes when there are several parameters, the
-        // second on brackets half as wide. A parameter with a smooth cost has none: LM
-        // converges on it from the grid's best point (its 14 evaluations of the line search
-        // were 5-13 % of a fit's right-hand sides on the logs of a viscous ball, a rolling
-        // inertia and a delay with ball damping, with the values found the same to four
-        // digits).
+        // friction, and fewer evaluations where the cost is smooth),
+        // then LM below. Two passes when there are several parameters, the second on
+        // brackets half as wide.
         let passes = if cand.params.len() == 1 { 1 } else { 2 };
         for pass in 0..passes {
             for (j, ps) in cand.params.iter().enumerate() {
@@ -1834,14 +1831,13 @@ impl Search<'_, '_> {
                 if pass == 0 && !coarse.is_empty() && start == Start::BandInPlace {
                     let fine = fine_scan_points(&coarse, e0.rss, self.n_resid, ps, (a, b));
                     self.scan(&mut members, &mut e0, last, j, &fine)?;
-                } else if !ps.smooth {
+                } else {
                     self.line_search(&mut members, &mut e0, last, j, a, b)?;
                 }
             }
         }
         // Joint: the earlier effects' parameters too, within 25 % of their values (after a
-        // scan where the parameter has one), since LM cannot move the non-smooth ones (the
-        // smooth ones are LM's alone).
+        // scan where the parameter has one), since LM cannot move the non-smooth ones.
         if joint {
             for i in 0..last {
                 let c = &self.cands[members[i].0];
@@ -1851,9 +1847,6 @@ impl Search<'_, '_> {
                 for (j, ps) in c.params.iter().enumerate() {
                     if !ps.scan.is_empty() {
                         self.scan(&mut members, &mut e0, i, j, &ps.scan)?;
-                    }
-                    if ps.smooth {
-                        continue;
                     }
                     let v = members[i].1[j];
                     let w = 0.25 * (v - ps.neutral).abs() + 0.1 * ps.scale;

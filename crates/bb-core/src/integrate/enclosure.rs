@@ -97,10 +97,9 @@ impl Real for f64 {
             }
         })
     }
-    /// [`small_angle::cos`].
     #[inline(always)]
     fn cos(self) -> f64 {
-        small_angle::cos(self)
+        f64::cos(self)
     }
     #[inline(always)]
     fn tanh(self) -> f64 {
@@ -121,45 +120,6 @@ impl Real for f64 {
     #[inline(always)]
     fn opaque(x: &StateOf<f64>, f: impl FnOnce(&StateOf<f64>) -> f64) -> f64 {
         f(x)
-    }
-}
-
-/// The cosine of the small angles a beam takes, by its Taylor series, within one unit in
-/// the last place of the platform's (glibc's takes a table lookup and a correction for any
-/// argument above 2^-26: at |x| <= 1/4 it took 29-32 ns a call against 25-28 ns for this
-/// one, each call's argument depending on the last, and with the beam's torque around it
-/// 11.7 % of a band fit's time against 5.4 %); other arguments go to the
-/// platform's. The series is cut after the x^16 term: the first dropped is below 1e-22 of
-/// the value at 1/4, far below half a unit in the last place (1.1e-16). The enclosures'
-/// allowance for the platform's functions ([`LIBM`], four units) holds it too. The sine
-/// stays the platform's: for small arguments glibc's is a short polynomial already, and a
-/// series like this one was slower (28-34 ns against 18-23 ns a call, each call's argument
-/// depending on the last).
-pub mod small_angle {
-    /// Largest |x| the series is used at.
-    pub const REACH: f64 = 0.25;
-
-    /// cos(x): `(1 - y / 2) + y^2 (1/4! - y (1/6! - ...))` with `y = x^2`.
-    #[inline]
-    pub fn cos(x: f64) -> f64 {
-        if !(x.abs() <= REACH) {
-            return f64::cos(x);
-        }
-        const C: [f64; 7] = [
-            1.0 / 24.0,
-            -1.0 / 720.0,
-            1.0 / 40_320.0,
-            -1.0 / 3_628_800.0,
-            1.0 / 479_001_600.0,
-            -1.0 / 87_178_291_200.0,
-            1.0 / 20_922_789_888_000.0,
-        ];
-        let y = x * x;
-        let mut p = C[6];
-        for c in C[..6].iter().rev() {
-            p = p * y + c;
-        }
-        (1.0 - 0.5 * y) + (y * y) * p
     }
 }
 
@@ -458,55 +418,6 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    /// Units in the last place between two doubles of one sign.
-    fn ulps(a: f64, b: f64) -> u64 {
-        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
-    }
-
-    #[test]
-    fn test_small_angle_cosine_is_within_one_unit_of_the_platforms() {
-        let mut rng = ChaCha8Rng::seed_from_u64(7);
-        let mut differ = 0usize;
-        let n = 200_000;
-        for k in 0..n {
-            // Uniform on the reach, and log-uniform down to 1e-9.
-            let x = if k % 2 == 0 {
-                rng.gen_range(-small_angle::REACH..=small_angle::REACH)
-            } else {
-                let m = 10f64.powf(rng.gen_range(-9.0..(small_angle::REACH.log10())));
-                if rng.gen_bool(0.5) {
-                    m
-                } else {
-                    -m
-                }
-            };
-            let c = small_angle::cos(x);
-            assert!(
-                ulps(c, x.cos()) <= 1,
-                "cos({x:e}) = {c:e}, libm {:e}",
-                x.cos()
-            );
-            differ += usize::from(c != x.cos());
-        }
-        // Not the platform's function under another name: they differ at some arguments.
-        assert!(differ > 0);
-        // The ends of the reach and zero; beyond it, the platform's to the bit.
-        for x in [0.0, -0.0, small_angle::REACH, -small_angle::REACH] {
-            assert!(ulps(small_angle::cos(x), x.cos()) <= 1);
-        }
-        for x in [
-            0.2500000000000001,
-            -0.3,
-            1.0,
-            3.0,
-            1e3,
-            f64::INFINITY,
-            f64::NAN,
-        ] {
-            assert_eq!(small_angle::cos(x).to_bits(), x.cos().to_bits(), "cos({x})");
-        }
-    }
 
     /// A random enclosure and a function it contains (its value at each `e`).
     fn random(rng: &mut ChaCha8Rng) -> (Enclosure, [f64; 3]) {
