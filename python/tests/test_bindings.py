@@ -146,6 +146,10 @@ def test_fit_returns_the_report_and_predict_evaluates_it(tmp_path):
         assert {"cv_delta", "ci95", "excludes_neutral", "reason"} <= set(r), r
     assert set(rep) >= {"manifest", "horizon_s", "before", "effects", "after", "rejected", "residual_tests", "model"}
     assert rep["before"]["x"]["fit_percent"] > 95
+    # The search's work: 13 candidates fitted over every window, each simulation many steps.
+    work = rep["work"]
+    assert work["window_simulations"] > 13 * 10, work
+    assert work["rhs_evaluations"] > 6 * work["window_simulations"], work
     json.dumps({k: v for k, v in rep.items() if k != "series"})  # plain data; series are numpy arrays
     # The fitted model pastes into a scenario and simulates.
     import tomllib

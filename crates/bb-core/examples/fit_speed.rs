@@ -5,7 +5,9 @@
 //! `cargo run --release -p bb-core --example fit_speed [FILTER...]` fits every log whose
 //! label contains one of the filters (all without one) and prints a Markdown row per log:
 //! the kinds found, wall and CPU seconds, and the load average before and after (the
-//! machine's `/proc/loadavg`), so that a time is never quoted without its load. With
+//! machine's `/proc/loadavg`), so that a time is never quoted without its load, and the
+//! work (the report's `work`: millions of right-hand sides of the window simulations, the
+//! same on every run and any thread count, which a change is measured by). With
 //! `BB_VERBOSE=1` the fit's progress lines go to stderr, each with its elapsed seconds: the
 //! time per candidate and round.
 
@@ -84,7 +86,7 @@ fn run(label: &str, manifest: &std::path::Path) {
     let data = match MeasuredData::load(manifest) {
         Ok(d) => d,
         Err(e) => {
-            println!("| {label} | could not be loaded: {e} | | | |");
+            println!("| {label} | could not be loaded: {e} | | | | | |");
             return;
         }
     };
@@ -99,6 +101,10 @@ fn run(label: &str, manifest: &std::path::Path) {
     };
     let outcome = fit_with_series(&data, SearchOptions::default(), &mut say);
     let (wall, cpu) = (t0.elapsed().as_secs_f64(), common::cpu_seconds() - cpu0);
+    let work = match &outcome {
+        Ok(o) => format!("{:.1}", o.report.work.rhs_evaluations as f64 * 1e-6),
+        Err(_) => String::new(),
+    };
     let found = match outcome {
         Ok(o) => {
             let kinds: Vec<String> = o
@@ -123,7 +129,7 @@ fn run(label: &str, manifest: &std::path::Path) {
         Err(e) => format!("error: {e}"),
     };
     println!(
-        "| {label} | {} | {found} | {wall:.1} | {cpu:.1} | {load0} -> {} |",
+        "| {label} | {} | {found} | {wall:.1} | {cpu:.1} | {work} | {load0} -> {} |",
         data.t.len(),
         load_average()
     );
@@ -132,8 +138,8 @@ fn run(label: &str, manifest: &std::path::Path) {
 fn main() {
     let filters: Vec<String> = std::env::args().skip(1).collect();
     let wanted = |label: &str| filters.is_empty() || filters.iter().any(|f| label.contains(f));
-    println!("| log | samples | found | wall (s) | CPU (s) | load (1 min) |");
-    println!("| --- | --- | --- | --- | --- | --- |");
+    println!("| log | samples | found | wall (s) | CPU (s) | work (M rhs) | load (1 min) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
     let shared = common::shared_synthetic();
     for name in [
         "null",

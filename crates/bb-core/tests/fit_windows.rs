@@ -208,3 +208,43 @@ fn test_residuals_given_up_at_a_bound_decide_as_the_whole_residuals() {
     eprintln!("{given_up} given up, {kept} kept");
     assert!(given_up > 0 && kept > 0);
 }
+
+/// The work a search counts (its report's `work`: window simulations and their right-hand
+/// sides) is the same on one thread and on two, a remembered evaluation adds none, and a
+/// band model's count takes in the simulations of its beam track (two sets of window fits
+/// with the plain play) besides its own windows'.
+#[test]
+fn test_the_work_counted_is_the_same_on_any_thread_count_and_a_remembered_evaluation_adds_none() {
+    let (data, truth) = band_log(7);
+    let nw = data.window_starts(data.horizon_s).len() as u64;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let ev = Evaluator::new(&data, data.horizon_s);
+            assert_eq!(ev.work().simulations(), 0);
+            let e = ev.evaluate(&truth, None).unwrap();
+            let first = (ev.work().simulations(), ev.work().rhs_evaluations());
+            let again = ev.evaluate(&truth, None).unwrap();
+            let second = (ev.work().simulations(), ev.work().rhs_evaluations());
+            (e.rss.to_bits(), again.rss.to_bits(), first, second)
+        })
+    };
+    let one = run(1);
+    assert_eq!(
+        one,
+        run(2),
+        "the same costs and work on one thread and on two"
+    );
+    let (rss, rss_again, first, second) = one;
+    assert_eq!(rss, rss_again);
+    assert_eq!(first, second, "a remembered evaluation adds no work");
+    assert!(
+        first.0 >= 3 * nw,
+        "{} simulations for {nw} windows",
+        first.0
+    );
+    assert!(first.1 > 6 * first.0, "{} right-hand sides", first.1);
+}

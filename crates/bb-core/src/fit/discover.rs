@@ -374,7 +374,8 @@ fn column_fixed(
         rig,
         search.ev.horizon_s,
         track.as_deref(),
-    );
+    )
+    .counted(&search.ev.work);
     let c = terms[0].1;
     let per: Vec<Vec<f64>> = wm.map_windows(|w, k0| {
         let r1 = wm.residuals(k0, &base.inner[w].p);
@@ -691,7 +692,8 @@ pub(super) fn propose(
             rig,
             search.ev.horizon_s,
             track.as_deref(),
-        );
+        )
+        .counted(&search.ev.work);
         wm.map_windows(|w, k0| wm.residuals(k0, &base.inner[w].p))
     };
     // The wavelength is chosen by what the pair explains beyond a constant and a linear

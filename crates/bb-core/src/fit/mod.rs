@@ -28,7 +28,7 @@ use nalgebra::DMatrix;
 use predict::{BandMemories, BeamTrack, WindowFit, WindowModel, WindowTol};
 pub use report::{
     Bic, FitReport, FoundEffect, Intervals, Model, Params, PlantParameters, Rejected, Removed,
-    ResidualTests, Tried, Validation, ValidationStep,
+    ResidualTests, Tried, Validation, ValidationStep, Work,
 };
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -405,6 +405,8 @@ pub struct Evaluator<'a> {
     /// How closely the window fits of the evaluations asked for now converge (see
     /// [`Evaluator::with_tol`]).
     tol: Mutex<WindowTol>,
+    /// The simulations of its window models, counted.
+    pub(crate) work: Arc<predict::WorkCount>,
 }
 
 /// Band memories kept by an [`Evaluator`]: a search's models share a few bands at a time.
@@ -455,6 +457,7 @@ impl<'a> Evaluator<'a> {
             times: predict::WindowTimes::new(data.window_starts(horizon_s).len()),
             memories: Mutex::new(Vec::new()),
             tol: Mutex::new(WindowTol::Tight),
+            work: Arc::default(),
         }
     }
 
@@ -476,6 +479,7 @@ impl<'a> Evaluator<'a> {
             times: predict::WindowTimes::new(data.window_starts(horizon_s).len()),
             memories: Mutex::new(Vec::new()),
             tol: Mutex::new(WindowTol::Tight),
+            work: Arc::default(),
         }
     }
 
@@ -714,6 +718,12 @@ impl<'a> Evaluator<'a> {
         WindowModel::with_memories(self.data, rig, self.horizon_s, memories)
             .timed(&self.times)
             .with_tol(self.tol())
+            .counted(&self.work)
+    }
+
+    /// The simulation work of this evaluator's window models so far.
+    pub fn work(&self) -> &predict::WorkCount {
+        &self.work
     }
 
     /// The band memories of `band` along `track` ([`BandMemories::of`]), remembered for
@@ -781,6 +791,7 @@ impl<'a> Evaluator<'a> {
             &base,
             self.horizon_s,
             warm.as_deref().map(|v| v.as_slice()),
+            Some(&self.work),
         ) else {
             return Ok(None);
         };
@@ -2320,8 +2331,13 @@ pub fn fit_validated(
         let rig1 = ev.rig(&[spec])?;
         // Own (cold) beam tracks, outside the search's cache: the signature's small play
         // must not become the warm start of the search's tracks.
-        let w0 = WindowModel::new(data, rig0, horizon);
-        let w1 = WindowModel::new(data, rig1, horizon);
+        // `WindowModel::new`, its beam track's simulations counted too.
+        let counted = |rig: Rig| {
+            let track = BeamTrack::of(data, &rig, horizon, None, Some(&ev.work)).map(|(t, _)| t);
+            WindowModel::with_track(data, rig, horizon, track.as_ref()).counted(&ev.work)
+        };
+        let w0 = counted(rig0);
+        let w1 = counted(rig1);
         let mut sig = Vec::with_capacity(n_resid);
         for (w, &k0) in w0.starts.iter().enumerate() {
             let mut q = base.inner[w].p.clone();
@@ -3884,6 +3900,10 @@ pub fn fit_validated(
             declared: round2(base_bic, 1),
             fitted: round2(current.bic, 1),
             n_residuals: n_resid,
+        },
+        work: Work {
+            window_simulations: ev.work().simulations(),
+            rhs_evaluations: ev.work().rhs_evaluations(),
         },
         residual_tests: ResidualTests {
             before: resid_tests(&base.r),

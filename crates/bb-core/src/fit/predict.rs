@@ -98,6 +98,36 @@ pub struct WindowModel<'a> {
     times: Option<Arc<WindowTimes>>,
     /// How closely each window fit converges.
     tol: WindowTol,
+    /// Where its simulations are counted (`None`: nowhere).
+    work: Option<Arc<WorkCount>>,
+}
+
+/// The simulation work of the window models that share it (a search's: see
+/// [`super::Evaluator::work`]): how many window simulations were run and how many
+/// right-hand sides they evaluated. The counts are the same on every run with the same
+/// inputs, whatever the thread count and the machine's speed, so that a change meant to make
+/// a fit cheaper is measured by them rather than by a wall time that drifts with the load.
+#[derive(Debug, Default)]
+pub struct WorkCount {
+    sims: AtomicU64,
+    rhs: AtomicU64,
+}
+
+impl WorkCount {
+    /// Window simulations run (each from one initial state, to its end or until given up).
+    pub fn simulations(&self) -> u64 {
+        self.sims.load(Ordering::Relaxed)
+    }
+
+    /// Right-hand-side evaluations of those simulations.
+    pub fn rhs_evaluations(&self) -> u64 {
+        self.rhs.load(Ordering::Relaxed)
+    }
+
+    fn add(&self, stats: &StepStats) {
+        self.sims.fetch_add(1, Ordering::Relaxed);
+        self.rhs.fetch_add(stats.rhs_evals, Ordering::Relaxed);
+    }
 }
 
 /// How long each window's last piece of work took (ns), shared by the window models of one
@@ -209,6 +239,7 @@ impl BeamTrack {
         rig: &Rig,
         horizon_s: f64,
         warm: Option<&[WindowFit]>,
+        work: Option<&Arc<WorkCount>>,
     ) -> Option<(BeamTrack, Vec<WindowFit>)> {
         let band = rig.effects.band?;
         rig.plant.index_of(Role::Beam)?;
@@ -216,6 +247,7 @@ impl BeamTrack {
         play.effects.band = Some(band.play());
         // The play's memory here comes from the measured angle: the track is what replaces it.
         let mut wm = WindowModel::with_track(data, play, horizon_s, None);
+        wm.work = work.cloned();
         let n = data.t.len();
         let per = wm.per;
         // Two sets of windows, the second shifted by half a window: every sample is taken
@@ -379,7 +411,7 @@ impl BandMemories {
 impl<'a> WindowModel<'a> {
     /// Model `rig` on `data` with windows of `horizon_s`.
     pub fn new(data: &'a MeasuredData, rig: Rig, horizon_s: f64) -> Self {
-        let track = BeamTrack::of(data, &rig, horizon_s, None).map(|(t, _)| t);
+        let track = BeamTrack::of(data, &rig, horizon_s, None, None).map(|(t, _)| t);
         Self::with_track(data, rig, horizon_s, track.as_ref())
     }
 
@@ -430,7 +462,14 @@ impl<'a> WindowModel<'a> {
             memory_alt: alt,
             times: None,
             tol: WindowTol::Tight,
+            work: None,
         }
+    }
+
+    /// The same model, its simulations counted in `work`.
+    pub fn counted(mut self, work: &Arc<WorkCount>) -> Self {
+        self.work = Some(work.clone());
+        self
     }
 
     /// The same model, its window fits converged to `tol`.
@@ -683,9 +722,15 @@ impl<'a> WindowModel<'a> {
         }
         let mut ws = Workspace::default();
         let mut stats = StepStats::default();
+        let count = |stats: &StepStats| {
+            if let Some(w) = &self.work {
+                w.add(stats);
+            }
+        };
         for i in 0..self.per {
             let k = k0 + i;
             if !at_sample(&x) {
+                count(&stats);
                 return Some(false);
             }
             if i + 1 == self.per {
@@ -712,9 +757,11 @@ impl<'a> WindowModel<'a> {
                 &mut |_| {},
             );
             if r.is_err() || !x.iter().all(|v| v.is_finite()) {
+                count(&stats);
                 return None;
             }
         }
+        count(&stats);
         Some(true)
     }
 

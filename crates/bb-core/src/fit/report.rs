@@ -55,6 +55,17 @@ pub struct FitReport {
     pub warnings: Vec<String>,
     /// Noise scale weighting each output's residuals.
     pub weights: BTreeMap<String, f64>,
+    /// The simulation work the search took (not its time, which depends on the machine).
+    pub work: Work,
+}
+
+/// The simulation work of a search ([`super::predict::WorkCount`]), the same on every run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Work {
+    /// Right-hand-side evaluations of those simulations.
+    pub rhs_evaluations: u64,
+    /// Window simulations run (each from one initial state, to its end or until given up).
+    pub window_simulations: u64,
 }
 
 /// Every step's model on a validation log (not used by the fit).
