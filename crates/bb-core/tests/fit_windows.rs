@@ -241,10 +241,17 @@ fn test_the_work_counted_is_the_same_on_any_thread_count_and_a_remembered_evalua
     let (rss, rss_again, first, second) = one;
     assert_eq!(rss, rss_again);
     assert_eq!(first, second, "a remembered evaluation adds no work");
-    assert!(
-        first.0 >= 3 * nw,
-        "{} simulations for {nw} windows",
-        first.0
-    );
     assert!(first.1 > 6 * first.0, "{} right-hand sides", first.1);
+    // The beam track alone: two sets of window fits, at least one simulation each; then
+    // the evaluation on it adds the rest of the count above.
+    let ev = Evaluator::new(&data, data.horizon_s);
+    let rig = ev.rig(&truth).unwrap();
+    assert!(ev.track(&ev.plant_spec, &rig).unwrap().is_some());
+    let track = ev.work().simulations();
+    assert!(track >= 2 * nw - 1, "{track} simulations for the track");
+    ev.evaluate(&truth, None).unwrap();
+    assert_eq!(
+        (ev.work().simulations(), ev.work().rhs_evaluations()),
+        first
+    );
 }
