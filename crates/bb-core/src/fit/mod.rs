@@ -2331,13 +2331,8 @@ pub fn fit_validated(
         let rig1 = ev.rig(&[spec])?;
         // Own (cold) beam tracks, outside the search's cache: the signature's small play
         // must not become the warm start of the search's tracks.
-        // `WindowModel::new`, its beam track's simulations counted too.
-        let counted = |rig: Rig| {
-            let track = BeamTrack::of(data, &rig, horizon, None, Some(&ev.work)).map(|(t, _)| t);
-            WindowModel::with_track(data, rig, horizon, track.as_ref()).counted(&ev.work)
-        };
-        let w0 = counted(rig0);
-        let w1 = counted(rig1);
+        let w0 = WindowModel::new_counted(data, rig0, horizon, &ev.work);
+        let w1 = WindowModel::new_counted(data, rig1, horizon, &ev.work);
         let mut sig = Vec::with_capacity(n_resid);
         for (w, &k0) in w0.starts.iter().enumerate() {
             let mut q = base.inner[w].p.clone();

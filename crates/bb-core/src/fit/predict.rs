@@ -411,8 +411,29 @@ impl BandMemories {
 impl<'a> WindowModel<'a> {
     /// Model `rig` on `data` with windows of `horizon_s`.
     pub fn new(data: &'a MeasuredData, rig: Rig, horizon_s: f64) -> Self {
-        let track = BeamTrack::of(data, &rig, horizon_s, None, None).map(|(t, _)| t);
-        Self::with_track(data, rig, horizon_s, track.as_ref())
+        Self::new_in(data, rig, horizon_s, None)
+    }
+
+    /// [`WindowModel::new`], its simulations (its beam track's too) counted in `work`.
+    pub fn new_counted(
+        data: &'a MeasuredData,
+        rig: Rig,
+        horizon_s: f64,
+        work: &Arc<WorkCount>,
+    ) -> Self {
+        Self::new_in(data, rig, horizon_s, Some(work))
+    }
+
+    fn new_in(
+        data: &'a MeasuredData,
+        rig: Rig,
+        horizon_s: f64,
+        work: Option<&Arc<WorkCount>>,
+    ) -> Self {
+        let track = BeamTrack::of(data, &rig, horizon_s, None, work).map(|(t, _)| t);
+        let mut wm = Self::with_track(data, rig, horizon_s, track.as_ref());
+        wm.work = work.cloned();
+        wm
     }
 
     /// [`WindowModel::new`] with the band memory rebuilt along a given beam track instead
