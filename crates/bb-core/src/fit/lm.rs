@@ -7,7 +7,8 @@ use nalgebra::{DMatrix, DVector};
 pub struct LmOptions {
     /// Largest number of iterations (default 50).
     pub max_iter: usize,
-    /// Stop when an accepted step lowers the cost by less than this fraction (default 1e-10).
+    /// Stop when an accepted step lowers the cost by less than this fraction, or when the
+    /// linear model predicts less than this fraction for the next step (default 1e-10).
     pub ftol: f64,
     /// Stop when the scaled step is below this (default 1e-10).
     pub xtol: f64,
@@ -232,6 +233,18 @@ fn lm_core<F: FnMut(&[f64], Point, f64) -> Option<Vec<f64>>>(
             };
             let mut q: Vec<f64> = (0..n).map(|i| p[i] + step[i]).collect();
             clamp(&mut q);
+            // The decrease the linear model predicts for the (clamped) step,
+            // -(2 g.s + s' J'J s): below `ftol` of the cost, even an accepted step would
+            // stop the solver as converged, so the point reached is taken without trying it
+            // (MINPACK's test on the predicted reduction). On a cost with kinks the step
+            // shrinks by ten at each rejection, and trials that could gain nothing
+            // measurable were most of a search's rejected steps.
+            let s = DVector::from_iterator(n, (0..n).map(|i| q[i] - p[i]));
+            let predicted = -(2.0 * g.dot(&s) + s.dot(&(&jtj * &s)));
+            if !(predicted > opts.ftol * cost) {
+                converged = true;
+                break 'outer;
+            }
             // Given up: its cost is at least the current one, and it is rejected.
             let Some(rq) = f(&q, Point::Trial { from: &p }, cost) else {
                 lambda *= 10.0;
@@ -330,6 +343,44 @@ mod tests {
             r.p
         );
         assert!(r.converged);
+    }
+
+    #[test]
+    fn test_a_step_predicted_to_gain_below_ftol_is_not_tried() {
+        // At the minimum (a residual the parameter cannot change beside one it zeroes) the
+        // step is zero and so is the decrease predicted: converged without a trial step
+        // (before the test, twelve trials at the same point, each rejected).
+        let mut trials = 0;
+        let r = levenberg_marquardt_points(
+            |p, role| {
+                if matches!(role, Point::Trial { .. }) {
+                    trials += 1;
+                }
+                vec![p[0] - 1.0, 2.0]
+            },
+            &[1.0],
+            &[-5.0],
+            &[5.0],
+            &[1.0],
+            LmOptions::default(),
+        );
+        assert_eq!(trials, 0);
+        assert!(r.converged);
+        assert_eq!(r.p, vec![1.0]);
+        assert_eq!(r.cost, 4.0);
+        // Away from it the minimum is reached to `ftol` of the cost (the last step, once
+        // predicted to gain less than that, is not taken).
+        let r = levenberg_marquardt_points(
+            |p, _| vec![p[0] - 1.0, 2.0],
+            &[3.0],
+            &[-5.0],
+            &[5.0],
+            &[1.0],
+            LmOptions::default(),
+        );
+        assert!(r.converged);
+        assert!(r.cost - 4.0 <= 1e-10 * 4.0, "{} at {:?}", r.cost, r.p);
+        assert!((r.p[0] - 1.0).abs() < 1e-5, "{:?}", r.p);
     }
 
     #[test]

@@ -3681,6 +3681,23 @@ pub fn fit_validated(
                 gone.push(e_ci);
                 rivals.remove(&e_ci);
                 ev.set_track_effects(&search.specs(&fs.members));
+                // The exchange's joint fit moves the earlier effects far (a band's play
+                // doubling as a friction) on a cost with kinks, and one joint fit can stop
+                // short of that model's optimum: refitted until it stops gaining, as an
+                // added effect is, so that the next round is judged against the model at
+                // its optimum (stopped short, a damping of 0.075 for 0.1 beside a play of
+                // 0.0024 for 0.003 brought a spurious rolling inertia in the next round).
+                let refit = search.refit_until_converged(&fs, opts.min_delta_bic)?;
+                let fs = if refit.bic < fs.bic {
+                    progress.say(&format!(
+                        "  refitted jointly after the exchange: delta BIC {:+.1} ({})",
+                        refit.bic - fs.bic,
+                        fmt_params_all(&search, &refit.members)
+                    ));
+                    refit
+                } else {
+                    fs
+                };
                 current = fs;
                 chosen = current.members.clone();
                 steps.push((search.step_label(&current.members), current.members.clone()));
