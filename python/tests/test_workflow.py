@@ -96,7 +96,10 @@ def test_predict_on_arrays_gives_the_series(daisy_report):
     data = {c: frame[c].to_numpy() for c in frame.columns}
     p = bbcore.predict(manifest, rep, data=data)
     assert p["after"]["x"]["rmse"] == pytest.approx(rep["after"]["x"]["rmse"], rel=1e-9)
-    np.testing.assert_allclose(p["series"]["x"]["fitted"], rep["series"]["x"]["fitted"], rtol=0, atol=1e-9)  # window initial states refitted: nm
+    # The window initial states are refitted: to 1e-9 of each window's cost (the RMSE above),
+    # which along a window's flat directions (the ball sensor's offset is undetermined on
+    # this log) leaves the series up to about 50 nm apart, against an x error of about 1 mm.
+    np.testing.assert_allclose(p["series"]["x"]["fitted"], rep["series"]["x"]["fitted"], rtol=0, atol=1e-6)
 
 
 @pytest.mark.parametrize(
