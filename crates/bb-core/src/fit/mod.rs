@@ -3631,6 +3631,17 @@ pub fn fit_validated(
                 let (e_ci, e_p) = current.members[i].clone();
                 let r = &rivals[&e_ci][k];
                 let (e_name, r_name) = (search.cands[e_ci].name(), search.cands[r.ci].name());
+                ev.set_track_effects(&search.specs(&fs.members));
+                // The exchange's joint fit moves the earlier effects far (a band's play
+                // doubling as a friction) on a cost with kinks, and one joint fit can stop
+                // short of that model's optimum: refitted until it stops gaining, as an
+                // added effect is, so that the next round is judged against the model at
+                // its optimum (stopped short, a damping of 0.075 for 0.1 beside a play of
+                // 0.0024 for 0.003 brought a spurious rolling inertia in the next round).
+                // The exchange's delta BIC is the refitted model's.
+                let refit = search.refit_until_converged(&fs, opts.min_delta_bic)?;
+                let refit_gain = refit.bic - fs.bic;
+                let fs = if refit.bic < fs.bic { refit } else { fs };
                 let d = fs.bic - current.bic;
                 let later: Vec<&str> = current.members[i + 1..]
                     .iter()
@@ -3642,6 +3653,12 @@ pub fn fit_validated(
                     fmt_params(&search.cands[e_ci], &e_p),
                     fmt_params(&search.cands[r.ci], &fs.members.last().expect("member").1)
                 ));
+                if refit_gain < 0.0 {
+                    progress.say(&format!(
+                        "  of which the joint refit after the exchange: {refit_gain:+.1} ({})",
+                        fmt_params_all(&search, &fs.members)
+                    ));
+                }
                 let context = match &moved {
                     Some(m) => format!("refitted jointly with it, {m}"),
                     None => format!("with {} in the model", later.join(", ")),
@@ -3680,24 +3697,6 @@ pub fn fit_validated(
                 });
                 gone.push(e_ci);
                 rivals.remove(&e_ci);
-                ev.set_track_effects(&search.specs(&fs.members));
-                // The exchange's joint fit moves the earlier effects far (a band's play
-                // doubling as a friction) on a cost with kinks, and one joint fit can stop
-                // short of that model's optimum: refitted until it stops gaining, as an
-                // added effect is, so that the next round is judged against the model at
-                // its optimum (stopped short, a damping of 0.075 for 0.1 beside a play of
-                // 0.0024 for 0.003 brought a spurious rolling inertia in the next round).
-                let refit = search.refit_until_converged(&fs, opts.min_delta_bic)?;
-                let fs = if refit.bic < fs.bic {
-                    progress.say(&format!(
-                        "  refitted jointly after the exchange: delta BIC {:+.1} ({})",
-                        refit.bic - fs.bic,
-                        fmt_params_all(&search, &refit.members)
-                    ));
-                    refit
-                } else {
-                    fs
-                };
                 current = fs;
                 chosen = current.members.clone();
                 steps.push((search.step_label(&current.members), current.members.clone()));
