@@ -3636,8 +3636,9 @@ pub fn fit_validated(
                 // doubling as a friction) on a cost with kinks, and one joint fit can stop
                 // short of that model's optimum: refitted until it stops gaining (as the
                 // model is before the search ends; an added effect has one joint refit), so
-                // that the next round is judged against the model at its optimum (stopped short, a damping of 0.075 for 0.1 beside a play of
-                // 0.0024 for 0.003 brought a spurious rolling inertia in the next round).
+                // that the next round is judged against the model at its optimum (stopped
+                // short, a damping of 0.075 for 0.1 beside a play of 0.0024 for 0.003
+                // brought a spurious rolling inertia in the next round).
                 // The exchange's delta BIC is the refitted model's.
                 let refit = search.refit_until_converged(&fs, opts.min_delta_bic)?;
                 let refit_gain = refit.bic - fs.bic;
